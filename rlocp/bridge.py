@@ -58,6 +58,11 @@ def built_versions() -> dict[str, str]:
     return {"pin": core.pin_build_version, "casadi": core.casadi_build_version}
 
 
+def ensure_compatible() -> None:
+    """Load the compiled bridge and check its build versions against this environment."""
+    check_versions(built_versions(), runtime_versions())
+
+
 def build_functions(model: pin.Model, frame_names: Sequence[str]) -> dict[str, ca.Function]:
     """Build the symbolic Functions of a model through the compiled bridge.
 
@@ -77,7 +82,6 @@ def build_functions(model: pin.Model, frame_names: Sequence[str]) -> dict[str, c
         and ``jacobian_<name>(q) -> J`` (6, nv) in LOCAL_WORLD_ALIGNED (linear rows first).
     """
     core = _load_core()
-    check_versions(built_versions(), runtime_versions())
     missing = [n for n in frame_names if not model.existFrame(n)]
     if missing:
         raise InputError(f"frame '{missing[0]}' is not in the model (frames: "
@@ -87,3 +91,7 @@ def build_functions(model: pin.Model, frame_names: Sequence[str]) -> dict[str, c
     except ValueError as exc:
         raise InputError(str(exc)) from exc
     return {name: ca.Function.deserialize(text) for name, text in serialized.items()}
+
+
+# The version check runs when the bridge module is first imported.
+ensure_compatible()

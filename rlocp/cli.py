@@ -1,5 +1,114 @@
-"""Command-line interface (placeholder, replaced below)."""
+"""Command-line interface: ``rlocp info``, ``rlocp solve`` and ``rlocp report``.
+
+Bad input raises :class:`rlocp.errors.RlocpError`; :func:`main` prints it as one line on stderr
+and returns exit code 2. Nothing else is caught, so a bug still shows its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+import numpy as np
+
+import rlocp
+from rlocp.errors import RlocpError
+
+EXIT_BAD_INPUT = 2
 
 
-def main(argv=None) -> int:
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line and exit code 2."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise RlocpError(message)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rlocp", description="Reactionless trajectory optimization for "
+                     "free-floating dual-arm space robots.")
+    parser.add_argument("--version", action="version", version=f"rlocp {rlocp.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    info = sub.add_parser("info", help="print the model of a problem file")
+    info.add_argument("problem", help="problem file (.py defining `problem`)")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def model_info(problem) -> dict:
+    """Summary of a problem's model at its start pose (the ``rlocp info --json`` object).
+
+    Returns
+    -------
+    dict
+        ``nq``, ``nv``, ``n_arms``, ``n_joints``, ``dor``, ``singularity_index`` (S of H̃bh^d),
+        ``gjm_index`` (per arm), ``ee_positions`` (per arm, m), ``ee_orientations`` (planar: world
+        angle in rad; spatial: rotation matrix rows), ``base_mass``, ``total_mass`` (kg),
+        ``independent``, ``dependent``.
+    """
+    from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
+    from rlocp.dynamics.quantities import degree_of_redundancy  # noqa: PLC0415
+
+    robot = problem.robot
+    nm = NumericModel(robot, problem.independent)
+    q0 = problem.q0
+    terms = nm.terms(q0)
+    P, R = nm.ee_poses(q0)
+    dim = 2 if robot.planar else 3
+    if robot.planar:
+        orient = [float(np.arctan2(Rk[1, 0], Rk[0, 0])) for Rk in R]
+    else:
+        orient = [Rk.tolist() for Rk in R]
+    names = robot.task_names
+    return {
+        "problem": problem.name, "robot": robot.name, "planar": robot.planar,
+        "nq": robot.nq, "nv": robot.nv, "n_arms": robot.n_arms, "n_joints": robot.n_phi,
+        "dor": degree_of_redundancy(nm.layout, len(names)),
+        "independent": [names[i] for i in nm.layout.independent],
+        "dependent": [names[i] for i in nm.layout.dependent],
+        "singularity_index": float(np.ravel(terms["S"])[0]),
+        "gjm_index": np.ravel(terms["gjm_index"]).tolist(),
+        "ee_positions": [P[k, :dim].tolist() for k in range(robot.n_arms)],
+        "ee_orientations": orient,
+        "base_mass": robot.base_mass(), "total_mass": robot.total_mass(),
+        "T": float(problem.T),
+    }
+
+
+def _cmd_info(args) -> int:
+    from rlocp.problem import load_problem  # noqa: PLC0415
+    info = model_info(load_problem(args.problem))
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    print(f"problem {info['problem']}: {info['robot']} ({'planar' if info['planar'] else 'spatial'})")
+    print(f"  DOF: nq = {info['nq']}, nv = {info['nv']}, {info['n_arms']} arms, {info['n_joints']} joints")
+    print(f"  mass: base {info['base_mass']:.3f} kg, total {info['total_mass']:.3f} kg")
+    print(f"  DOR = {info['dor']}; independent {', '.join(info['independent'])}; "
+          f"dependent {', '.join(info['dependent'])}")
+    print(f"  S(H_bh^d) at start = {info['singularity_index']:.6g}; GJM indices "
+          + ", ".join(f"{g:.6g}" for g in info["gjm_index"]))
+    for k, (p, o) in enumerate(zip(info["ee_positions"], info["ee_orientations"]), start=1):
+        ori = f"{o:+.6f} rad" if info["planar"] else "R = " + json.dumps(np.round(o, 6).tolist())
+        print(f"  EE{k}: position {np.round(p, 6).tolist()} m, orientation {ori}")
     return 0
+
+
+_COMMANDS = {"info": _cmd_info}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; return the exit code (0 ok, 2 bad input)."""
+    try:
+        args = _build_parser().parse_args(argv)
+        import rlocp.bridge  # noqa: F401, PLC0415  (checks the bridge against pin/casadi)
+        return _COMMANDS[args.command](args)
+    except RlocpError as exc:
+        print(f"rlocp: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -58,6 +58,7 @@ def paper_robot(link_lengths=(1.0, 1.0, 1.0), link_mass: float = LINK_MASS,
             jid = model.addJoint(parent, pin.JointModelRZ(), placement, name)
             lc = np.array([length / 2, 0.0, 0.0])
             model.appendBodyToJoint(jid, pin.Inertia(link_mass, lc, np.diag(LINK_INERTIA)), pin.SE3.Identity())
+            model.addFrame(pin.Frame(name, jid, pin.SE3.Identity(), pin.FrameType.JOINT))
             names.append(name)
             links.append(name)  # the joint frame sits at the joint origin
             parent, placement = jid, pin.SE3(np.eye(3), np.array([length, 0.0, 0.0]))

@@ -1,0 +1,117 @@
+"""The tumbling target: a disc (planar) or sphere (spatial) spinning about its fixed centre."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rlocp.errors import InputError
+
+
+def _rotation(omega: np.ndarray, angle_time: float) -> np.ndarray:
+    """Rotation matrix exp([ω]× t) for ω in rad/s, shape (3,), and t in s (Rodrigues)."""
+    theta_vec = omega * angle_time
+    theta = np.linalg.norm(theta_vec)
+    if theta < 1e-15:
+        return np.eye(3)
+    k = theta_vec / theta
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
+
+
+@dataclass(frozen=True)
+class Target:
+    """A rigid target spinning at constant rate about its fixed centre.
+
+    Attributes
+    ----------
+    center : tuple of float
+        Centre of mass in world coordinates, m; 2 entries (planar) or 3 (spatial).
+    radius : float
+        Radius of the disc or sphere, m (the paper: 0.5).
+    spin : float or tuple of float
+        Angular velocity, rad/s: a scalar about z (planar, counter-clockwise positive) or a
+        vector (spatial).
+    grapple_points : tuple of tuple of float
+        One grapple point per arm, world coordinates in m, at the epoch ``points_at``.
+    points_at : {"capture", "start"}
+        Whether ``grapple_points`` are the positions at the capture time T (the paper's
+        reading, the default) or at t = 0.
+    """
+
+    center: tuple[float, ...]
+    radius: float
+    spin: float | tuple[float, ...]
+    grapple_points: tuple[tuple[float, ...], ...]
+    points_at: str = "capture"
+
+    def validate(self, planar: bool, n_arms: int) -> None:
+        """Check shapes and values; raise :class:`InputError` naming the bad field."""
+        dim = 2 if planar else 3
+        c = np.asarray(self.center, dtype=float)
+        if c.shape != (dim,):
+            raise InputError(f"target.center must have {dim} entries, got shape {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise InputError("target.center contains NaN or inf")
+        if not (np.isfinite(self.radius) and self.radius > 0):
+            raise InputError(f"target.radius must be a positive number, got {self.radius}")
+        w = np.asarray(self.spin, dtype=float)
+        if w.shape != (() if planar else (3,)):
+            raise InputError("target.spin must be a scalar (planar) or 3 entries (spatial), "
+                             f"got shape {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise InputError("target.spin contains NaN or inf")
+        g = np.asarray(self.grapple_points, dtype=float)
+        if g.shape != (n_arms, dim):
+            raise InputError(f"target.grapple_points must have shape ({n_arms}, {dim}), got {g.shape}")
+        if not np.all(np.isfinite(g)):
+            raise InputError("target.grapple_points contain NaN or inf")
+        if self.points_at not in ("capture", "start"):
+            raise InputError(f"target.points_at must be 'capture' or 'start', not {self.points_at!r}")
+
+    @property
+    def dim(self) -> int:
+        """2 (planar) or 3 (spatial)."""
+        return len(self.center)
+
+    def omega_vector(self) -> np.ndarray:
+        """Angular velocity as a 3-vector, rad/s."""
+        w = np.asarray(self.spin, dtype=float)
+        return np.array([0.0, 0.0, float(w)]) if w.ndim == 0 else w
+
+    def _embed(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([x, np.zeros(3 - x.shape[-1])]) if x.shape[-1] < 3 else x
+
+    def grapple_positions(self, t: float, T: float) -> np.ndarray:
+        """Grapple point positions at time t.
+
+        Parameters
+        ----------
+        t : float
+            Time in s.
+        T : float
+            Capture time in s (the epoch of the points when ``points_at == "capture"``).
+
+        Returns
+        -------
+        ndarray, shape (n_arms, dim)
+            World positions in m.
+        """
+        t_ref = T if self.points_at == "capture" else 0.0
+        R = _rotation(self.omega_vector(), t - t_ref)
+        c = self._embed(self.center)
+        out = [(c + R @ (self._embed(p) - c))[: self.dim] for p in self.grapple_points]
+        return np.array(out)
+
+    def grapple_velocities(self, t: float, T: float) -> np.ndarray:
+        """Grapple point velocities ω × (p − c) at time t, shape (n_arms, dim), m/s."""
+        c = self._embed(self.center)
+        w = self.omega_vector()
+        return np.array([np.cross(w, self._embed(p) - c)[: self.dim] for p in self.grapple_positions(t, T)])
+
+    def grapple_normals(self, t: float, T: float) -> np.ndarray:
+        """Outward unit normals (p − c)/|p − c| at the grapple points, shape (n_arms, dim)."""
+        d = self.grapple_positions(t, T) - np.asarray(self.center, dtype=float)
+        return d / np.linalg.norm(d, axis=1, keepdims=True)

@@ -1,0 +1,167 @@
+"""Problem definition and the loader of problem files.
+
+A problem file is plain Python that defines a module-level ``problem``, an instance of
+:class:`Problem`. The CLI, the tests and the docs all load the shipped files in ``problems/``
+through :func:`load_problem`. docs/problem-files.md documents every field.
+"""
+
+from __future__ import annotations
+
+import runpy
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rlocp.errors import InputError
+from rlocp.models.robot import Robot
+from rlocp.models.target import Target
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Capture tolerances used to judge success.
+
+    Attributes
+    ----------
+    position : float
+        Max distance between each EE and its grapple point at T, m.
+    velocity : float
+        Max EE–grapple-point velocity mismatch at T, m/s.
+    """
+
+    position: float = 1e-3
+    velocity: float = 1e-3
+
+    def validate(self) -> None:
+        """Raise :class:`InputError` unless both tolerances are positive and finite."""
+        for name in ("position", "velocity"):
+            val = getattr(self, name)
+            if not isinstance(val, (int, float)) or not np.isfinite(val) or val <= 0:
+                raise InputError(f"tolerances.{name} must be a positive number, got {val!r}")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A reactionless capture scenario.
+
+    Attributes
+    ----------
+    robot : Robot
+        The free-floating dual-arm system.
+    target : Target
+        The tumbling object and its grapple points.
+    phi0 : tuple of float
+        Arm joint angles at t = 0, rad (base at the origin, zero attitude, zero momentum).
+    T : float
+        Capture time, s.
+    independent : tuple of str
+        Independent task velocities of the problem's coordinate partition (10); S (14) is
+        taken for this partition. Default: the paper's (vE1x, vE1y, vE2x, vE2y, wE2).
+    name : str
+        Label used in reports.
+    tolerances : Tolerances
+        Success tolerances at T.
+    methods : tuple
+        Method settings objects (planners, OCPs) the problem configures; see the later layers.
+    """
+
+    robot: Robot
+    target: Target
+    phi0: tuple[float, ...]
+    T: float
+    independent: tuple[str, ...] = ("vE1x", "vE1y", "vE2x", "vE2y", "wE2")
+    name: str = "problem"
+    tolerances: Tolerances = field(default_factory=Tolerances)
+    methods: tuple[Any, ...] = ()
+
+    def validate(self) -> None:
+        """Check every field; raise :class:`InputError` with a one-line message naming it."""
+        if not isinstance(self.robot, Robot):
+            raise InputError(f"problem.robot must be an rlocp Robot, got {type(self.robot).__name__}")
+        if not isinstance(self.target, Target):
+            raise InputError(f"problem.target must be an rlocp Target, got {type(self.target).__name__}")
+        if isinstance(self.T, bool) or not isinstance(self.T, (int, float)):
+            raise InputError(f"problem.T must be a number of seconds, got {type(self.T).__name__}")
+        if not np.isfinite(self.T) or self.T <= 0:
+            raise InputError(f"problem.T must be a positive, finite time in s, got {self.T}")
+        try:
+            phi0 = np.asarray(self.phi0, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("problem.phi0 must be a sequence of numbers (rad)") from None
+        if phi0.shape != (self.robot.n_phi,):
+            raise InputError(f"problem.phi0 must have {self.robot.n_phi} entries, got shape {phi0.shape}")
+        if not np.all(np.isfinite(phi0)):
+            raise InputError("problem.phi0 contains NaN or inf")
+        self.target.validate(self.robot.planar, self.robot.n_arms)
+        self.tolerances.validate()
+        from rlocp.dynamics.quantities import layout_of  # noqa: PLC0415
+        layout_of(self.robot, self.independent)
+        self.check_reach()
+        for m in self.methods:
+            if hasattr(m, "validate"):
+                m.validate(self)
+
+    @property
+    def q0(self) -> np.ndarray:
+        """Initial configuration, shape (nq,)."""
+        return self.robot.configuration(np.asarray(self.phi0, dtype=float))
+
+    def arm_reach(self) -> np.ndarray:
+        """Reach of each arm in m: the summed lengths of its link segments, shape (n_arms,)."""
+        from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
+        nm = NumericModel(self.robot)
+        out = []
+        for arm in self.robot.arms:
+            P = nm.frame_positions(self.q0, arm.link_frames)
+            out.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
+        return np.array(out)
+
+    def check_reach(self) -> None:
+        """Raise :class:`InputError` if a grapple point at T lies beyond its arm's reach
+        measured from the arm's shoulder at t = 0."""
+        from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
+        nm = NumericModel(self.robot)
+        reach = self.arm_reach()
+        goals = self.target.grapple_positions(self.T, self.T)
+        for k, arm in enumerate(self.robot.arms):
+            shoulder = nm.frame_positions(self.q0, arm.link_frames[:1])[0][: self.target.dim]
+            dist = float(np.linalg.norm(goals[k] - shoulder))
+            if dist > reach[k]:
+                raise InputError(f"grapple point {k + 1} at T = {self.T:g} s, {np.round(goals[k], 4).tolist()}, "
+                                 f"is out of {arm.name}'s reach: {dist:.3f} m from its shoulder, reach {reach[k]:.3f} m")
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Run a problem file and return its validated ``problem``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.py`` file defining a module-level ``problem``.
+
+    Raises
+    ------
+    InputError
+        One line naming what is wrong: a missing file, a syntax error, an exception while the
+        file runs, no ``problem``, a wrong type, or a field that fails validation.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"problem file not found: {p}")
+    try:
+        namespace = runpy.run_path(str(p), run_name="rlocp_problem")
+    except SyntaxError as exc:
+        raise InputError(f"{p}:{exc.lineno}: syntax error: {exc.msg}") from None
+    except InputError as exc:
+        raise InputError(f"{p}: {exc}") from None
+    except Exception as exc:  # the user's code failed: report it in one line
+        raise InputError(f"{p}: the problem file raised {type(exc).__name__}: {exc}") from None
+    if "problem" not in namespace:
+        raise InputError(f"{p} does not define a module-level `problem`")
+    problem = namespace["problem"]
+    if not isinstance(problem, Problem):
+        raise InputError(f"{p}: `problem` must be an rlocp.Problem, got {type(problem).__name__}")
+    problem.validate()
+    return problem

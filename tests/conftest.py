@@ -1,0 +1,67 @@
+"""Shared fixtures: the paper's planar robot and a URDF dual arm (two UR5 from example-robot-data)."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rlocp.models import dual_arm_from_urdf, paper_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+
+
+def ur5_urdf() -> Path:
+    """Path of example-robot-data's UR5 URDF (a real URDF that nobody here wrote)."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"))
+    if not path.is_file():
+        pytest.skip("example-robot-data's ur5_robot.urdf is not installed")
+    return path
+
+
+@pytest.fixture(scope="session")
+def planar_robot():
+    return paper_robot()
+
+
+@pytest.fixture(scope="session")
+def urdf_robot():
+    return dual_arm_from_urdf(ur5_urdf(), ee_frame="tool0")
+
+
+def random_configurations(robot, n: int, seed: int = 0) -> list[np.ndarray]:
+    """n configurations with the base near the origin and arm angles in [−π, π]."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        dq = np.zeros(robot.nv)
+        dq[: robot.nb] = rng.normal(scale=0.5, size=robot.nb)
+        q = pin.integrate(robot.model, pin.neutral(robot.model), dq)
+        q[robot.nqb:] = rng.uniform(-np.pi, np.pi, size=robot.n_phi)
+        out.append(q)
+    return out
+
+
+def run_cli(*args: str, cwd: Path | None = None, env_extra: dict | None = None) -> subprocess.CompletedProcess:
+    """Run ``python -m rlocp ARGS`` in a subprocess and capture its output."""
+    env = dict(os.environ, MPLBACKEND="Agg", **(env_extra or {}))
+    return subprocess.run([sys.executable, "-m", "rlocp", *args], capture_output=True, text=True,
+                          cwd=cwd or ROOT, env=env, timeout=1800)
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:
+    """Exit code 2, one line on stderr naming the problem, no traceback."""
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for n in needles:
+        assert n.lower() in lines[0].lower(), lines[0]
