@@ -103,6 +103,14 @@ class Problem:
             if hasattr(m, "validate"):
                 m.validate(self)
 
+    def settings_for(self, method: str):
+        """The settings object in ``methods`` whose class attribute ``method`` equals ``method``,
+        or None when the problem does not configure that method."""
+        for m in self.methods:
+            if getattr(m, "method", None) == method:
+                return m
+        return None
+
     @property
     def q0(self) -> np.ndarray:
         """Initial configuration, shape (nq,)."""
