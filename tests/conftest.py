@@ -6,6 +6,7 @@ import importlib.metadata
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -51,10 +52,14 @@ def random_configurations(robot, n: int, seed: int = 0) -> list[np.ndarray]:
 
 
 def run_cli(*args: str, cwd: Path | None = None, env_extra: dict | None = None) -> subprocess.CompletedProcess:
-    """Run ``python -m rlocp ARGS`` in a subprocess and capture its output."""
+    """Run ``python -m rlocp ARGS`` in a subprocess and capture its output.
+
+    The default working directory is a scratch folder, not the source tree, so that ``-m``
+    imports the installed package (with its compiled bridge) and not the checkout.
+    """
     env = dict(os.environ, MPLBACKEND="Agg", **(env_extra or {}))
     return subprocess.run([sys.executable, "-m", "rlocp", *args], capture_output=True, text=True,
-                          cwd=cwd or ROOT, env=env, timeout=1800)
+                          cwd=cwd or tempfile.gettempdir(), env=env, timeout=1800)
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:

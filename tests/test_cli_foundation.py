@@ -103,7 +103,7 @@ def test_bridge_version_mismatch_through_the_cli(tmp_path):
     code = ("import sys, casadi; casadi.__version__ = '0.0.1'\n"
             "from rlocp.cli import main\n"
             f"sys.exit(main(['info', {str(PROBLEMS / 'stationary.py')!r}]))\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert_one_line_error(proc, "does not match this environment", "casadi 0.0.1")
 
 
