@@ -34,6 +34,13 @@ def _build_parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="print the model of a problem file")
     info.add_argument("problem", help="problem file (.py defining `problem`)")
     info.add_argument("--json", action="store_true", help="print one JSON object")
+    solve = sub.add_parser("solve", help="run methods on a problem, simulate and score each")
+    solve.add_argument("problem", help="problem file (.py defining `problem`)")
+    solve.add_argument("--methods", help="comma-separated method names (default: every heuristic the "
+                       "problem configures, then ocp and ocp-reduced)")
+    solve.add_argument("--out", help="results folder (default: results/<problem file stem>/)")
+    solve.add_argument("--force", action="store_true", help="overwrite an existing results folder")
+    solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     return parser
 
 
@@ -96,7 +103,29 @@ def _cmd_info(args) -> int:
     return 0
 
 
-_COMMANDS = {"info": _cmd_info}
+EXIT_OCP_FAILED = 3
+
+
+def _cmd_solve(args) -> int:
+    from pathlib import Path  # noqa: PLC0415
+
+    from rlocp import runner  # noqa: PLC0415
+    from rlocp.problem import load_problem  # noqa: PLC0415
+
+    problem = load_problem(args.problem)
+    methods = runner.parse_methods(args.methods, problem)
+    out = Path(args.out) if args.out else Path("results") / Path(args.problem).stem
+    runs = runner.solve(args.problem, problem, methods, out, force=args.force,
+                        figures=not args.no_figures, argv=sys.argv,
+                        log=lambda s: print(s, flush=True))
+    print(f"results in {out}/")
+    for run in runs:
+        print(runner.summary_line(run.metrics))
+    failed_ocp = [r.name for r in runs if r.name in runner.OCP_METHODS and not r.plan.success]
+    return EXIT_OCP_FAILED if failed_ocp else 0
+
+
+_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

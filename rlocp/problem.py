@@ -65,6 +65,8 @@ class Problem:
         Success tolerances at T.
     methods : tuple
         Method settings objects (planners, OCPs) the problem configures; see the later layers.
+    simulation : SimulationSettings or None
+        Settings of the forward simulator that checks every method (None: its defaults).
     """
 
     robot: Robot
@@ -75,6 +77,7 @@ class Problem:
     name: str = "problem"
     tolerances: Tolerances = field(default_factory=Tolerances)
     methods: tuple[Any, ...] = ()
+    simulation: Any = None
 
     def validate(self) -> None:
         """Check every field; raise :class:`InputError` with a one-line message naming it."""
@@ -99,9 +102,17 @@ class Problem:
         from rlocp.dynamics.quantities import layout_of  # noqa: PLC0415
         layout_of(self.robot, self.independent)
         self.check_reach()
+        seen = set()
         for m in self.methods:
-            if hasattr(m, "validate"):
-                m.validate(self)
+            name = getattr(m, "method", None)
+            if name is None:
+                raise InputError(f"problem.methods holds {type(m).__name__}, which is not a method settings object")
+            if name in seen:
+                raise InputError(f"problem.methods configures {name!r} twice")
+            seen.add(name)
+            m.validate(self)
+        if self.simulation is not None:
+            self.simulation.validate()
 
     def settings_for(self, method: str):
         """The settings object in ``methods`` whose class attribute ``method`` equals ``method``,
