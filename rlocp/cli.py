@@ -41,6 +41,8 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--out", help="results folder (default: results/<problem file stem>/)")
     solve.add_argument("--force", action="store_true", help="overwrite an existing results folder")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    report = sub.add_parser("report", help="regenerate report.html and report.md from stored results")
+    report.add_argument("folder", help="results folder written by `rlocp solve`")
     return parser
 
 
@@ -125,7 +127,14 @@ def _cmd_solve(args) -> int:
     return EXIT_OCP_FAILED if failed_ocp else 0
 
 
-_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve}
+def _cmd_report(args) -> int:
+    from rlocp.report.html import write_report  # noqa: PLC0415
+    html_path, md_path = write_report(args.folder)
+    print(f"wrote {html_path} and {md_path}")
+    return 0
+
+
+_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -138,6 +138,19 @@ def environment() -> dict:
     return out
 
 
+def problem_parameters(problem) -> dict:
+    """The problem's parameters for ``run.json`` and the report: model summary, target, T, methods."""
+    from dataclasses import asdict, is_dataclass  # noqa: PLC0415
+
+    from rlocp.cli import model_info  # noqa: PLC0415
+    t = problem.target
+    return {"model": model_info(problem), "phi0": [float(x) for x in problem.phi0],
+            "target": {"center": list(t.center), "radius": t.radius, "spin": t.spin,
+                       "grapple_points": [list(p) for p in t.grapple_points], "points_at": t.points_at},
+            "tolerances": asdict(problem.tolerances),
+            "methods": {m.method: (asdict(m) if is_dataclass(m) else repr(m)) for m in problem.methods}}
+
+
 def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Path, force: bool = False,
           figures: bool = True, argv: Sequence[str] | None = None,
           log: Callable[[str], None] = print) -> list[MethodRun]:
@@ -166,7 +179,9 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),
             "started": started, "finished": datetime.now(timezone.utc).isoformat(),
-            "environment": environment()})
+            "environment": environment(), "problem_parameters": problem_parameters(problem)})
+        from rlocp.report.html import write_report  # noqa: PLC0415
+        write_report(tmp)
         if out_dir.exists():
             old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
             out_dir.rename(old)

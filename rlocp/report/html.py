@@ -1,0 +1,147 @@
+"""Self-contained comparison report (``report.html`` and ``report.md``) from stored results.
+
+The report reads only what ``rlocp solve`` wrote: ``run.json``, each ``<method>/metrics.json``,
+``solver.json`` and the PNG figures, embedded as base64. It never solves anything, so
+``rlocp report DIR`` regenerates it at any time.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+from pathlib import Path
+
+#: Table columns: (metrics key, header, format).
+COLUMNS = (
+    ("success", "success", None),
+    ("status", "status", None),
+    ("failure_time", "failure t (s)", "{:.2f}"),
+    ("terminal_position_error", "pos. error (m)", "{:.2e}"),
+    ("terminal_velocity_error", "vel. error (m/s)", "{:.2e}"),
+    ("max_base_angular_velocity", "max |ω_b| (rad/s)", "{:.2e}"),
+    ("base_attitude_drift", "attitude drift (rad)", "{:.2e}"),
+    ("max_linear_momentum_change", "Δ lin. momentum", "{:.1e}"),
+    ("max_angular_momentum_change", "Δ ang. momentum", "{:.1e}"),
+    ("min_singularity_index", "min S", "{:.4g}"),
+    ("max_joint_torque", "max |τ| (N·m)", "{:.3g}"),
+    ("min_target_clearance", "min clearance (m)", "{:+.4f}"),
+    ("energy", "energy ∫‖τ‖² dt", "{:.4g}"),
+    ("wall_time", "time (s)", "{:.2f}"),
+)
+
+
+def load_results(folder: str | Path) -> dict:
+    """Read ``run.json`` and every method's ``metrics.json``/``solver.json`` from a results folder.
+
+    Returns
+    -------
+    dict
+        ``{"run": run.json, "methods": [{"name", "metrics", "solver", "figures": [paths]}, ...]}``
+        in the order of ``run.json``'s ``methods``.
+    """
+    folder = Path(folder)
+    run_file = folder / "run.json"
+    if not run_file.is_file():
+        from rlocp.errors import InputError  # noqa: PLC0415
+        raise InputError(f"{folder} is not an rlocp results folder (no run.json)")
+    run = json.loads(run_file.read_text())
+    methods = []
+    for name in run["methods"]:
+        sub = folder / name
+        solver = sub / "solver.json"
+        methods.append({"name": name, "metrics": json.loads((sub / "metrics.json").read_text()),
+                        "solver": json.loads(solver.read_text()) if solver.is_file() else None,
+                        "figures": sorted(sub.glob("*.png")),
+                        "animation": next(iter(sorted(sub.glob("*.gif"))), None)})
+    return {"run": run, "methods": methods}
+
+
+def format_value(key: str, value, fmt: str | None) -> str:
+    """Format one metrics value for the table (``FAILED`` / ``ok`` for success, ``—`` for None)."""
+    if key == "success":
+        return "ok" if value else "FAILED"
+    if value is None:
+        return "—"
+    if fmt is None or isinstance(value, (str, bool)):
+        return str(value)
+    return fmt.format(value)
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}">'
+
+
+def render_html(results: dict) -> str:
+    """The report as one self-contained HTML string (no external resources)."""
+    run, methods = results["run"], results["methods"]
+    e = html.escape
+    rows = []
+    for m in methods:
+        met = m["metrics"]
+        cls = "ok" if met["success"] else "fail"
+        cells = "".join(f"<td>{e(format_value(k, met.get(k), f))}</td>" for k, _, f in COLUMNS)
+        flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
+        rows.append(f'<tr class="{cls}"><th>{e(m["name"])}{flag}</th>{cells}</tr>')
+    head = "".join(f"<th>{e(h)}</th>" for _, h, _ in COLUMNS)
+    reasons = "".join(f"<li><b>{e(m['name'])}</b>: {e(m['metrics']['message'])}</li>" for m in methods)
+    figs = []
+    for m in methods:
+        imgs = "".join(_img(p) for p in m["figures"])
+        anim = (f'<p><a href="{e(os.path.relpath(m["animation"], m["animation"].parents[1]))}">'
+                "animation of the capture</a></p>") if m["animation"] else ""
+        figs.append(f'<section><h3>{e(m["name"])}</h3>{anim}<div class="figs">{imgs}</div></section>')
+    solvers = "".join(f"<h3>{e(m['name'])}</h3><pre>{e(json.dumps(m['solver'], indent=2))}</pre>"
+                      for m in methods if m["solver"])
+    params = e(json.dumps(run.get("problem_parameters", {}), indent=2))
+    env = e(json.dumps({k: run.get(k) for k in ("environment", "command", "started", "finished",
+                                                 "problem_file", "problem_sha256")}, indent=2))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>rlocp report: {e(run.get('problem', ''))}</title>
+<style>
+body {{ font-family: sans-serif; margin: 2em; color: #222; }}
+table {{ border-collapse: collapse; font-size: 0.9em; }}
+td, th {{ border: 1px solid #bbb; padding: 0.3em 0.5em; text-align: right; }}
+tr.fail {{ background: #fde8e8; }} tr.ok {{ background: #e8f6e8; }}
+.figs img {{ max-width: 48%; margin: 0.5%; border: 1px solid #ddd; }}
+pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
+</style></head><body>
+<h1>rlocp report: {e(run.get('problem', ''))}</h1>
+<h2>Comparison</h2>
+<table id="metrics"><tr><th>method</th>{head}</tr>{''.join(rows)}</table>
+<h2>Outcome of each method</h2><ul>{reasons}</ul>
+<h2>Figures</h2>{''.join(figs)}
+<h2>Solver statistics</h2>{solvers or '<p>No solver statistics (no OCP in this run).</p>'}
+<h2>Problem parameters</h2><pre>{params}</pre>
+<h2>Environment</h2><pre>{env}</pre>
+</body></html>
+"""
+
+
+def render_markdown(results: dict) -> str:
+    """A Markdown summary: the comparison table and each method's outcome."""
+    run, methods = results["run"], results["methods"]
+    lines = [f"# rlocp report: {run.get('problem', '')}", "",
+             "| method | " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+             "|---" * (len(COLUMNS) + 1) + "|"]
+    for m in methods:
+        met = m["metrics"]
+        lines.append(f"| {m['name']} | " + " | ".join(format_value(k, met.get(k), f) for k, _, f in COLUMNS) + " |")
+    lines += ["", "## Outcome of each method", ""]
+    lines += [f"- **{m['name']}**: {m['metrics']['message']}" for m in methods]
+    return "\n".join(lines) + "\n"
+
+
+def write_report(folder: str | Path) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.md`` into a results folder (atomically, by rename)."""
+    folder = Path(folder)
+    results = load_results(folder)
+    out = []
+    for name, text in (("report.html", render_html(results)), ("report.md", render_markdown(results))):
+        tmp = folder / f".{name}.tmp"
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(folder / name)
+        out.append(folder / name)
+    return out[0], out[1]
