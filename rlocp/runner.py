@@ -114,8 +114,10 @@ def write_method(folder: Path, problem, run: MethodRun, figures: bool = True) ->
     if run.plan.stats:
         _write_json(folder / "solver.json", run.plan.stats)
     if figures:
+        from rlocp.report.animation import write_animation  # noqa: PLC0415
         from rlocp.report.figures import write_figures  # noqa: PLC0415
         write_figures(folder, problem, run.plan, run.sim)
+        write_animation(folder / "capture.gif", problem, run.sim, label=run.name)
 
 
 def file_hash(path: Path) -> str:
