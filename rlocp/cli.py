@@ -17,6 +17,7 @@ import rlocp
 from rlocp.errors import RlocpError
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -146,6 +147,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RlocpError as exc:
         print(f"rlocp: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("rlocp: interrupted; no results were written", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -127,3 +127,31 @@ def _check_report_table(folder: Path) -> None:
     proc = run_cli("report", str(folder))
     assert proc.returncode == 0, proc.stderr
     assert (folder / "report.html").read_text().split('<table id="metrics">')[1].split("</table>")[0] == table
+
+
+def test_sigint_during_the_ocp_leaves_earlier_results_intact(tmp_path):
+    """Interrupting a run (SIGINT during the OCP) writes nothing and keeps the previous results."""
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier results")
+    env = dict(os.environ, MPLBACKEND="Agg")
+    proc = subprocess.Popen([sys.executable, "-m", "rlocp", "solve", str(PROBLEMS / "spinning.py"),
+                             "--methods", "ocp", "--out", str(out), "--force"],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # wait until the OCP is running
+    deadline = time.time() + 300
+    seen = ""
+    while time.time() < deadline:
+        line = proc.stdout.readline()
+        seen += line
+        if "[ocp] planning" in line or not line:
+            break
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, (proc.returncode, seen, err)
+    assert "Traceback" not in err
+    assert (out / "keep.txt").read_text() == "earlier results"
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".res.")]
+    assert not leftovers, leftovers
