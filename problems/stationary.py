@@ -1,6 +1,7 @@
 """Paper III-B: capture of a stationary object (Table II), T = 120 s."""
 
 from rlocp import PAPER_START_PHI, Problem, Target, paper_robot
+from rlocp.planners import TaskLevelSettings
 
 problem = Problem(
     name="stationary",
@@ -9,4 +10,7 @@ problem = Problem(
     phi0=tuple(PAPER_START_PHI),
     T=120.0,
     independent=("vE1x", "vE1y", "vE2x", "vE2y", "wE2"),
+    # III-B: (10)–(12) with the five independent velocities above, ωE1 dependent; zero start and end
+    # velocities, φE2 back at its start angle (Table II).
+    methods=(TaskLevelSettings(),),
 )

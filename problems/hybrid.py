@@ -1,0 +1,30 @@
+"""Paper IV-C: strategy C, hybrid task-level / joint-level stages (Table III), spinning object.
+
+- Stage 1 (0–40 s), task level (15): to (1.4, 1.4) m and (1.5, 0.0) m, arriving with the IV-B
+  intermediate velocities (−0.008, 0) and (+0.008, 0) m/s. With zero end velocities instead, the
+  t = 40 s joint angles miss Table III by about 0.12 rad (model-notes.md).
+- Stage 2 (40–80 s), joint level (17): φ2 from −0.5331 to +0.5331 rad, φ3…φ6 held, φ1 dependent,
+  starting and ending at rest.
+- Stage 3 (80–120 s), task level (15): to the grapple points with their velocities.
+"""
+
+from rlocp import PAPER_START_PHI, Problem, Target, paper_robot
+from rlocp.planners import JointStage, StrategyCSettings, TaskStage
+
+problem = Problem(
+    name="hybrid",
+    robot=paper_robot(),
+    target=Target(center=(2.0, 1.0), radius=0.5, spin=0.02, grapple_points=((2.0, 1.5), (2.0, 0.5)),
+                  points_at="capture"),
+    phi0=tuple(PAPER_START_PHI),
+    T=120.0,
+    independent=("vE1x", "vE1y", "vE2x", "vE2y"),
+    methods=(
+        StrategyCSettings(stages=(
+            TaskStage(end_time=40.0, end_positions=((1.4, 1.4), (1.5, 0.0)),
+                      end_velocities=((-0.008, 0.0), (0.008, 0.0))),
+            JointStage(end_time=80.0, dependent=("phi1",), targets=(("phi2", 0.5331),)),
+            TaskStage(end_time=120.0),
+        )),
+    ),
+)
