@@ -42,7 +42,7 @@ from rlocp.results import STATUS_SINGULAR, STATUS_SUCCESS, PlanResult
 #: zero crossing in III-C (docs/planners.md); S of the stationary plan never drops below 4.
 DEFAULT_SINGULARITY_THRESHOLD = 1.0
 #: Default integrator step, s (the plan's EE error is ~1e-9 m with it; docs/planners.md).
-DEFAULT_STEP = 0.05
+DEFAULT_STEP = 0.1
 #: Default sampling interval of the returned plan, s.
 DEFAULT_SAMPLE_DT = 0.1
 
@@ -60,16 +60,17 @@ class LieTableau(NamedTuple):
     update: tuple[tuple[float, ...], ...]
 
 
-#: CF4: 4th order, 4 stages, 2 exponentials in the update. On a vector space it is RK4. Written for
-#: the right action q ⊕ v of Pinocchio (body-frame velocities), so the left-action method's
-#: exponentials appear in reverse order.
+#: CF4: 4th order, 4 stages, 2 exponentials in the update; on a vector space it is RK4. Pinocchio's
+#: ``q ⊕ v = q·exp(v)`` takes body-frame velocities (right action); the exponentials are listed in
+#: the order they act in time: the update first moves by (3F1 + 2F2 + 2F3 − F4)/12, then by
+#: (−F1 + 2F2 + 2F3 + 3F4)/12.
 CF4 = LieTableau(
     c=(0.0, 0.5, 0.5, 1.0),
     stages=((),
             ((0.5, 0.0, 0.0, 0.0),),
             ((0.0, 0.5, 0.0, 0.0),),
             ((0.5, 0.0, 0.0, 0.0), (-0.5, 0.0, 1.0, 0.0))),
-    update=((-1 / 12, 2 / 12, 2 / 12, 3 / 12), (3 / 12, 2 / 12, 2 / 12, -1 / 12)),
+    update=((3 / 12, 2 / 12, 2 / 12, -1 / 12), (-1 / 12, 2 / 12, 2 / 12, 3 / 12)),
 )
 
 

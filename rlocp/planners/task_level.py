@@ -63,7 +63,11 @@ class TaskSegment(Segment):
         x_d = dependent_rates(terms["H_bh_d"], terms["H_bh_i"], x_i, self.xi_dot, self.exact)
         xh = np.zeros(len(self.ind) + len(self.dep))
         xh[self.ind], xh[self.dep] = x_i, x_d
-        return solve_gjm(terms["Jg"], xh), xh, float(np.ravel(terms["S"])[0]), square_sign(terms["H_bh_d"])
+        # det H̃bh^d has poles where det Jg = 0 (H̃bh = H̃bm·Jg⁻¹) and changes sign through them; the
+        # product with sign(det Jg)^na changes sign only through a zero of det H̃bh^d.
+        Hd = terms["H_bh_d"]
+        sign = square_sign(Hd) * square_sign(terms["Jg"]) ** Hd.shape[0]
+        return solve_gjm(terms["Jg"], xh), xh, float(np.ravel(terms["S"])[0]), sign
 
 
 def _coordinate_kind(robot, index: int) -> tuple[int, int, bool]:
