@@ -24,7 +24,7 @@ from rlocp.planners.base import Segment, SegmentSpec, integrate_plan
 from rlocp.planners.profile import QuinticProfile
 from rlocp.problem import load_problem
 from rlocp.registry import get_method
-from rlocp.results import STATUS_SINGULAR, STATUS_SUCCESS
+from rlocp.results import STATUS_MISSED, STATUS_SINGULAR, STATUS_SUCCESS
 
 from conftest import PROBLEMS
 
@@ -140,7 +140,7 @@ def test_cf4_integrator_converges_at_fourth_order_on_the_base_manifold(problems)
     class Wave(Segment):
         def joint_rates(self, t, terms):
             dphi = np.array([0.3, -0.2, 0.4, 0.1, 0.5, -0.3]) * np.cos(0.5 * t)
-            return dphi, terms["Jg"] @ dphi, 1.0, 0.0
+            return dphi, terms["Jg"] @ dphi, 1.0, 1.0, 0.0
 
     spec = [SegmentSpec(10.0, lambda t0, q0, xh0, v0: Wave(nm, t0, 10.0, "wave"), "wave")]
     ref = integrate_plan(p, "wave", spec, step=0.02, sample_dt=1.0, threshold=0.0)
@@ -152,6 +152,16 @@ def test_cf4_integrator_converges_at_fourth_order_on_the_base_manifold(problems)
     assert np.all((ratios > 12) & (ratios < 20)), ratios
     # momentum stays zero along the integrated path
     assert np.abs(nm.momentum(ref.q[-1], ref.v[-1])).max() < 1e-10
+
+
+def test_inaccurate_integration_is_reported_as_missed_not_success(problems):
+    """A 20 s step leaves the IV-A plan ~3 mm from its targets: the result says so."""
+    p = problems["spinning"]
+    plan = StrategyAPlanner(StrategyASettings(step=20.0, sample_dt=20.0)).run(p)
+    assert not plan.success and plan.status == STATUS_MISSED
+    assert "inaccurate integration" in plan.message and "\n" not in plan.message
+    assert plan.stats["segment_end_errors"][0] > 1e-3
+    assert plan.t[-1] == pytest.approx(p.T)
 
 
 # --- III-B ----------------------------------------------------------------------------------------
@@ -174,9 +184,9 @@ def test_III_C_spinning_task_level_fails_singular_near_62_1_s(problems, plans):
     """The paper: the task-level plan fails at t = 62.1 s where H̃bh^d becomes singular.
 
     S² falls about linearly to zero (S·dS/dt stays finite while ẋ^d grows like 1/S), reaching
-    S = 0 at t_s = 62.105 s in this model. With the default threshold S = 1 the plan stops
-    1²/(d(S²)/dt ≈ 54 s⁻¹) ≈ 0.02 s earlier. The paper rounds to 0.1 s, so both must be within
-    0.05 s of 62.1 s.
+    S = 0 at t_s = 62.105 s in this model. With the default threshold, S/S(H̃bh) = 0.01 (S ≈ 1.07),
+    the plan stops S²/(d(S²)/dt ≈ 54 s⁻¹) ≈ 0.02 s earlier. The paper rounds to 0.1 s, so both
+    must be within 0.05 s of 62.1 s.
     """
     p, plan = problems["spinning"], plans[("spinning", "task-level")]
     assert not plan.success and plan.status == STATUS_SINGULAR
@@ -186,14 +196,16 @@ def test_III_C_spinning_task_level_fails_singular_near_62_1_s(problems, plans):
     assert plan.t[-1] == pytest.approx(tf) and np.all(np.diff(plan.t) > 0)
     assert f"{tf:.2f}" in plan.message and "\n" not in plan.message
     thr = p.settings_for("task-level").singularity_threshold
-    nm = NumericModel(p.robot, p.independent)
-    S_end = float(nm.terms(plan.q[-1])["S"])
-    assert S_end == pytest.approx(thr, rel=0.05)  # stopped where S reached the threshold
+    terms = NumericModel(p.robot, p.independent).terms(plan.q[-1])
+    S_end = float(terms["S"])
+    assert S_end / np.linalg.norm(terms["H_bh_tilde"]) == pytest.approx(thr, rel=0.01)  # stopped at the threshold
     assert plan.singularity_index[-1] == pytest.approx(S_end)
+    assert 0.5 < S_end < 2.0 and plan.singularity_index[0] > 50
     assert np.all(np.isfinite(plan.q)) and np.all(np.isfinite(plan.v))
     # S does go to zero there: with a tiny threshold the plan stops just after, at t_s
-    fine = TaskLevelPlanner(dataclasses.replace(p.settings_for("task-level"), singularity_threshold=1e-3)).run(p)
-    print(f"III-C: S reaches 1e-3 at t = {fine.failure_time:.3f} s")
+    fine = TaskLevelPlanner(dataclasses.replace(p.settings_for("task-level"), singularity_threshold=1e-5)).run(p)
+    print(f"III-C: S reaches {fine.singularity_index[-1]:.1e} at t = {fine.failure_time:.3f} s")
+    assert fine.singularity_index[-1] < 2e-3
     assert fine.status == STATUS_SINGULAR and 0 < fine.failure_time - tf < 0.05
     assert abs(fine.failure_time - 62.1) < 0.05
     # the planned rates blow up as S → 0 (the joint torque rise of Fig. 7)
@@ -303,7 +315,7 @@ def _one_line_error(excinfo, *needles):
 def test_bad_input_start_pose_singular_for_the_partition(problems, plans):
     """Start at the III-C pose where S has fallen to 1e-3: the task-level partition is singular there."""
     p = problems["spinning"]
-    s = dataclasses.replace(p.settings_for("task-level"), singularity_threshold=1e-3)
+    s = dataclasses.replace(p.settings_for("task-level"), singularity_threshold=1e-5)
     q_sing = TaskLevelPlanner(s).run(p).q[-1]
     bad = dataclasses.replace(p, phi0=tuple(q_sing[p.robot.nqb:]), methods=(TaskLevelSettings(),))
     assert float(NumericModel(bad.robot, bad.independent).terms(bad.q0)["S"]) < 0.01

@@ -15,11 +15,20 @@ is integrated on its manifold with ``pinocchio.integrate`` by the 4th-order comm
 Lie-group method :data:`CF4`. On the Euclidean joint angles it is exactly classical RK4.
 
 The result is sampled on the uniform grid ``0, sample_dt, 2·sample_dt, …`` plus every segment
-boundary, T and, on failure, the failure time. When the segment's singularity index S (14) falls
-below ``singularity_threshold`` (or the GJM cannot be inverted), integration stops. The failure
-time is located by bisection on a partial step to 1e-6 s, and the result has ``success=False``,
-``status="singular"`` and the time in its message. No exception is raised for a singular plan:
-only bad input raises :class:`rlocp.errors.InputError`.
+boundary, T and, on failure, the failure time. The result carries the paper's singularity index
+S (14) of the segment's dependent matrix (H̃bh^d for task-level segments, H̃bm^d for joint-level
+ones). Singularity is judged on the normalized index
+
+    s = (S(H^d) / S(H))^(1/na),   S(A) = sqrt(det(A·Aᵀ)),
+
+with H the whole reactionless matrix of the segment (H̃bh or H̃bm) and na its number of rows (1
+planar, 3 spatial). Since H·Hᵀ = H^d·H^dᵀ + H^i·H^iᵀ, s lies in [0, 1]. It is dimensionless (the
+same threshold serves robots of any size) and, unlike S(H̃bh^d), it has no poles where the GJM
+is singular. When s falls below
+``singularity_threshold``, when det H^d changes sign within a segment, or when the GJM cannot be
+inverted, integration stops. The failure time is located by bisection on a partial step to
+1e-6 s, and the result has ``success=False``, ``status="singular"`` and the time in its message.
+No exception is raised for a singular plan: only bad input raises :class:`rlocp.errors.InputError`.
 """
 
 from __future__ import annotations
@@ -35,13 +44,13 @@ import pinocchio as pin
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, base_twist
 from rlocp.errors import InputError
-from rlocp.results import STATUS_SINGULAR, STATUS_SUCCESS, PlanResult
+from rlocp.results import STATUS_MISSED, STATUS_SINGULAR, STATUS_SUCCESS, PlanResult
 
-#: Default lower bound on S (14) below which a plan stops as singular. S of the paper's
-#: H̃bh^d is 59 kg·m² at the start pose and crosses this value about 0.5 s before the
-#: zero crossing in III-C (docs/planners.md); S of the stationary plan never drops below 4.
-DEFAULT_SINGULARITY_THRESHOLD = 1.0
-#: Default integrator step, s (the plan's EE error is ~1e-9 m with it; docs/planners.md).
+#: Default lower bound on the normalized index s = (S(H^d)/S(H))^(1/na) below which a plan stops.
+#: In the paper's model s is 0.45 at the start pose for ωE1 dependent and never below 0.23 on the
+#: regular plans; in III-C it reaches 0.01 (S ≈ 1.1 kg·m²) 0.02 s before S = 0 (docs/planners.md).
+DEFAULT_SINGULARITY_THRESHOLD = 0.01
+#: Default integrator step, s (the paper's plans reach their targets to ~1e-12 m with it).
 DEFAULT_STEP = 0.1
 #: Default sampling interval of the returned plan, s.
 DEFAULT_SAMPLE_DT = 0.1
@@ -84,7 +93,9 @@ class Rates(NamedTuple):
     xh : ndarray, shape (m,)
         EE task velocities ẋ_h = Jg·φ̇ in world axes (planar: vx, vy, ω per arm).
     S : float
-        The segment's singularity index (14).
+        The segment's singularity index (14), S(H^d).
+    ratio : float
+        The normalized index (S(H^d)/S(H))^(1/na) in [0, 1] (see the module docstring).
     ok : bool
         False when a matrix could not be inverted or a rate is not finite.
     sign : float
@@ -95,6 +106,7 @@ class Rates(NamedTuple):
     v: np.ndarray
     xh: np.ndarray
     S: float
+    ratio: float
     ok: bool = True
     sign: float = 0.0
 
@@ -118,26 +130,34 @@ class Segment(ABC):
         self.sign0: float | None = None
 
     @abstractmethod
-    def joint_rates(self, t: float, terms: dict) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """φ̇ (n,), ẋ_h (m,), S and the sign of det of the (square) dependent matrix, else 0, at
-        time ``t`` (s), from the matrices ``terms`` of NumericModel.terms."""
+    def joint_rates(self, t: float, terms: dict) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+        """At time ``t`` (s), from the matrices ``terms`` of NumericModel.terms: φ̇ (n,), ẋ_h (m,),
+        S(H^d), S(H) and the sign of det H^d (0 if H^d is not square)."""
 
     def evaluate(self, t: float, q: np.ndarray) -> Rates:
         """The law at ``(t, q)``, with the base velocity from momentum conservation."""
         terms = self.nm.terms(q)
         try:
-            dphi, xh, S, sign = self.joint_rates(t, terms)
+            dphi, xh, S, S_full, sign = self.joint_rates(t, terms)
         except np.linalg.LinAlgError:
             return Rates(np.full(self.nm.model.nv, np.nan), np.full(len(self.nm.robot.task_names), np.nan),
-                         0.0, False)
+                         0.0, 0.0, False)
         # ν_b = T·ẋ_b with ẋ_b = −Hb⁻¹·Hbm·φ̇: the same as NumericModel.base_velocity, one evaluation
         v = np.concatenate([terms["T"] @ base_twist(terms["Hb"], terms["Hbm"], dphi, NumpyOps), dphi])
-        ok = bool(np.all(np.isfinite(v)) and np.all(np.isfinite(xh)) and np.isfinite(S))
-        return Rates(v, xh, float(S), ok, float(sign))
+        na = len(self.nm.robot.base_angular)
+        ratio = (S / S_full) ** (1.0 / na) if S_full > 0 else np.nan
+        ok = bool(np.all(np.isfinite(v)) and np.all(np.isfinite(xh)) and np.isfinite(ratio))
+        return Rates(v, xh, float(S), float(ratio), ok, float(sign))
+
+    def end_error(self, q: np.ndarray) -> float:
+        """Distance of ``q`` at the segment end from the values the segment's profile ends at,
+        max over the profiled coordinates (m or rad); 0 for a segment without a profile."""
+        return 0.0
 
     def regular(self, r: Rates, threshold: float) -> bool:
-        """True if ``r`` is finite, S ≥ threshold and det kept the sign it had at the segment start."""
-        return bool(r.ok and r.S >= threshold and (self.sign0 is None or r.sign == self.sign0))
+        """True if ``r`` is finite, its normalized index is ≥ threshold and det H^d kept the sign it
+        had at the segment start."""
+        return bool(r.ok and r.ratio >= threshold and (self.sign0 is None or r.sign == self.sign0))
 
 
 def square_sign(A: np.ndarray) -> float:
@@ -265,11 +285,13 @@ def check_partition(problem, independent: Sequence[str], field: str, square: boo
     return nm
 
 
-def check_start_regular(S: float, threshold: float, field: str, what: str) -> None:
-    """InputError if the start pose is singular for the first segment's partition."""
-    if not np.isfinite(S) or S < threshold:
-        raise InputError(f"{field}: the start pose is singular for {what}: S = {S:.3g} < "
-                         f"singularity_threshold {threshold:g}")
+def check_start_regular(segment: Segment, q0: np.ndarray, threshold: float, field: str, what: str) -> None:
+    """InputError if the start pose is singular for the first segment (normalized index below
+    ``threshold``, or a matrix that cannot be inverted)."""
+    r = segment.evaluate(0.0, q0)
+    if not (r.ok and r.ratio >= threshold):
+        raise InputError(f"{field}: the start pose is singular for {what}: S = {r.S:.3g}, "
+                         f"normalized {r.ratio:.3g} < singularity_threshold {threshold:g}")
 
 
 # --- the engine -------------------------------------------------------------------------------
@@ -313,8 +335,8 @@ def _cf4_step(model, seg: Segment, t: float, q: np.ndarray, h: float, F1: Rates,
 
 
 def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: float, sample_dt: float,
-                   threshold: float, targets: Callable[[NumericModel, np.ndarray, np.ndarray], dict] | None = None
-                   ) -> PlanResult:
+                   threshold: float, targets: Callable[[NumericModel, np.ndarray, np.ndarray], dict] | None = None,
+                   end_tolerance: float = 1e-4) -> PlanResult:
     """Integrate a chain of segments from the problem's start pose at rest; see the module contract.
 
     Parameters
@@ -329,9 +351,13 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
     sample_dt : float
         Output sampling interval, s.
     threshold : float
-        Stop as singular when S < threshold.
+        Stop as singular when the normalized index (module docstring) < threshold.
     targets : callable, optional
         ``targets(nm, q_T, xh_T) -> dict`` of terminal statistics added to ``stats``.
+    end_tolerance : float
+        Largest accepted distance (m or rad) between a segment's end state and its profile's end
+        values; beyond it the result is ``status="missed"`` (an inaccurate integration, never
+        silently returned as a success).
     """
     wall0 = time.perf_counter()
     robot = problem.robot
@@ -340,23 +366,24 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
     q = problem.q0.copy()
     t = 0.0
     v_prev, xh_prev = np.zeros(robot.nv), np.zeros(len(robot.task_names))
-    ts, qs, vs, xs, Ss = [], [], [], [], []
-    n_steps, failure, message = 0, None, ""
+    ts, qs, vs, xs, Ss, ratios = [], [], [], [], [], []
+    n_steps, failure, message, end_errors = 0, None, "", []
 
     def record(tk, qk, r):
-        ts.append(tk), qs.append(qk.copy()), vs.append(r.v.copy()), xs.append(r.xh.copy()), Ss.append(r.S)
+        ts.append(tk), qs.append(qk.copy()), vs.append(r.v.copy()), xs.append(r.xh.copy())
+        Ss.append(r.S), ratios.append(r.ratio)
 
     for j, spec in enumerate(specs):
         seg = spec.build(t, q, xh_prev, v_prev)
         r = seg.evaluate(t, q)
         seg.sign0 = r.sign if r.ok else None
         if j > 0:  # the boundary sample carries the new segment's law
-            ts.pop(), qs.pop(), vs.pop(), xs.pop(), Ss.pop()
+            ts.pop(), qs.pop(), vs.pop(), xs.pop(), Ss.pop(), ratios.pop()
         if not seg.regular(r, threshold):
-            record(t, q, r if r.ok else Rates(np.full(robot.nv, np.nan), np.full(len(xh_prev), np.nan), r.S))
+            record(t, q, r)
             failure = t
-            message = (f"{spec.label}: singular at its start, t = {t:.2f} s (S = {r.S:.3g} < "
-                       f"threshold {threshold:g})")
+            message = (f"{spec.label}: singular at its start, t = {t:.2f} s (S = {r.S:.3g}, "
+                       f"normalized {r.ratio:.3g} < threshold {threshold:g})")
             break
         record(t, q, r)
         grid = np.arange(t, spec.end_time, sample_dt)
@@ -373,23 +400,33 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
                 t, q, r = t + h, q_new, r_new
             if failure is not None:
                 record(failure, q, r)
-                message = (f"{spec.label}: singular at t = {failure:.2f} s (S = {r.S:.3g} reached the "
-                           f"threshold {threshold:g})")
+                message = (f"{spec.label}: singular at t = {failure:.2f} s (S = {r.S:.3g}, "
+                           f"normalized {r.ratio:.3g} reached the threshold {threshold:g})")
                 break
             t = float(t_next)  # remove round-off drift
             record(t, q, r)
         if failure is not None:
             break
+        end_errors.append(seg.end_error(q))
         v_prev, xh_prev = r.v, r.xh
 
     stats = {"integrator": "CF4 (commutator-free Lie-group RK4)", "step": float(step), "n_steps": n_steps,
              "sample_dt": float(sample_dt), "singularity_threshold": float(threshold),
              "segments": [s.label for s in specs],
              "segment_end_times": [float(s.end_time) for s in specs],
-             "min_singularity_index": float(np.nanmin(Ss)) if Ss else None}
+             "min_singularity_index": float(np.nanmin(Ss)) if Ss else None,
+             "min_normalized_singularity_index": float(np.nanmin(ratios)) if ratios else None,
+             "segment_end_errors": end_errors, "end_error_tolerance": float(end_tolerance)}
     if failure is None:
         status, success = STATUS_SUCCESS, True
         message = f"planned to T = {t:g} s"
+        worst = int(np.argmax(end_errors))
+        if end_errors[worst] > end_tolerance:
+            status, success = STATUS_MISSED, False
+            message = (f"{specs[worst].label} ended {end_errors[worst]:.2e} from its targets, above the "
+                       f"tolerance {end_tolerance:g}: inaccurate integration (joint rates up to "
+                       f"{np.abs(np.array(vs)[:, robot.nb:]).max():.3g} rad/s; reduce the step, or avoid "
+                       f"a near-singular GJM)")
         if targets is not None:
             stats.update(targets(nm0, q, xs[-1]))
     else:
@@ -402,7 +439,7 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
 
 def _locate_failure(model, seg: Segment, t: float, q: np.ndarray, h: float, r0: Rates, threshold: float,
                     tol: float = 1e-6) -> tuple[float, np.ndarray, Rates]:
-    """Bisect the partial step ``h' ∈ [0, h]`` after which S reaches the threshold.
+    """Bisect the partial step ``h' ∈ [0, h]`` after which the plan turns singular.
 
     Returns the failure time (s), the configuration and the law there (the last regular point).
     """
@@ -476,12 +513,13 @@ class Planner:
         Returns
         -------
         PlanResult
-            Sampled plan; ``status="singular"`` with ``failure_time`` when S fell below the threshold.
+            Sampled plan; ``status="singular"`` with ``failure_time`` when it turned singular.
         """
         s = self.resolve_settings(problem)
         s.validate(problem)
         return integrate_plan(problem, self.name, self.segments(problem, s), s.step, s.sample_dt,
-                              s.singularity_threshold, targets=grapple_errors(problem))
+                              s.singularity_threshold, targets=grapple_errors(problem),
+                              end_tolerance=0.1 * problem.tolerances.position)
 
     def segments(self, problem, settings) -> list[SegmentSpec]:
         """The plan's segments for validated ``settings``."""

@@ -109,13 +109,18 @@ class JointSegment(Segment):
         super().__init__(nm, t0, t1, label)
         self.dep, self.ind, self.profile, self.xi_dot = dep, ind, profile, xi_dot
 
+    def end_error(self, q):
+        phi = q[self.nm.robot.nqb:]
+        return float(np.abs(phi[self.ind] - self.profile.x_end).max())
+
     def joint_rates(self, t, terms):
         H = terms["H_bm_tilde"]
         Hd, Hi = H[:, self.dep], H[:, self.ind]
         dphi = np.zeros(H.shape[1])
         dphi[self.ind] = self.profile.velocity(t)
         dphi[self.dep] = dependent_rates(Hd, Hi, dphi[self.ind], self.xi_dot, exact=False)
-        return dphi, terms["Jg"] @ dphi, float(singularity_measure(Hd, NumpyOps)), square_sign(Hd)
+        return (dphi, terms["Jg"] @ dphi, float(singularity_measure(Hd, NumpyOps)),
+                float(singularity_measure(H, NumpyOps)), square_sign(Hd))
 
 
 def joint_segment_spec(problem, stage: JointStage, label: str) -> SegmentSpec:
@@ -163,7 +168,8 @@ class StrategyCSettings:
     stages: tuple[TaskStage | JointStage, ...] = ()
     """Stages in time order, the last ending at T; empty: one task-level stage to the grapple points."""
     singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
-    """Stop as singular when the stage's S falls below this value (kg·m² for the paper's stages)."""
+    """Stop as singular when a stage's (S(H^d)/S(H))^(1/na) falls below this value (dimensionless,
+    in [0, 1]; H = H̃bh in task stages, H̃bm in joint stages)."""
     step: float = DEFAULT_STEP
     """Largest integrator step, s."""
     sample_dt: float = DEFAULT_SAMPLE_DT
@@ -202,8 +208,8 @@ class StrategyCSettings:
                              f"got {last:g} s")
         first = _stage_spec(problem, stages[0], "stage 1").build(0.0, problem.q0, np.zeros(len(problem.robot.task_names)),
                                                                  np.zeros(problem.robot.nv))
-        r = first.evaluate(0.0, problem.q0)
-        check_start_regular(r.S, self.singularity_threshold, f"{self.method}.stages[0]", "its dependent variables")
+        check_start_regular(first, problem.q0, self.singularity_threshold, f"{self.method}.stages[0]",
+                            "its dependent variables")
 
     @staticmethod
     def _check_joint_stage(problem, st: JointStage, field: str, na: int) -> None:

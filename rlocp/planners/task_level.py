@@ -27,6 +27,7 @@ from typing import ClassVar
 import numpy as np
 
 from rlocp.dynamics.numeric import NumericModel
+from rlocp.dynamics.quantities import NumpyOps, singularity_measure
 from rlocp.errors import InputError
 from rlocp.planners.base import (DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner,
                                  Segment, SegmentSpec, check_integration, check_partition, check_points,
@@ -58,6 +59,12 @@ class TaskSegment(Segment):
         self.ind = np.array(nm.layout.independent)
         self.dep = np.array(nm.layout.dependent)
 
+    def end_error(self, q):
+        err = task_coordinates(self.nm, q)[self.ind] - self.profile.x_end
+        angular = np.array([not _coordinate_kind(self.nm.robot, i)[2] for i in self.ind], dtype=bool)
+        err[angular] = wrap_angle(err[angular])
+        return float(np.abs(err).max())
+
     def joint_rates(self, t, terms):
         x_i = self.profile.velocity(t)
         x_d = dependent_rates(terms["H_bh_d"], terms["H_bh_i"], x_i, self.xi_dot, self.exact)
@@ -67,7 +74,8 @@ class TaskSegment(Segment):
         # product with sign(det Jg)^na changes sign only through a zero of det H̃bh^d.
         Hd = terms["H_bh_d"]
         sign = square_sign(Hd) * square_sign(terms["Jg"]) ** Hd.shape[0]
-        return solve_gjm(terms["Jg"], xh), xh, float(np.ravel(terms["S"])[0]), sign
+        S_full = float(singularity_measure(terms["H_bh_tilde"], NumpyOps))
+        return solve_gjm(terms["Jg"], xh), xh, float(np.ravel(terms["S"])[0]), S_full, sign
 
 
 def _coordinate_kind(robot, index: int) -> tuple[int, int, bool]:
@@ -153,7 +161,7 @@ class TaskLevelSettings:
     end_rates: tuple[float, ...] | None = None
     """Planar EE angular rates at T, rad/s, per arm (used for independent ω); None: 0."""
     singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
-    """Stop as singular when S (14) falls below this value (units of S; kg·m² for ωE1 dependent)."""
+    """Stop as singular when (S(H̃bh^d)/S(H̃bh))^(1/na) falls below this value (dimensionless, in [0, 1])."""
     step: float = DEFAULT_STEP
     """Largest integrator step, s."""
     sample_dt: float = DEFAULT_SAMPLE_DT
@@ -172,8 +180,9 @@ class TaskLevelSettings:
         nm = check_partition(problem, self.partition(problem), f"{self.method}.independent", square=self._exact)
         check_task_targets(problem, self.method, self.end_positions, self.end_velocities, self.end_orientations,
                            self.end_rates, len(nm.layout.dependent), getattr(self, "xi_dot", None))
-        S = float(np.ravel(nm.terms(problem.q0)["S"])[0])
-        check_start_regular(S, self.singularity_threshold, f"{self.method}.independent",
+        first = _single_segment(problem, self, self.method).build(
+            0.0, problem.q0, np.zeros(len(problem.robot.task_names)), np.zeros(problem.robot.nv))
+        check_start_regular(first, problem.q0, self.singularity_threshold, f"{self.method}.independent",
                             f"the partition ({', '.join(self.partition(problem))})")
 
 
@@ -193,6 +202,14 @@ class StrategyASettings(TaskLevelSettings):
         return tuple(self.independent) if self.independent is not None else translational_names(problem.robot)
 
 
+def _single_segment(problem, s: TaskLevelSettings, label: str) -> SegmentSpec:
+    """The one segment of a task-level or strategy-A plan, from 0 to T."""
+    return task_segment_spec(problem, s.partition(problem), problem.T, label, exact=s._exact,
+                             end_positions=s.end_positions, end_velocities=s.end_velocities,
+                             end_orientations=s.end_orientations, end_rates=s.end_rates,
+                             xi_dot=getattr(s, "xi_dot", None))
+
+
 @register("task-level")
 class TaskLevelPlanner(Planner):
     """Task-level reactionless planner (10)–(12); the contract is in :mod:`rlocp.planners.base`."""
@@ -202,10 +219,7 @@ class TaskLevelPlanner(Planner):
     label = "task-level plan (11)"
 
     def segments(self, problem, s):
-        return [task_segment_spec(problem, s.partition(problem), problem.T, self.label,
-                                  exact=s._exact, end_positions=s.end_positions, end_velocities=s.end_velocities,
-                                  end_orientations=s.end_orientations, end_rates=s.end_rates,
-                                  xi_dot=getattr(s, "xi_dot", None))]
+        return [_single_segment(problem, s, self.label)]
 
 
 @register("strategy-a")
