@@ -81,7 +81,7 @@ def run_method(problem, name: str, log: Callable[[str], None] = print) -> Method
 
     cls = get_method(name)
     settings = problem.settings_for(name)
-    if settings is None:
+    if settings is None and hasattr(cls, "default_settings"):
         settings = cls.default_settings(problem)
     log(f"[{name}] planning ...")
     t0 = time.perf_counter()
