@@ -1,0 +1,16 @@
+"""Forward simulation of plans and their scoring.
+
+- :func:`simulate` integrates the full free-floating dynamics (numeric Pinocchio ABA, zero
+  gravity, no base wrench) with the joints driven by the paper's PD law (13); it returns a
+  :class:`SimResult`.
+- :func:`compute_metrics` scores a plan and its simulation against the moving grapple points; every
+  method is scored by this one function (docs/metrics.md lists the keys).
+- :mod:`rlocp.simulation.collision` has the link–target distance functions.
+"""
+
+from rlocp.simulation.metrics import compute_metrics
+from rlocp.simulation.simulator import STATUS_SIM_FAILED, SimResult, SimulationSettings, simulate
+from rlocp.simulation.trajectory import JointReference, plan_from_joint_trajectory
+
+__all__ = ["SimulationSettings", "SimResult", "simulate", "compute_metrics", "STATUS_SIM_FAILED",
+           "JointReference", "plan_from_joint_trajectory"]
