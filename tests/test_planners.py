@@ -372,6 +372,7 @@ def test_bad_input_stage_times(problems, settings, needles):
                                JointStage(end_time=80.0, dependent=("phi1",), targets=(("phi1", 0.3),)),
                                TaskStage(end_time=120.0))), ("targets", "dependent")),
     (TaskLevelSettings(singularity_threshold=-1.0), ("singularity_threshold",)),
+    (StrategyCSettings(singularity_threshold=1.5), ("strategy-c.singularity_threshold", "normalized")),
     (StrategyASettings(step=0.0), ("strategy-a.step",)),
 ])
 def test_bad_input_names_and_fields(problems, settings, needles):

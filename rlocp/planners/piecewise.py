@@ -20,7 +20,7 @@ from typing import ClassVar
 import numpy as np
 
 from rlocp.errors import InputError
-from rlocp.planners.base import check_number, check_points, check_reach
+from rlocp.planners.validation import check_number, check_points, check_reach
 from rlocp.planners.task_level import (StrategyAPlanner, StrategyASettings, check_task_targets,
                                        task_segment_spec)
 from rlocp.registry import register

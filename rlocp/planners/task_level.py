@@ -30,10 +30,11 @@ from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, singularity_measure
 from rlocp.errors import InputError
 from rlocp.planners.base import (DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner,
-                                 Segment, SegmentSpec, check_integration, check_partition, check_points,
-                                 check_reach, check_start_regular, dependent_rates, solve_gjm, square_sign,
-                                 task_coordinates, translational_names, wrap_angle)
+                                 Segment, SegmentSpec, dependent_rates, solve_gjm, square_sign, task_coordinates,
+                                 translational_names, wrap_angle)
 from rlocp.planners.profile import QuinticProfile
+from rlocp.planners.validation import (check_integration, check_partition, check_points, check_reach,
+                                       check_start_regular)
 from rlocp.registry import register
 
 
