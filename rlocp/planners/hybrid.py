@@ -206,8 +206,8 @@ class StrategyCSettings:
         if abs(last - problem.T) > 1e-9 * max(1.0, problem.T):
             raise InputError(f"{self.method}.stages: the last stage must end at T = {problem.T:g} s, "
                              f"got {last:g} s")
-        first = _stage_spec(problem, stages[0], "stage 1").build(0.0, problem.q0, np.zeros(len(problem.robot.task_names)),
-                                                                 np.zeros(problem.robot.nv))
+        first = _stage_spec(problem, stages[0], "stage 1").build(
+            0.0, problem.q0, np.zeros(len(problem.robot.task_names)), np.zeros(problem.robot.nv))
         check_start_regular(first, problem.q0, self.singularity_threshold, f"{self.method}.stages[0]",
                             "its dependent variables")
 
@@ -255,5 +255,5 @@ class StrategyCPlanner(Planner):
     def segments(self, problem, s):
         stages = s.resolved_stages(problem)
         n = len(stages)
-        return [_stage_spec(problem, st, f"stage {j}/{n} ({'joint level (17)' if isinstance(st, JointStage) else 'task level (15)'})")
-                for j, st in enumerate(stages, start=1)]
+        kind = {JointStage: "joint level (17)", TaskStage: "task level (15)"}
+        return [_stage_spec(problem, st, f"stage {j}/{n} ({kind[type(st)]})") for j, st in enumerate(stages, start=1)]
