@@ -63,7 +63,7 @@ def test_bad_input_is_one_line_exit_2_and_leaves_no_results(tmp_path, case, need
     elif case == "negative-time":
         path = _variant(tmp_path, "T=120.0", "T=-5.0")
     elif case == "unreachable":
-        path = _variant(tmp_path, 'points_at="capture"', 'points_at="start"')
+        path = _variant(tmp_path, "(2.0, 1.5), (2.0, 0.5))", "(2.0, 1.5), (3.0, -0.2))")
     else:
         path = PROBLEMS / "spinning.py"
         methods = ["--methods", "task-level,warp-drive"]
