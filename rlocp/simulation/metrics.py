@@ -107,6 +107,11 @@ def compute_metrics(problem, plan, sim, wall_time: float) -> dict:
         exist, e.g. ``failure_time`` without a failure or any value of an empty simulation).
         Keys: :data:`METRIC_KEYS`; docs/metrics.md gives their definitions and units.
     """
+    with np.errstate(over="ignore", invalid="ignore"):  # a blown-up simulation's last samples
+        return _compute_metrics(problem, plan, sim, wall_time)
+
+
+def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
     robot, tol = problem.robot, problem.tolerances
     pos, vel = terminal_errors(problem, sim)
     pos_err, vel_err = _max(pos), _max(vel)

@@ -323,7 +323,8 @@ def sample_outputs(problem, plant, t: np.ndarray, Q: np.ndarray, V: np.ndarray) 
         for a, ids in enumerate(link_ids):
             for j, fid in enumerate(ids):
                 links[a][k, j] = data.oMf[fid].translation[:dim]
-        momentum[k] = pin.computeCentroidalMap(model, data, q) @ v  # as NumericModel.momentum
+        with np.errstate(over="ignore", invalid="ignore"):  # the last samples of a blown-up run
+            momentum[k] = pin.computeCentroidalMap(model, data, q) @ v  # as NumericModel.momentum
         M[k] = pin.crba(model, data, q)
     M = np.triu(M) + np.swapaxes(np.triu(M, 1), -1, -2)
     if robot.planar and K:

@@ -1,0 +1,474 @@
+"""Tests of the forward simulator, its metrics and the link–target distance functions.
+
+The plans are built here from joint motions (no planner): a robot held still, a sinusoidal joint
+motion (not reactionless: the base turns), and a reactionless motion φ̇ ∈ null(H̃bm) integrated
+with RK4. Every check compares against physics (momentum and energy conservation), against an
+independent computation (brute-force distances, NumericModel) or against the integrator's order.
+Run with ``-s`` to see the measured figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rlocp import Problem, Target
+from rlocp.dynamics.numeric import NumericModel
+from rlocp.errors import InputError
+from rlocp.problem import load_problem
+from rlocp.results import PlanResult
+from rlocp.simulation import (STATUS_SIM_FAILED, SimulationSettings, compute_metrics, plan_from_joint_trajectory,
+                              simulate)
+from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clearance, point_segment_distance,
+                                        polyline_ball_clearance)
+from rlocp.simulation.integrators import right_jacobian_inverse
+from rlocp.simulation.metrics import METRIC_KEYS
+from rlocp.simulation.trajectory import JointReference
+
+from conftest import PROBLEMS
+
+CONTRACT_KEYS = ("method", "success", "status", "message", "failure_time", "terminal_position_error",
+                 "terminal_velocity_error", "max_base_angular_velocity", "base_attitude_drift",
+                 "max_linear_momentum_change", "max_angular_momentum_change", "min_singularity_index",
+                 "max_joint_torque", "min_target_clearance", "energy", "wall_time", "collision")
+
+
+# --- plans built without a planner ------------------------------------------------------------
+@pytest.fixture(scope="module")
+def stationary():
+    return load_problem(PROBLEMS / "stationary.py")
+
+
+def hold_plan(problem, T: float, v0: np.ndarray | None = None, K: int = 11) -> PlanResult:
+    """Joints held at phi0 over [0, T]; the initial velocity may be anything (``v0``)."""
+    robot = problem.robot
+    t = np.linspace(0.0, T, K)
+    q = np.tile(problem.q0, (K, 1))
+    v = np.zeros((K, robot.nv))
+    if v0 is not None:
+        v[0] = v0
+    return PlanResult(method="hold", success=True, status="success", message="held", t=t, q=q, v=v,
+                      task_velocities=np.zeros((K, robot.task_dim * robot.n_arms)), singularity_index=np.ones(K))
+
+
+def sinusoid_plan(problem, T: float, K: int, amp: float = 0.3, period: float = 4.0, seed: int = 0) -> PlanResult:
+    """φ(t) = φ0 + d·amp·sin(2πt/period)·(1 − cos(2πt/T))/2: a smooth motion that is not reactionless."""
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(-1, 1, size=problem.robot.n_phi)
+    t = np.linspace(0.0, T, K)
+    w, W = 2 * np.pi / period, 2 * np.pi / T
+    env, denv = 0.5 * (1 - np.cos(W * t)), 0.5 * W * np.sin(W * t)
+    s, ds = np.sin(w * t), w * np.cos(w * t)
+    phi = np.asarray(problem.phi0) + amp * np.outer(env * s, d)
+    dphi = amp * np.outer(denv * s + env * ds, d)
+    return plan_from_joint_trajectory(problem, t, phi, dphi, method="sinusoid")
+
+
+def reactionless_plan(problem, T: float, K: int, scale: float = 0.3, seed: int = 1, project: bool = True):
+    """φ̇ = P(φ)·d·b(t) with P the projector on null(H̃bm) (or P = I if not ``project``)."""
+    robot = problem.robot
+    nm = NumericModel(robot, problem.independent)
+    d = np.random.default_rng(seed).normal(size=robot.n_phi)
+    d *= scale / np.linalg.norm(d)
+
+    def rate(phi, t):
+        s = t / T
+        bump = 30.0 * s * s * (1.0 - s) ** 2 / T
+        if not project:
+            return d * bump
+        H = nm.terms(robot.configuration(phi))["H_bm_tilde"]
+        return (d - np.linalg.pinv(H) @ (H @ d)) * bump
+
+    t = np.linspace(0.0, T, K)
+    phi = np.zeros((K, robot.n_phi))
+    dphi = np.zeros_like(phi)
+    phi[0] = problem.phi0
+    for k in range(K):
+        dphi[k] = rate(phi[k], t[k])
+        if k + 1 < K:
+            h, y = t[k + 1] - t[k], phi[k]
+            k2 = rate(y + 0.5 * h * dphi[k], t[k] + 0.5 * h)
+            k3 = rate(y + 0.5 * h * k2, t[k] + 0.5 * h)
+            k4 = rate(y + h * k3, t[k] + h)
+            phi[k + 1] = y + h / 6.0 * (dphi[k] + 2 * k2 + 2 * k3 + k4)
+    return plan_from_joint_trajectory(problem, t, phi, dphi, method="reactionless" if project else "free")
+
+
+def kinetic_energy(model, q, v) -> float:
+    data = model.createData()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    return 0.5 * float(v @ M @ v)
+
+
+def final_state(sim) -> np.ndarray:
+    return np.concatenate([sim.q[-1], sim.v[-1]])
+
+
+# --- collision distances -------------------------------------------------------------------------
+def test_clearance_hand_made_cases():
+    c, r = np.array([2.0, 1.0]), 0.5
+    # a segment through the centre: the whole radius inside
+    assert capsule_ball_clearance([1.0, 1.0], [3.0, 1.0], c, r) == pytest.approx(-0.5)
+    # a chord 0.3 m from the centre: 0.2 m deep
+    assert capsule_ball_clearance([1.0, 1.3], [3.0, 1.3], c, r) == pytest.approx(-0.2)
+    # far away, the nearest point an end point: sqrt(1 + 4) − r
+    assert capsule_ball_clearance([3.0, 3.0], [4.0, 4.0], c, r) == pytest.approx(math.sqrt(5.0) - 0.5)
+    # far away, nearest point inside the segment
+    assert capsule_ball_clearance([0.0, -1.0], [0.0, 3.0], c, r) == pytest.approx(1.5)
+    # touching from outside and a degenerate segment (a point)
+    assert capsule_ball_clearance([2.5, -1.0], [2.5, 3.0], c, r) == pytest.approx(0.0, abs=1e-15)
+    assert capsule_ball_clearance([2.0, 1.2], [2.0, 1.2], c, r) == pytest.approx(-0.3)
+    # 3-D capsule (radius 0.2) against a sphere (radius 0.3)
+    a, b = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
+    assert capsule_ball_clearance(a, b, [1.0, 0.0, 0.0], 0.3, link_radius=0.2) == pytest.approx(0.5)
+    assert capsule_ball_clearance(a, b, [0.5, 0.0, 0.0], 0.3, link_radius=0.2) == pytest.approx(0.0, abs=1e-15)
+    assert capsule_ball_clearance(a, b, [0.1, 0.0, 2.0], 0.3, link_radius=0.2) == pytest.approx(
+        math.hypot(0.1, 1.0) - 0.5)
+    # a polyline: the minimum is on its second segment
+    P = np.array([[0.0, 0.0], [1.0, 1.0], [3.0, 1.0]])
+    assert polyline_ball_clearance(P, c, r).tolist() == pytest.approx([1.0 - 0.5, -0.5])  # (1, 1) is 1 m away
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_segment_distance_matches_dense_sampling(dim):
+    rng = np.random.default_rng(dim)
+    a, b, p = (rng.normal(size=(200, dim)) for _ in range(3))
+    s = np.linspace(0.0, 1.0, 20001)
+    pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
+    brute = np.min(np.linalg.norm(pts - p[:, None, :], axis=-1), axis=1)
+    exact = point_segment_distance(p, a, b)
+    assert np.all(exact <= brute + 1e-12)
+    assert np.max(brute - exact) < 1e-3 * np.max(np.linalg.norm(b - a, axis=1)) / 20000 * 20
+
+
+def test_arm_clearance_of_the_paper_robot(stationary):
+    """The start pose is clear of the target; moving the target onto a link makes it negative."""
+    robot = stationary.robot
+    nm = NumericModel(robot)
+    q0 = stationary.q0
+    pts = [nm.frame_positions(q0, arm.link_frames)[:, :2] for arm in robot.arms]
+    c, r = np.asarray(stationary.target.center), stationary.target.radius
+    got = arms_target_clearance(pts, [0.0, 0.0], c, r)
+    brute = [min(np.min(np.linalg.norm(P[i] + np.linspace(0, 1, 5001)[:, None] * (P[i + 1] - P[i]) - c, axis=1))
+                 for i in range(len(P) - 1)) - r for P in pts]
+    assert got == pytest.approx(brute, abs=1e-6)
+    assert np.all(got > 0)
+    mid = 0.5 * (pts[0][1] + pts[0][2])  # the middle of arm 1's second link
+    assert arms_target_clearance(pts, [0.0, 0.0], mid, 0.1)[0] == pytest.approx(-0.1)
+
+
+# --- conservation laws ------------------------------------------------------------------------------
+def test_zero_torque_conserves_momentum_and_energy(stationary):
+    """kp = kd = 0: a free drift with non-zero momentum keeps momentum and kinetic energy, to a drift
+    that shrinks with the tolerance (so it is the integrator's, not the model's)."""
+    robot = stationary.robot
+    v0 = np.random.default_rng(3).normal(scale=0.2, size=robot.nv)
+    plan = hold_plan(stationary, 20.0, v0=v0)
+    drifts = {}
+    for rtol in (1e-6, 1e-9):
+        sim = simulate(stationary, plan, SimulationSettings(kp=0.0, kd=0.0, rtol=rtol, atol=rtol * 1e-2))
+        h = sim.momentum
+        scale = np.max(np.abs(h[0]))
+        E = [kinetic_energy(robot.model, q, v) for q, v in zip(sim.q, sim.v)]
+        drifts[rtol] = (np.max(np.abs(h - h[0])) / scale, np.max(np.abs(np.array(E) - E[0])) / E[0])
+        assert np.all(sim.tau == 0)
+        assert np.ptp(sim.q[:, robot.nqb:], axis=0).max() > 0.5  # the arms really moved
+    print(f"\nzero torque, 20 s: relative momentum / energy drift {drifts}")
+    assert drifts[1e-6][0] < 1e-6 and drifts[1e-6][1] < 1e-6
+    assert drifts[1e-9][0] < 1e-9 and drifts[1e-9][1] < 1e-9
+    assert drifts[1e-9][0] < drifts[1e-6][0] and drifts[1e-9][1] < drifts[1e-6][1]
+
+
+def test_pd_torques_conserve_momentum(stationary):
+    """Internal PD torques of a fast, non-reactionless motion turn the base, but the momentum stays
+    at zero up to the integrator's error, which falls with the tolerance."""
+    plan = sinusoid_plan(stationary, 20.0, 201)
+    assert np.max(np.abs(NumericModel(stationary.robot).momentum(plan.q[0], plan.v[0]))) < 1e-12
+    out = {}
+    for rtol in (1e-6, 1e-9):
+        sim = simulate(stationary, plan, SimulationSettings(rtol=rtol, atol=rtol * 1e-2))
+        out[rtol] = compute_metrics(stationary, plan, sim, 0.0)
+    m = out[1e-9]
+    print(f"\nPD on a sinusoid, 20 s: max |w_b| {m['max_base_angular_velocity']:.2e} rad/s, max |tau| "
+          f"{m['max_joint_torque']:.2f} N m; momentum change (linear N s, angular N m s) "
+          + ", ".join(f"rtol {r:g}: {o['max_linear_momentum_change']:.1e}, {o['max_angular_momentum_change']:.1e}"
+                      for r, o in out.items()))
+    assert m["max_joint_torque"] > 1.0 and m["max_base_angular_velocity"] > 1e-2
+    assert m["max_linear_momentum_change"] < 1e-7 and m["max_angular_momentum_change"] < 1e-7
+    for key in ("max_linear_momentum_change", "max_angular_momentum_change"):
+        assert out[1e-6][key] < 1e-3
+        assert out[1e-9][key] < 1e-2 * out[1e-6][key]
+
+
+def test_free_flyer_conserves_momentum_and_energy(urdf_robot):
+    """Spatial dual UR5 on a free flyer: gravity in the URDF model is ignored, the quaternion stays
+    unit, and momentum and kinetic energy are conserved with zero torque."""
+    robot = urdf_robot
+    assert np.linalg.norm(robot.model.gravity.linear) > 0  # the model itself has gravity
+    names = robot.task_names
+    problem = Problem(robot=robot, target=Target(center=(5.0, 0.0, 0.0), radius=0.5, spin=(0.0, 0.0, 0.0),
+                                                 grapple_points=((5.0, 0.5, 0.0), (5.0, -0.5, 0.0))),
+                      phi0=tuple(np.random.default_rng(0).uniform(-1.5, 1.5, robot.n_phi)), T=3.0,
+                      independent=tuple(n for n in names if not n.startswith("wE1")))
+    v0 = np.random.default_rng(4).normal(scale=0.3, size=robot.nv)
+    plan = hold_plan(problem, 3.0, v0=v0)
+    sim = simulate(problem, plan, SimulationSettings(kp=0.0, kd=0.0, rtol=1e-9, atol=1e-11))
+    assert sim.success, sim.message
+    h = sim.momentum
+    E = np.array([kinetic_energy(robot.model, q, v) for q, v in zip(sim.q, sim.v)])
+    print(f"\nfree flyer, 3 s: momentum drift {np.max(np.abs(h - h[0])):.1e}, energy drift "
+          f"{np.max(np.abs(E - E[0])) / E[0]:.1e}, base turned {np.degrees(compute_metrics(problem, plan, sim, 0)['base_attitude_drift']):.1f} deg")
+    assert np.max(np.abs(h - h[0])) < 1e-8 * np.max(np.abs(h[0]))
+    assert np.max(np.abs(E - E[0])) < 1e-8 * E[0]
+    assert np.allclose(np.linalg.norm(sim.q[:, 3:7], axis=1), 1.0, atol=1e-12)
+    assert sim.base_pose.shape == (len(sim.t), 7) and sim.base_twist.shape == (len(sim.t), 6)
+    assert compute_metrics(problem, plan, sim, 0.0)["base_attitude_drift"] > 0.05  # the base really turned
+
+
+def test_right_jacobian_inverse_of_the_free_flyer_chart():
+    """For R = exp([u]×), d/dt exp([u + ε J_r(u)⁻¹ ω]×) equals R·[ω]× (body rate)."""
+    rng = np.random.default_rng(5)
+    for u in (rng.normal(size=3), 1e-8 * rng.normal(size=3), np.array([2.5, 0.0, 0.5])):
+        w = rng.normal(size=3)
+        eps = 1e-6
+        R0 = pin.exp3(u)
+        dR = (pin.exp3(u + eps * right_jacobian_inverse(u) @ w) - pin.exp3(u - eps * right_jacobian_inverse(u) @ w)) / (2 * eps)
+        assert np.allclose(R0.T @ dR, pin.skew(w), atol=1e-7)
+
+
+# --- reactionless tracking (paper III-B: |ω_b| stays tiny under PD (13)) ------------------------------
+def test_reactionless_plan_keeps_base_still(stationary):
+    """A motion in null(H̃bm) over the paper's 120 s, tracked by PD (13): |ω_b| stays O(1e-6) (the
+    paper's Fig. 3), about a hundred times less than the same joint speeds without the projection."""
+    T = 120.0
+    sims = {}
+    for project in (True, False):
+        plan = reactionless_plan(stationary, T, 241, project=project)
+        sims[project] = compute_metrics(stationary, plan, simulate(stationary, plan), 0.0)
+    w_rl, w_free = sims[True]["max_base_angular_velocity"], sims[False]["max_base_angular_velocity"]
+    print(f"\nreactionless plan under PD, 120 s: max |w_b| {w_rl:.2e} rad/s, attitude drift "
+          f"{sims[True]['base_attitude_drift']:.2e} rad, momentum change {sims[True]['max_linear_momentum_change']:.1e} "
+          f"/ {sims[True]['max_angular_momentum_change']:.1e}; without the projection: {w_free:.2e} rad/s")
+    assert w_rl < 1e-5
+    assert w_free > 50 * w_rl
+    assert sims[True]["base_attitude_drift"] < 1e-4
+    assert sims[True]["max_tracking_error"] < 1e-3
+    assert sims[True]["max_angular_momentum_change"] < 1e-7
+
+
+# --- integrator order -------------------------------------------------------------------------------
+def test_rk4_converges_at_fourth_order(stationary):
+    """Halving the RK4 step divides the error by about 16 (steps land on the plan's samples, so the
+    quintic reference is a polynomial inside every step)."""
+    plan = sinusoid_plan(stationary, 4.0, 21, amp=0.4, period=2.0)  # samples every 0.2 s
+    steps = (0.2, 0.1, 0.05, 0.025)
+    finals = [final_state(simulate(stationary, plan, SimulationSettings(integrator="rk4", step=h, dt=0.2)))
+              for h in steps]
+    diffs = [np.max(np.abs(finals[i] - finals[i + 1])) for i in range(len(steps) - 1)]
+    orders = [math.log2(diffs[i] / diffs[i + 1]) for i in range(len(diffs) - 1)]
+    print(f"\nRK4 differences between successive halvings {['%.2e' % d for d in diffs]}, observed orders "
+          f"{['%.2f' % p for p in orders]}")
+    assert all(3.6 < p < 4.4 for p in orders)
+
+
+def test_dopri5_error_scales_with_tolerance(stationary):
+    """The adaptive error tracks rtol: each tenfold tightening cuts the error by about 10^0.8 (the
+    5(4) pair with per-step control; accept 2 to 50), measured against a tight RK4 run."""
+    plan = sinusoid_plan(stationary, 4.0, 81, amp=0.4, period=2.0)
+    ref = final_state(simulate(stationary, plan, SimulationSettings(integrator="rk4", step=0.05 / 8, dt=0.05)))
+    rtols = (1e-5, 1e-6, 1e-7, 1e-8)
+    errs = [np.max(np.abs(final_state(simulate(stationary, plan, SimulationSettings(rtol=r, atol=r * 1e-2))) - ref))
+            for r in rtols]
+    ratios = [errs[i] / errs[i + 1] for i in range(len(errs) - 1)]
+    slope = np.polyfit(np.log10(rtols), np.log10(errs), 1)[0]
+    print(f"\ndopri5 errors for rtol {rtols}: {['%.2e' % e for e in errs]}, ratios {['%.1f' % r for r in ratios]}, "
+          f"slope {slope:.2f}")
+    assert all(2.0 < r < 50.0 for r in ratios)
+    assert 0.6 < slope < 1.2
+
+
+def test_dense_output_samples_agree_with_landing_on_them(stationary):
+    """dopri5 steps over the output samples and interpolates; RK4 lands on them: same trajectory."""
+    plan = reactionless_plan(stationary, 30.0, 61)
+    a = simulate(stationary, plan, SimulationSettings(rtol=1e-9, atol=1e-11, dt=0.02))
+    b = simulate(stationary, plan, SimulationSettings(integrator="rk4", step=0.01, dt=0.02))
+    assert a.stats["n_steps"] < len(a.t) / 2  # it did step over samples
+    assert np.array_equal(a.t, b.t)
+    assert np.max(np.abs(a.q - b.q)) < 1e-8 and np.max(np.abs(a.v - b.v)) < 1e-8
+
+
+def test_zero_order_hold_feedforward(stationary):
+    """tau_ff is held between the plan's samples (irregular times, not on the output grid). RK4 and
+    dopri5 agree only because both restart at every jump."""
+    base = hold_plan(stationary, 3.0, K=8)
+    t = np.array([0.0, 0.37, 0.81, 1.3, 1.77, 2.2, 2.61, 3.0])
+    ff = np.random.default_rng(6).normal(scale=2.0, size=(len(t), stationary.robot.n_phi))
+    plan = dataclasses.replace(base, t=t, tau_ff=ff)
+    s0 = dict(kp=0.0, kd=0.0, dt=0.25)
+    a = simulate(stationary, plan, SimulationSettings(integrator="rk4", step=0.01, **s0))
+    b = simulate(stationary, plan, SimulationSettings(rtol=1e-11, atol=1e-13, **s0))
+    assert np.max(np.abs(final_state(a) - final_state(b))) < 1e-8
+    k = np.searchsorted(t, a.t, side="right") - 1
+    assert np.allclose(a.tau, ff[np.minimum(k, len(t) - 1)])
+    assert compute_metrics(stationary, plan, b, 0.0)["max_angular_momentum_change"] < 1e-9
+
+
+# --- result and metrics ---------------------------------------------------------------------------------
+def test_simulation_result_shapes_and_quantities(stationary):
+    robot = stationary.robot
+    plan = sinusoid_plan(stationary, 10.0, 51)
+    sim = simulate(stationary, plan, SimulationSettings(dt=0.3))
+    K = len(sim.t)
+    assert sim.success and sim.status == "success"
+    assert sim.t[0] == 0.0 and sim.t[-1] == plan.t[-1] and np.allclose(np.diff(sim.t[:-1]), 0.3)
+    assert np.array_equal(sim.q[0], plan.q[0]) and np.array_equal(sim.v[0], plan.v[0])
+    shapes = dict(q=(K, robot.nq), v=(K, robot.nv), base_pose=(K, 3), base_twist=(K, 3), ee_positions=(K, 2, 2),
+                  ee_velocities=(K, 2, 3), tau=(K, 6), momentum=(K, 6), singularity_index=(K,), gjm_index=(K, 2),
+                  target_clearance=(K,), target_clearance_per_arm=(K, 2), phi_ref=(K, 6), dphi_ref=(K, 6))
+    for name, shape in shapes.items():
+        assert getattr(sim, name).shape == shape, name
+    nm = NumericModel(robot, stationary.independent)
+    for k in (0, K // 2, K - 1):
+        q, v = sim.q[k], sim.v[k]
+        terms = nm.terms(q)
+        assert sim.singularity_index[k] == pytest.approx(float(np.ravel(terms["S"])[0]), rel=1e-10)
+        assert sim.gjm_index[k] == pytest.approx(np.ravel(terms["gjm_index"]), rel=1e-10)
+        assert sim.momentum[k] == pytest.approx(nm.momentum(q, v), abs=1e-14)
+        P, _ = nm.ee_poses(q)
+        assert sim.ee_positions[k] == pytest.approx(P[:, :2], abs=1e-14)
+        assert sim.ee_velocities[k].ravel() == pytest.approx(nm.ee_task_velocities(q, v), abs=1e-14)
+        xb = np.linalg.solve(terms["T"], v[:3])
+        assert sim.base_twist[k] == pytest.approx(xb, abs=1e-14)
+        R = pin.SE3(pin.utils.rotate("z", np.pi / 2), np.zeros(3))  # the root joint's placement
+        assert sim.base_pose[k, :2] == pytest.approx((R.rotation @ np.r_[q[:2], 0])[:2], abs=1e-14)
+        assert sim.base_pose[k, 2] == pytest.approx(math.atan2(q[3], q[2]), abs=1e-14)
+        assert sim.tau[k] == pytest.approx(49 * (sim.phi_ref[k] - q[4:]) + 16 * (sim.dphi_ref[k] - v[3:]))
+    ref = JointReference(plan.t, plan.q[:, 4:], plan.v[:, 3:])
+    assert sim.phi_ref[-1] == pytest.approx(plan.q[-1, 4:]) and ref(plan.t[7])[1] == pytest.approx(plan.v[7, 3:])
+    arrays = sim.arrays()
+    assert set(shapes) <= set(arrays) and "t" in arrays
+
+
+def test_metrics_keys_and_values(stationary, tmp_path):
+    robot = stationary.robot
+    plan = sinusoid_plan(stationary, 10.0, 51)
+    sim = simulate(stationary, plan)
+    m = compute_metrics(stationary, plan, sim, wall_time=1.25)
+    assert set(CONTRACT_KEYS) <= set(m) and set(METRIC_KEYS) == set(m)
+    json.loads(json.dumps(m, allow_nan=False))  # strict JSON
+    np.savez(tmp_path / "sim.npz", **sim.arrays())
+    T = stationary.T
+    goals = stationary.target.grapple_positions(T, T)
+    assert m["terminal_position_error"] == pytest.approx(np.max(np.linalg.norm(sim.ee_positions[-1] - goals, axis=1)))
+    assert m["terminal_velocity_error"] == pytest.approx(np.max(np.linalg.norm(sim.ee_velocities[-1, :, :2], axis=1)))
+    assert m["energy"] == pytest.approx(np.trapezoid(np.sum(sim.tau ** 2, axis=1), sim.t))
+    assert m["max_joint_torque"] == pytest.approx(np.max(np.abs(sim.tau)))
+    assert m["max_base_angular_velocity"] == pytest.approx(np.max(np.abs(sim.base_twist[:, 2])))
+    assert m["base_attitude_drift"] == pytest.approx(np.max(np.abs(sim.base_pose[:, 2] - sim.base_pose[0, 2])))
+    assert m["max_angular_momentum_change"] == pytest.approx(np.max(np.linalg.norm(sim.momentum[:, 3:] - sim.momentum[0, 3:], axis=1)))
+    assert m["min_singularity_index"] == pytest.approx(np.min(sim.singularity_index))
+    assert m["min_target_clearance"] == pytest.approx(np.min(sim.target_clearance))
+    assert m["collision"] is (m["min_target_clearance"] < 0)
+    assert m["wall_time"] == 1.25 and m["failure_time"] is None and m["method"] == "sinusoid"
+    # the sinusoid ends far from the grapple points: not a success, and the reason says so
+    assert m["success"] is False and m["status"] == "missed" and "position error" in m["message"]
+    assert m["final_time"] == pytest.approx(10.0) and robot.n_arms == len(m["terminal_position_errors"])
+
+
+def test_metrics_success_needs_positions_and_velocities(stationary):
+    """Success: the simulated EEs end on the grapple points at T with their velocities (III-B, III-C)."""
+    plan = reactionless_plan(stationary, 30.0, 151)
+    sim = simulate(stationary, plan)
+    ends = tuple(map(tuple, sim.ee_positions[-1]))
+    still = dataclasses.replace(stationary, T=30.0, target=dataclasses.replace(stationary.target, grapple_points=ends))
+    m = compute_metrics(still, plan, sim, 0.0)
+    assert m["success"] is True and m["status"] == "success" and m["terminal_position_error"] < 1e-12
+    # the same end points on a spinning target: the EEs are at rest but the points move at 0.02 × r
+    spinning = dataclasses.replace(still, target=dataclasses.replace(still.target, spin=0.02))
+    m = compute_metrics(spinning, plan, sim, 0.0)
+    assert m["success"] is False and m["status"] == "missed" and m["terminal_velocity_error"] > 1e-3
+    # a plan that failed is never a success, whatever the simulation did
+    failed = dataclasses.replace(plan, success=False, status="singular", message="S below 1 at t = 12.5 s",
+                                 failure_time=12.5)
+    m = compute_metrics(still, failed, sim, 0.0)
+    assert m["success"] is False and m["status"] == "singular" and m["failure_time"] == 12.5
+    assert m["message"] == "S below 1 at t = 12.5 s"
+
+
+def test_collision_is_reported_but_does_not_fail(stationary):
+    """The target moved onto arm 1's second link: the clearance is negative and `collision` is set,
+    `success` is unchanged (IV-A: a path through the object is a result, not a failure)."""
+    plan = reactionless_plan(stationary, 30.0, 151)
+    sim0 = simulate(stationary, plan)
+    ends = tuple(map(tuple, sim0.ee_positions[-1]))
+    nm = NumericModel(stationary.robot)
+    P = nm.frame_positions(stationary.q0, stationary.robot.arms[0].link_frames)
+    centre = tuple(0.5 * (P[1, :2] + P[2, :2]))
+    problem = dataclasses.replace(stationary, T=30.0, target=Target(center=centre, radius=0.1, spin=0.0,
+                                                                    grapple_points=ends))
+    sim = simulate(problem, plan)
+    m = compute_metrics(problem, plan, sim, 0.0)
+    assert sim.target_clearance[0] == pytest.approx(-0.1, abs=1e-9)
+    assert m["collision"] is True and m["min_target_clearance_per_arm"][0] < 0
+    assert m["success"] is True and "collision" in m["message"]
+
+
+# --- bad input and robustness --------------------------------------------------------------------------
+@pytest.mark.parametrize("field,value", [("kp", -1.0), ("kd", float("nan")), ("rtol", 0.0), ("dt", -0.1),
+                                         ("step", "0.1"), ("integrator", "euler"), ("interpolation", "spline"),
+                                         ("feedforward", "cubic"), ("max_steps", 0)])
+def test_settings_validate(field, value, stationary):
+    with pytest.raises(InputError, match=field):
+        simulate(stationary, hold_plan(stationary, 1.0), SimulationSettings(**{field: value}))
+
+
+def test_plans_with_bad_shapes_raise(stationary):
+    plan = hold_plan(stationary, 1.0)
+    with pytest.raises(InputError, match="must be"):
+        simulate(stationary, dataclasses.replace(plan, q=plan.q[:, :-1]))
+    with pytest.raises(InputError, match="non-decreasing"):
+        simulate(stationary, dataclasses.replace(plan, t=plan.t[::-1].copy()))
+    with pytest.raises(InputError, match="tau_ff"):
+        simulate(stationary, dataclasses.replace(plan, tau_ff=np.zeros((3, 6))))
+
+
+def test_plan_tails_repeats_and_single_samples(stationary):
+    plan = sinusoid_plan(stationary, 4.0, 41)
+    q = plan.q.copy()
+    q[30:] = np.nan  # a planner that returned garbage after a failure
+    sim = simulate(stationary, dataclasses.replace(plan, q=q))
+    assert sim.success and sim.t[-1] == pytest.approx(plan.t[29]) and "non-finite" in sim.message
+    # a repeated time (a stage boundary) is tolerated
+    t = np.insert(plan.t, 20, plan.t[20])
+    rep = dataclasses.replace(plan, t=t, q=np.insert(plan.q, 20, plan.q[20], axis=0),
+                              v=np.insert(plan.v, 20, plan.v[20], axis=0))
+    assert np.max(np.abs(final_state(simulate(stationary, rep)) - final_state(simulate(stationary, plan)))) < 1e-12
+    # a plan that failed at t = 0 has one sample: a zero-length simulation, still scored
+    one = dataclasses.replace(plan, t=plan.t[:1], q=plan.q[:1], v=plan.v[:1], success=False, status="singular",
+                              message="singular at the start", failure_time=0.0)
+    sim1 = simulate(stationary, one)
+    assert len(sim1.t) == 1 and sim1.success
+    m = compute_metrics(stationary, one, sim1, 0.0)
+    assert m["success"] is False and m["status"] == "singular" and m["energy"] == 0.0
+    json.dumps(m, allow_nan=False)
+    # nothing finite at all: a failed simulation, and metrics that still serialize
+    nan = dataclasses.replace(one, q=np.full_like(one.q, np.nan))
+    simn = simulate(stationary, nan)
+    assert not simn.success and simn.status == STATUS_SIM_FAILED
+    json.dumps(compute_metrics(stationary, nan, simn, 0.0), allow_nan=False)
+
+
+def test_blow_up_is_a_failed_result(stationary):
+    """An unstable setting (huge gains, fixed step far beyond stability) fails cleanly, no exception."""
+    plan = sinusoid_plan(stationary, 10.0, 51)
+    sim = simulate(stationary, plan, SimulationSettings(kp=1e9, kd=1e7, integrator="rk4", step=0.5))
+    assert not sim.success and sim.status == STATUS_SIM_FAILED and "non-finite" in sim.message
+    assert len(sim.t) >= 1 and np.all(np.isfinite(sim.q))
+    m = compute_metrics(stationary, plan, sim, 0.0)
+    assert m["success"] is False and m["status"] == STATUS_SIM_FAILED
