@@ -472,3 +472,20 @@ def test_blow_up_is_a_failed_result(stationary):
     assert len(sim.t) >= 1 and np.all(np.isfinite(sim.q))
     m = compute_metrics(stationary, plan, sim, 0.0)
     assert m["success"] is False and m["status"] == STATUS_SIM_FAILED
+
+
+# --- figures ---------------------------------------------------------------------------------------------
+def test_figures_are_written(stationary, tmp_path):
+    from rlocp.report.figures import FIGURE_FILES, plot_ee_velocities, plot_xy_motion, write_figures
+    plan = sinusoid_plan(stationary, 6.0, 31)
+    sim = simulate(stationary, plan)
+    paths = write_figures(tmp_path / "run", stationary, plan, sim)
+    assert [p.name for p in paths] == list(FIGURE_FILES)
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
+    # several runs in one figure, one of them a failed plan with an empty simulation
+    empty = simulate(stationary, dataclasses.replace(plan, t=plan.t[:1], q=np.full_like(plan.q[:1], np.nan),
+                                                     v=plan.v[:1], failure_time=0.0))
+    runs = [("a", stationary, plan, sim), ("b", stationary, plan, empty)]
+    assert plot_xy_motion(runs, tmp_path / "xy.png", arms=(0,)).is_file()
+    assert plot_ee_velocities(runs, tmp_path / "v.png").is_file()
