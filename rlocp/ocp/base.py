@@ -1,0 +1,96 @@
+"""The OCP method contract shared by ``ocp`` and ``ocp-reduced``.
+
+A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem) -> PlanResult``:
+
+1. the settings are validated (a user error raises :class:`rlocp.errors.InputError`, one line);
+2. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`);
+3. an initial guess is made (:func:`rlocp.ocp.guess.initial_guess`);
+4. the subclass transcribes the problem into an :class:`rlocp.ocp.solve.Nlp`;
+5. Ipopt solves it (:func:`rlocp.ocp.solve.solve_nlp`);
+6. the solution is decoded into a :class:`rlocp.results.PlanResult` on the grid of the RK4
+   substeps (K = N·substeps + 1), with ``tau_ff``, the task velocities and S.
+
+A failed solve (infeasible, iteration or time limit) is a result with ``success=False``,
+``status=STATUS_SOLVER_FAILED`` and Ipopt's return status in the message; it never raises.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from rlocp.ocp.guess import initial_guess
+from rlocp.ocp.settings import OcpSettings
+from rlocp.ocp.solve import Nlp, solve_nlp
+from rlocp.ocp.stages import OcpFunctions
+from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
+
+
+class OcpMethod:
+    """Base class of the OCP methods; subclasses set ``settings_class`` and :meth:`transcribe`.
+
+    Parameters
+    ----------
+    settings : OcpSettings, optional
+        Defaults to ``settings_class()``.
+    """
+
+    settings_class = OcpSettings
+    name = "ocp"
+
+    def __init__(self, settings: OcpSettings | None = None):
+        self.settings = settings if settings is not None else self.settings_class()
+
+    @classmethod
+    def default_settings(cls, problem=None) -> OcpSettings:
+        """The settings used when a problem does not configure this method: the defaults."""
+        return cls.settings_class()
+
+    def transcribe(self, fns: OcpFunctions, guess) -> Nlp:  # pragma: no cover - abstract
+        """Build the NLP from the stage Functions and the guess (see the subclasses)."""
+        raise NotImplementedError
+
+    def run(self, problem) -> PlanResult:
+        """Solve the OCP on ``problem`` and return the plan (module docstring: the contract)."""
+        st = self.settings
+        st.validate(problem)
+        t0 = time.perf_counter()
+        fns = OcpFunctions(problem, st)
+        t = np.linspace(0.0, float(problem.T), st.N + 1)
+        t_g = time.perf_counter()
+        guess = initial_guess(fns, t)
+        t_guess = time.perf_counter() - t_g
+        nlp = self.transcribe(fns, guess)
+        t_setup = time.perf_counter() - t0 - t_guess
+        out = solve_nlp(nlp, st.ipopt(), expand=st.expand)
+        plan = nlp.decode(out.x)
+        S, gjm = self._indices(fns, plan["q"])
+        xh = self._task_velocities(fns, plan["q"], plan["v"])
+        stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, warm_start=guess.source,
+                     warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
+                     min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
+                     **nlp.info)
+        if out.success:
+            status, msg = STATUS_SUCCESS, (f"Ipopt: {out.return_status} in {out.stats['iterations']} iterations, "
+                                           f"{out.stats['t_solve']:.2f} s")
+        else:
+            status, msg = STATUS_SOLVER_FAILED, (f"Ipopt: {out.return_status} after {out.stats['iterations']} "
+                                                 f"iterations (max constraint violation "
+                                                 f"{out.stats['constraint_violation']:.2e})")
+        if guess.note:
+            msg += f"; {guess.note}"
+        return PlanResult(method=self.name, success=out.success, status=status, message=msg,
+                          t=plan["t"], q=plan["q"], v=plan["v"], task_velocities=xh,
+                          singularity_index=S, failure_time=None, tau_ff=plan["tau"], stats=stats)
+
+    @staticmethod
+    def _indices(fns: OcpFunctions, Q: np.ndarray):
+        f = fns.singularity_indices().map(Q.shape[0])
+        S, gjm = f(Q.T)
+        return np.asarray(S).ravel(), np.asarray(gjm).T
+
+    @staticmethod
+    def _task_velocities(fns: OcpFunctions, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+        f = fns.task_velocity().map(Q.shape[0])
+        return np.asarray(f(Q.T, V.T)).T

@@ -1,0 +1,148 @@
+"""Initial guesses of the OCPs: a heuristic plan resampled on the OCP's grid, or an interpolation.
+
+A guess is the joint motion only, ``(φ_k, φ̇_k)`` at the N + 1 nodes; each transcription completes
+it (base from the fixed CoM and zero momentum, torques from inverse dynamics) in its own variables.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from rlocp.errors import RlocpError
+
+
+@dataclass
+class Guess:
+    """Joint motion on the node grid.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N + 1,)
+        Node times, s.
+    phi : ndarray, shape (N + 1, n)
+        Joint angles, rad.
+    dphi : ndarray, shape (N + 1, n)
+        Joint rates, rad/s, projected onto the reaction null space.
+    source : str
+        ``"interpolation"`` or the registry name of the heuristic that gave it.
+    note : str
+        Why the interpolation was used, when a heuristic was asked for; else "".
+    """
+
+    t: np.ndarray
+    phi: np.ndarray
+    dphi: np.ndarray
+    source: str
+    note: str = ""
+
+
+def terminal_joint_angles(fns) -> np.ndarray:
+    """Joint angles that put each EE on its grapple point at T, nearest to φ(0) (least squares).
+
+    The base is placed by the fixed CoM with its start attitude (as in the reduced model).
+
+    Parameters
+    ----------
+    fns : OcpFunctions
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        rad. If the IK does not converge, its last iterate (the OCP then decides).
+    """
+    n = fns.sizes.n
+    phi = ca.SX.sym("phi", n)
+    q = fns.phi_to_q()(phi)
+    p, _, _ = fns.ee_state()(q, ca.SX.zeros(fns.sizes.nv))
+    phi0 = np.asarray(fns.problem.phi0, dtype=float)
+    res = p - ca.DM(fns.goal_p.ravel())
+    nlp = {"x": phi, "f": ca.sumsqr(phi - phi0), "g": res}
+    solver = ca.nlpsol("ik", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0,
+                                            "ipopt.sb": "yes", "ipopt.max_iter": 200})
+    sol = solver(x0=phi0, lbg=0, ubg=0)
+    return np.asarray(sol["x"]).ravel()
+
+
+def _project(fns, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+    """Project joint rates onto null(H̃bm(q(φ))) row by row."""
+    q_of_phi = fns.phi_to_q()
+    out = np.empty_like(dphi)
+    for k in range(phi.shape[0]):
+        H = np.atleast_2d(np.asarray(fns.sym["H_bm_tilde"](q_of_phi(phi[k]))))
+        out[k] = dphi[k] - H.T @ np.linalg.solve(H @ H.T, H @ dphi[k])
+    return out
+
+
+def interpolation_guess(fns, t: np.ndarray) -> Guess:
+    """The documented interpolation: φ(t) = φ(0) + (φ_F − φ(0))·s(t/T), with the quintic
+    ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`` (at rest at both ends) and φ_F from
+    :func:`terminal_joint_angles`; the rates are projected onto the reaction null space.
+
+    Parameters
+    ----------
+    fns : OcpFunctions
+    t : ndarray, shape (N + 1,)
+        Node times, s, from 0 to T.
+    """
+    T = float(t[-1])
+    phi0 = np.asarray(fns.problem.phi0, dtype=float)
+    phiF = terminal_joint_angles(fns)
+    tau = t / T
+    s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+    ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / T
+    phi = phi0 + np.outer(s, phiF - phi0)
+    dphi = np.outer(ds, phiF - phi0)
+    return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source="interpolation")
+
+
+def plan_guess(fns, t: np.ndarray, plan) -> Guess:
+    """Resample a heuristic plan's joint motion on the node grid (linear interpolation).
+
+    Raises
+    ------
+    ValueError
+        If the plan did not succeed or does not cover [0, T].
+    """
+    if not plan.success:
+        raise ValueError(f"{plan.method} failed: {plan.message}")
+    pt = np.asarray(plan.t, dtype=float)
+    if pt[0] > 1e-9 or pt[-1] < t[-1] - 1e-6:
+        raise ValueError(f"{plan.method}'s plan covers [{pt[0]:g}, {pt[-1]:g}] s, not [0, {t[-1]:g}] s")
+    nqb, nb = fns.robot.nqb, fns.robot.nb
+    Q, V = np.asarray(plan.q), np.asarray(plan.v)
+    phi = np.column_stack([np.interp(t, pt, Q[:, nqb + j]) for j in range(fns.sizes.n)])
+    dphi = np.column_stack([np.interp(t, pt, V[:, nb + j]) for j in range(fns.sizes.n)])
+    phi[0] = np.asarray(fns.problem.phi0, dtype=float)
+    return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method)
+
+
+def initial_guess(fns, t: np.ndarray) -> Guess:
+    """The guess the settings ask for: the ``warm_start`` heuristic's plan, else the interpolation.
+
+    A heuristic that is not registered, raises a user error or fails falls back to
+    :func:`interpolation_guess`, and ``Guess.note`` says why.
+    """
+    name = fns.settings.warm_start
+    if name is None:
+        return interpolation_guess(fns, t)
+    from rlocp.registry import get_method  # noqa: PLC0415
+    try:
+        cls = get_method(name)
+        settings = fns.problem.settings_for(name)
+        if settings is None:
+            settings = cls.default_settings(fns.problem) if hasattr(cls, "default_settings") else None
+        method = cls(settings) if settings is not None else cls()
+        return plan_guess(fns, t, method.run(fns.problem))
+    except (RlocpError, ValueError) as exc:
+        g = interpolation_guess(fns, t)
+        g.note = f"warm start {name!r} unavailable ({str(exc).splitlines()[0]}); used the interpolation"
+        return g
+
+
+def finite(x) -> bool:
+    """True if every entry of ``x`` is finite."""
+    return bool(np.all(np.isfinite(np.asarray(x, dtype=float)))) and not math.isnan(float(np.sum(x)))

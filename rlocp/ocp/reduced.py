@@ -1,0 +1,119 @@
+"""Transcription ``ocp-reduced``: momentum-reduced multiple shooting.
+
+With zero initial momentum and the base attitude held, the base is algebraic: its twist follows
+from momentum conservation and its position from the fixed system CoM. The shooting state is the
+joint motion ``(φ, w)`` with the joint rates ``φ̇ = P(φ)·w`` projected onto the reaction null
+space of H̃bm (3b), so the motion is reactionless between the nodes as well, and the control is
+``u = ẇ`` (rad/s², piecewise constant). At the nodes ``H̃bm·w = 0``, so there ``w = φ̇`` and
+the nodes carry the issue's state ``(φ, φ̇)``. The torques come from the free-floating inverse
+dynamics (CRBA + non-linear effects) of :meth:`rlocp.ocp.stages.OcpFunctions.reduced_point`.
+
+Decision vector, node by node: ``[φ_0, w_0, u_0, φ_1, w_1, u_1, ..., φ_N, w_N]``, each block
+scaled by its characteristic size (φ: 1 rad, w: 1/T rad/s, u: 1/T² rad/s²).
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from rlocp.ocp.base import OcpMethod
+from rlocp.ocp.settings import OcpReducedSettings
+from rlocp.ocp.solve import Constraints, Nlp, bounds
+from rlocp.registry import register
+
+
+@register("ocp-reduced")
+class ReducedOcp(OcpMethod):
+    """Momentum-reduced OCP (module docstring); see :class:`rlocp.ocp.base.OcpMethod` for the
+    contract and :class:`rlocp.ocp.settings.OcpReducedSettings` for the settings."""
+
+    settings_class = OcpReducedSettings
+
+    def transcribe(self, fns, guess) -> Nlp:
+        """Build the reduced NLP: MX decision matrices, each stage Function mapped over the grid
+        (``expand`` in the settings turns the whole NLP into SX when Ipopt's solver is built)."""
+        t_start = time.perf_counter()
+        st, sz = self.settings, fns.sizes
+        n, N, m = sz.n, st.N, st.substeps
+        T = float(fns.problem.T)
+        h = T / N
+        sw, su = 1.0 / T, 1.0 / T ** 2
+        F = fns.reduced_stage()
+        node, node_final = fns.reduced_node(False), fns.reduced_node(True)
+        term = fns.reduced_terminal()
+        Hs = float(np.linalg.norm(np.asarray(fns.sym["H_bm_tilde"](fns.q0))))
+
+        PHI, Ws, Us = ca.MX.sym("phi", n, N + 1), ca.MX.sym("w", n, N + 1), ca.MX.sym("u", n, N)
+        W, U = sw * Ws, su * Us
+        x = ca.vertcat(ca.vec(PHI), ca.vec(Ws), ca.vec(Us))
+
+        # bounds and guess, in scaled units (column-major, like ca.vec)
+        dlo, dhi = bounds(st.joint_velocity_bounds, n)
+        lb_phi, ub_phi = np.full((n, N + 1), -np.inf), np.full((n, N + 1), np.inf)
+        lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
+        lb_w, ub_w = np.tile((dlo / sw)[:, None], N + 1), np.tile((dhi / sw)[:, None], N + 1)
+        lb_w[:, 0] = ub_w[:, 0] = 0.0
+        ug = np.diff(guess.dphi, axis=0) / h
+        lbx = np.concatenate([lb_phi.ravel("F"), lb_w.ravel("F"), np.full(n * N, -np.inf)])
+        ubx = np.concatenate([ub_phi.ravel("F"), ub_w.ravel("F"), np.full(n * N, np.inf)])
+        x0 = np.concatenate([guess.phi.ravel(), (guess.dphi / sw).ravel(), (ug / su).ravel()])
+
+        c = Constraints()
+        phn, wn, _, _, TAU, cost = F.map(N)(PHI[:, :N], W[:, :N], U, h)
+        c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
+        c.add("continuity", ca.vec(W[:, 1:] - wn), 0.0, 0.0, sw)
+        tlo, thi = st.torque_bounds
+        if tlo is not None or thi is not None:
+            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+        react, sing, clear = node.map(N - 1)(PHI[:, 1:N], W[:, 1:N])
+        rf, sf, cf = node_final(PHI[:, N], W[:, N])
+        c.add("reactionless", ca.vertcat(ca.vec(react), rf), 0.0, 0.0, Hs * sw)
+        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
+        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
+        perr, verr, ori = term(PHI[:, N], W[:, N])
+        c.add("terminal_position", perr, 0.0, 0.0)
+        c.add("terminal_velocity", verr, 0.0, 0.0, sw)
+        c.add("terminal_orientation", ori, 0.0, np.inf)
+        wts = st.objective_weights()
+        J = ca.sum2(cost)
+        if wts.get("jerk", 0.0) > 0:
+            J = J + wts["jerk"] * ca.sumsqr(U[:, 1:] - U[:, :-1]) / h
+        g, lbg, ubg = c.build()
+        J0 = float(ca.Function("J", [x], [J])(x0))
+        scale = 1.0 / J0 if J0 > 0 else 1.0
+
+        def decode(xs: np.ndarray) -> dict:
+            return self._decode(fns, xs, F, h, sw, su)
+
+        return Nlp(x=x, f=scale * J, g=g, lbx=lbx, ubx=ubx, x0=x0, lbg=lbg, ubg=ubg, decode=decode,
+                   objective_scale=scale, t_setup=time.perf_counter() - t_start,
+                   info={"constraints": c.count, "objective_at_guess": J0})
+
+    def _decode(self, fns, xs, F, h, sw, su) -> dict:
+        """Plan arrays on the substep grid (K = N·substeps + 1) from a decision vector."""
+        n, N, m = fns.sizes.n, self.settings.N, self.settings.substeps
+        PHI = xs[:n * (N + 1)].reshape(N + 1, n).T
+        W = sw * xs[n * (N + 1):2 * n * (N + 1)].reshape(N + 1, n).T
+        U = su * xs[2 * n * (N + 1):].reshape(N, n).T
+        _, _, PH, WS, TAU, _ = (np.asarray(a) for a in F.map(N)(PHI[:, :N], W[:, :N], U, h))
+        # samples: node k, then its substeps 1..m-1; finally node N with the last interval's u
+        ph = np.concatenate([PHI[:, :1], PH], axis=1)
+        ww = np.concatenate([W[:, :1], WS], axis=1)
+        # interval k's substep ends are columns k*m .. k*m+m-1 of PH; the end of the interval is
+        # replaced by the next node (equal at a converged solution)
+        for k in range(N):
+            ph[:, (k + 1) * m] = PHI[:, k + 1]
+            ww[:, (k + 1) * m] = W[:, k + 1]
+        tau = np.zeros((n, N * m + 1))
+        for k in range(N):
+            tau[:, k * m:(k + 1) * m] = TAU[:, k * (m + 1):k * (m + 1) + m]
+        tau[:, N * m] = TAU[:, -1]
+        point = fns.reduced_point()
+        K = N * m + 1
+        uu = np.concatenate([np.repeat(U, m, axis=1), U[:, -1:]], axis=1)
+        q, v, _, _, _ = point.map(K)(ph, ww, uu)
+        t = np.linspace(0.0, N * h, K)
+        return {"t": t, "q": np.asarray(q).T, "v": np.asarray(v).T, "tau": tau.T}

@@ -1,0 +1,194 @@
+"""Settings of the reactionless capture OCPs (`ocp` and `ocp-reduced`).
+
+Both transcriptions share :class:`OcpSettings`; :class:`OcpReducedSettings` only changes the
+registry name and a few defaults. Every field has a default, so a problem that does not configure
+an OCP still runs. The settings are frozen; mappings given by the user (objective weights, Ipopt
+options) are stored as sorted tuples of pairs, so nothing mutable hides in a default.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, ClassVar, Mapping
+
+from rlocp.errors import InputError
+
+#: Objective terms and what they integrate over [0, T]: ‖τ‖² (N²·m²·s), ‖φ̈‖² (rad²/s³), ‖φ⃛‖² (rad²/s⁵).
+OBJECTIVE_TERMS = ("energy", "acceleration", "jerk")
+
+#: Ipopt options every solve gets unless the settings override them.
+DEFAULT_IPOPT_OPTIONS = (("print_level", 0), ("max_iter", 1000), ("tol", 1e-8),
+                         ("constr_viol_tol", 1e-9), ("acceptable_tol", 1e-6),
+                         ("mu_strategy", "adaptive"), ("max_cpu_time", 600.0))
+
+
+def _pairs(value, name: str) -> tuple[tuple[str, Any], ...]:
+    """A mapping or a sequence of (key, value) pairs as a sorted tuple of pairs."""
+    if isinstance(value, (Mapping, MappingProxyType)):
+        items = list(value.items())
+    else:
+        try:
+            items = [(k, v) for k, v in value]
+        except (TypeError, ValueError):
+            raise InputError(f"{name} must be a mapping or a sequence of (name, value) pairs") from None
+    keys = [k for k, _ in items]
+    if len(set(keys)) != len(keys):
+        raise InputError(f"{name} names an option twice")
+    if not all(isinstance(k, str) for k in keys):
+        raise InputError(f"{name} keys must be strings")
+    return tuple(sorted(items))
+
+
+def _finite(value, name: str, positive: bool = False, nonneg: bool = False) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise InputError(f"{name} must be positive, got {value!r}")
+    if nonneg and value < 0:
+        raise InputError(f"{name} must be non-negative, got {value!r}")
+
+
+@dataclass(frozen=True)
+class OcpSettings:
+    """Settings of the full-dynamics transcription ``ocp`` (also the base of ``ocp-reduced``).
+
+    Bounds are given as ``(lower, upper)`` pairs; ``None`` for one side means unbounded.
+    """
+
+    method: ClassVar[str] = "ocp"
+
+    N: int = 100
+    """Number of shooting intervals on [0, T]."""
+    substeps: int = 2
+    """RK4 steps per interval; their states are also the plan's samples (K = N·substeps + 1)."""
+    objective: str | tuple = "energy"
+    """``"energy"`` (∫‖τ‖² dt, N²·m²·s), ``"acceleration"`` (∫‖φ̈‖² dt), ``"jerk"`` (∫‖φ⃛‖² dt), or
+    weights of a sum, as pairs or a mapping, e.g. ``(("energy", 1.0), ("jerk", 1e3))``."""
+    torque_bounds: tuple[float | None, float | None] = (-10.0, 10.0)
+    """Joint torque bounds, N·m, for every joint."""
+    joint_velocity_bounds: tuple[float | None, float | None] = (-0.2, 0.2)
+    """Joint rate bounds φ̇, rad/s, for every joint."""
+    singularity_bound: bool = True
+    """Impose S(H̃bh^d) ≥ ``singularity_threshold`` (14) for the problem's partition at every node."""
+    singularity_threshold: float = 1.0
+    """Lower bound on S of H̃bh^d (kg·m²·s-ish units of H̃bh; the paper's start pose has S ≈ 59)."""
+    gjm_bound: bool = True
+    """Impose sqrt(det(Jg_i Jg_iᵀ)) ≥ ``gjm_threshold`` for each arm's GJM at every node."""
+    gjm_threshold: float = 0.05
+    """Lower bound on each arm's GJM index (planar: |det Jg_i|, m²; 0.65 at the paper's start)."""
+    clearance: bool = True
+    """Impose a minimum distance between every arm link segment and the target disc at every node."""
+    clearance_margin: float = 0.02
+    """Minimum clearance between a link segment and the target's surface, m."""
+    tip_exempt: float = 0.1
+    """At the final node, the last ``tip_exempt`` m of each arm's last link (the grasping tip,
+    which touches the grapple point) are not checked, m."""
+    orientation_tolerance: float | None = None
+    """If set, at T each EE's approach axis must be within this angle of the inward grapple
+    normal, rad; None leaves the orientation free."""
+    approach_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    """EE-frame axis that must point into the target for ``orientation_tolerance``."""
+    reactionless_substeps: bool = True
+    """Also impose H̃bm·φ̇ = 0 and the base attitude at the RK4 substep states (full transcription)."""
+    ipopt_options: tuple = ()
+    """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
+    warm_start: str | None = "strategy-a"
+    """Registry name of a heuristic method whose plan is the initial guess (run with the problem's
+    settings for it, or its defaults). If it is None, unavailable or fails, the guess is the
+    interpolation of :func:`rlocp.ocp.guess.interpolation_guess`."""
+    expand: bool = False
+    """Expand the MX NLP into one SX graph before solving. It makes each evaluation slightly
+    faster but building the Hessian takes far longer (25–45 s at N = 50), so it is off."""
+
+    def __post_init__(self):
+        if not isinstance(self.objective, str):
+            object.__setattr__(self, "objective", _pairs(self.objective, "objective"))
+        object.__setattr__(self, "ipopt_options", _pairs(self.ipopt_options, "ipopt_options"))
+
+    # --- derived --------------------------------------------------------------------
+    def objective_weights(self) -> dict[str, float]:
+        """The objective as ``{term: weight}``."""
+        if isinstance(self.objective, str):
+            return {self.objective: 1.0}
+        return dict(self.objective)
+
+    def ipopt(self) -> dict[str, Any]:
+        """The Ipopt options to pass: defaults updated by ``ipopt_options``."""
+        out = dict(DEFAULT_IPOPT_OPTIONS)
+        out.update(dict(self.ipopt_options))
+        return out
+
+    # --- checks ---------------------------------------------------------------------
+    def validate(self, problem=None) -> None:
+        """Check every field; raise :class:`InputError` with a one-line message naming it.
+
+        Parameters
+        ----------
+        problem : Problem, optional
+            Needed for nothing yet but accepted, as :meth:`rlocp.problem.Problem.validate` passes it.
+        """
+        tag = f"{self.method} settings"
+        for name in ("N", "substeps"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int):
+                raise InputError(f"{tag}: {name} must be an integer, got {val!r}")
+        if self.N < 2:
+            raise InputError(f"{tag}: N must be at least 2, got {self.N}")
+        if self.substeps < 1:
+            raise InputError(f"{tag}: substeps must be at least 1, got {self.substeps}")
+        weights = self.objective_weights()
+        for term, w in weights.items():
+            if term not in OBJECTIVE_TERMS:
+                raise InputError(f"{tag}: unknown objective term {term!r} (known: {', '.join(OBJECTIVE_TERMS)})")
+            _finite(w, f"{tag}: objective weight of {term}", nonneg=True)
+        if not any(w > 0 for w in weights.values()):
+            raise InputError(f"{tag}: the objective needs a positive weight")
+        for name in ("torque_bounds", "joint_velocity_bounds"):
+            val = getattr(self, name)
+            if not isinstance(val, (tuple, list)) or len(val) != 2:
+                raise InputError(f"{tag}: {name} must be a (lower, upper) pair")
+            lo, hi = val
+            for side, x in (("lower", lo), ("upper", hi)):
+                if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float)) or math.isnan(x)):
+                    raise InputError(f"{tag}: {name} {side} bound must be a number or None, got {x!r}")
+            if lo is not None and hi is not None and lo > hi:
+                raise InputError(f"{tag}: {name} has lower bound {lo} > upper bound {hi}")
+            if lo is not None and hi is not None and not (lo <= 0 <= hi):
+                raise InputError(f"{tag}: {name} must contain 0 (the start is at rest), got ({lo}, {hi})")
+        _finite(self.singularity_threshold, f"{tag}: singularity_threshold", positive=True)
+        _finite(self.gjm_threshold, f"{tag}: gjm_threshold", positive=True)
+        _finite(self.clearance_margin, f"{tag}: clearance_margin", nonneg=True)
+        _finite(self.tip_exempt, f"{tag}: tip_exempt", nonneg=True)
+        if self.orientation_tolerance is not None:
+            _finite(self.orientation_tolerance, f"{tag}: orientation_tolerance", nonneg=True)
+            if self.orientation_tolerance >= math.pi:
+                raise InputError(f"{tag}: orientation_tolerance must be below π rad")
+        ax = self.approach_axis
+        if len(ax) != 3 or not all(isinstance(a, (int, float)) and math.isfinite(a) for a in ax) \
+                or math.hypot(*ax) == 0:
+            raise InputError(f"{tag}: approach_axis must be a non-zero 3-vector")
+        for k, v in self.ipopt_options:
+            if isinstance(v, float) and math.isnan(v):
+                raise InputError(f"{tag}: Ipopt option {k} is NaN")
+        if self.warm_start is not None and not isinstance(self.warm_start, str):
+            raise InputError(f"{tag}: warm_start must be a method name or None")
+
+    @classmethod
+    def for_problem(cls, problem) -> "OcpSettings":
+        """The problem's settings for this method, or the defaults."""
+        s = problem.settings_for(cls.method)
+        return s if s is not None else cls()
+
+
+@dataclass(frozen=True)
+class OcpReducedSettings(OcpSettings):
+    """Settings of the momentum-reduced transcription ``ocp-reduced`` (same fields as
+    :class:`OcpSettings`; ``reactionless_substeps`` is not needed there, since the joint rates are
+    projected onto the reaction null space, and is ignored)."""
+
+    method: ClassVar[str] = "ocp-reduced"
+
+    substeps: int = 1
+    """RK4 steps per interval (the reduced dynamics are smooth and cheap to integrate)."""

@@ -1,0 +1,141 @@
+"""Thin Ipopt wrapper: an NLP container, one solve, and the statistics of the result."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import casadi as ca
+import numpy as np
+
+#: Ipopt return statuses that count as success.
+SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass
+class Nlp:
+    """A transcribed NLP ``min f(x) s.t. lbg ≤ g(x) ≤ ubg, lbx ≤ x ≤ ubx`` and its guess.
+
+    Attributes
+    ----------
+    x, f, g : casadi.SX or casadi.MX
+        Decision vector (scaled, dimensionless), objective (scaled) and constraints (scaled).
+    lbx, ubx, x0 : ndarray, shape (nx,)
+    lbg, ubg : ndarray, shape (ng,)
+    decode : callable
+        ``decode(x) -> dict`` of the plan's arrays from a decision vector.
+    objective_scale : float
+        The objective in physical units is ``f / objective_scale``.
+    t_setup : float
+        Wall time spent building the NLP, s.
+    info : dict
+        Sizes and other facts for the stats.
+    """
+
+    x: Any
+    f: Any
+    g: Any
+    lbx: np.ndarray
+    ubx: np.ndarray
+    x0: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    decode: Callable[[np.ndarray], dict]
+    objective_scale: float = 1.0
+    t_setup: float = 0.0
+    info: dict = field(default_factory=dict)
+
+
+@dataclass
+class SolveOutcome:
+    """What one Ipopt solve returned.
+
+    Attributes
+    ----------
+    x : ndarray, shape (nx,)
+        The last iterate.
+    success : bool
+        Ipopt's return status is one of :data:`SUCCESS_STATUSES`.
+    return_status : str
+    stats : dict
+        JSON-serializable: ``return_status``, ``iterations``, ``t_solve`` (wall, s),
+        ``t_proc_*``/``t_wall_*`` timings of the function evaluations, ``constraint_violation``
+        (max violation of the scaled bounds and constraints at ``x``), ``objective`` (physical).
+    """
+
+    x: np.ndarray
+    success: bool
+    return_status: str
+    stats: dict
+
+
+class Constraints:
+    """Accumulates scaled constraint blocks with their bounds."""
+
+    def __init__(self):
+        self.g, self.lb, self.ub, self.count = [], [], [], {}
+
+    def add(self, name: str, expr, lb: float, ub: float, scale: float = 1.0):
+        n = expr.numel()
+        if n == 0:
+            return
+        self.g.append(expr / scale)
+        self.lb.append(np.full(n, lb / scale if np.isfinite(lb) else lb))
+        self.ub.append(np.full(n, ub / scale if np.isfinite(ub) else ub))
+        self.count[name] = self.count.get(name, 0) + n
+
+    def build(self):
+        return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
+
+
+def bounds(pair, n: int):
+    """``(lower, upper)`` with None as ±inf, as two arrays of shape (n,)."""
+    lo, hi = pair
+    return np.full(n, -np.inf if lo is None else lo), np.full(n, np.inf if hi is None else hi)
+
+
+def violation(nlp: Nlp, x: np.ndarray, g: np.ndarray) -> float:
+    """Max violation of the bounds and constraints at ``x`` (scaled units)."""
+    vx = np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)
+    vg = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
+    return float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
+
+
+def solve_nlp(nlp: Nlp, ipopt_options: dict, expand: bool = True) -> SolveOutcome:
+    """Solve ``nlp`` with Ipopt (MUMPS) and collect the statistics.
+
+    Parameters
+    ----------
+    nlp : Nlp
+    ipopt_options : dict
+        Passed to Ipopt as ``ipopt.<name>``.
+    expand : bool
+        Expand MX to SX before code evaluation (no effect on an SX NLP).
+    """
+    opts = {"print_time": False, "ipopt.sb": "yes", "error_on_fail": False}
+    if isinstance(nlp.x, ca.MX):
+        opts["expand"] = expand
+    opts.update({f"ipopt.{k}": v for k, v in ipopt_options.items()})
+    t0 = time.perf_counter()
+    solver = ca.nlpsol("ocp", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, opts)
+    t_build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sol = solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    t_solve = time.perf_counter() - t0
+    st = solver.stats()
+    x = np.asarray(sol["x"]).ravel()
+    g = np.asarray(sol["g"]).ravel()
+    status = str(st.get("return_status", "unknown"))
+    stats = {"return_status": status, "iterations": int(st.get("iter_count", -1)),
+             "t_solve": t_solve, "t_solver_build": t_build,
+             "constraint_violation": violation(nlp, x, g),
+             "objective": float(sol["f"]) / nlp.objective_scale,
+             "nx": int(nlp.x.numel()), "ng": int(nlp.g.numel())}
+    for k, v in st.items():
+        if k.startswith(("t_wall_", "t_proc_", "n_call_")) and isinstance(v, (int, float)):
+            stats[k] = float(v) if k.startswith("t_") else int(v)
+    it = stats["iterations"]
+    stats["t_per_iteration"] = t_solve / it if it > 0 else None
+    ok = status in SUCCESS_STATUSES and bool(st.get("success", False))
+    return SolveOutcome(x=x, success=ok, return_status=status, stats=stats)

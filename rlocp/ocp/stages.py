@@ -1,0 +1,374 @@
+"""Per-interval and per-node ``casadi.Function`` objects (SX) of the capture OCPs.
+
+This is the only place where the OCPs touch the model layer: everything here is built from the
+bridge's Pinocchio Functions and the quantities of :class:`rlocp.dynamics.symbolic.SymbolicModel`.
+The transcriptions (:mod:`rlocp.ocp.full`, :mod:`rlocp.ocp.reduced`) only call these Functions.
+
+Conventions: ``q`` (nq,) is Pinocchio's configuration (base on its manifold, then φ in rad), ``v``
+(nv,) the root velocity in the base frame then φ̇ (rad/s), ``tau`` (n,) the joint torques (N·m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from rlocp.dynamics.symbolic import SymbolicModel
+
+#: The classical RK4 Butcher tableau, as data: (A, b, c).
+RK4 = (((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0))
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x >= 0 else -1.0
+
+
+def _barrier_measure(A, sign0: float, threshold: float):
+    """Smooth form of ``measure(A) − threshold ≥ 0``: for a square A, ``sign0·det A − thr``
+    (a continuous path above the threshold cannot change the sign); else ``det(AAᵀ) − thr²``."""
+    r, c = A.shape
+    if r == c:
+        return sign0 * ca.det(A) - threshold
+    return ca.det(A @ A.T) - threshold ** 2
+
+
+@dataclass
+class Sizes:
+    """Dimensions of a problem's OCP."""
+
+    nq: int
+    nv: int
+    nb: int
+    n: int
+    na: int
+    n_arms: int
+    dim: int
+    n_segments: int
+
+
+class OcpFunctions:
+    """Factory of the OCP's SX Functions for one problem and settings.
+
+    Parameters
+    ----------
+    problem : Problem
+    settings : OcpSettings
+
+    Attributes
+    ----------
+    sym : SymbolicModel
+    sizes : Sizes
+    q0 : ndarray, shape (nq,)
+        Initial configuration.
+    com0 : ndarray, shape (3,)
+        System CoM at t = 0, m (fixed by zero momentum).
+    """
+
+    def __init__(self, problem, settings):
+        self.problem, self.settings = problem, settings
+        robot = problem.robot
+        self.robot = robot
+        self.sym = SymbolicModel(robot, problem.independent)
+        self.q0 = problem.q0
+        self.com0 = np.asarray(self.sym["com"](self.q0)).ravel()
+        dim = problem.target.dim
+        na = len(robot.base_angular)
+        nseg = sum(len(a.link_frames) - 1 for a in robot.arms)
+        self.sizes = Sizes(nq=robot.nq, nv=robot.nv, nb=robot.nb, n=robot.n_phi, na=na,
+                           n_arms=robot.n_arms, dim=dim, n_segments=nseg)
+        self.center = np.asarray(problem.target.center, dtype=float)
+        self.radius = float(problem.target.radius)
+        T = float(problem.T)
+        self.goal_p = problem.target.grapple_positions(T, T)
+        self.goal_v = problem.target.grapple_velocities(T, T)
+        self.goal_n = problem.target.grapple_normals(T, T)
+        self._q = ca.SX.sym("q", robot.nq)
+        self._v = ca.SX.sym("v", robot.nv)
+        # signs of the square singularity measures at the start (kept along a feasible path)
+        hd = np.asarray(self.sym["H_bh_d"](self.q0))
+        self.sign_S = _sign(np.linalg.det(hd)) if hd.shape[0] == hd.shape[1] else 1.0
+        jg = np.asarray(self.sym["Jg"](self.q0))
+        k = robot.task_dim
+        self.sign_gjm = []
+        for i, s in enumerate(robot.arm_phi_slices):
+            b = jg[i * k:(i + 1) * k, s]
+            self.sign_gjm.append(_sign(np.linalg.det(b)) if b.shape[0] == b.shape[1] else 1.0)
+        P = [np.asarray(self.sym[f"placement_{f}"](self.q0)[0]).ravel() for a in robot.arms for f in a.link_frames]
+        self._link_len = []
+        i = 0
+        for a in robot.arms:
+            pts = P[i:i + len(a.link_frames)]
+            self._link_len.append([float(np.linalg.norm(pts[j + 1] - pts[j])) for j in range(len(pts) - 1)])
+            i += len(a.link_frames)
+
+    # --- kinematics --------------------------------------------------------------------
+    def phi_to_q(self) -> ca.Function:
+        """``q_of_phi(phi) -> q``: base attitude held at its start value and base position such
+        that the system CoM stays at its start value (the reduced model's configuration)."""
+        n, nqb = self.sizes.n, self.robot.nqb
+        phi = ca.SX.sym("phi", n)
+        qa = ca.vertcat(ca.DM(self.q0[:nqb]), phi)
+        lin = list(range(len(self.robot.base_linear)))
+        shift = ca.DM(self.com0[lin]) - self.sym["com"](qa)[lin]
+        base = ca.vertcat(qa[lin] + shift, qa[len(lin):nqb])
+        return ca.Function("q_of_phi", [phi], [ca.vertcat(base, phi)], ["phi"], ["q"])
+
+    def ee_state(self) -> ca.Function:
+        """``ee_state(q, v) -> (p, vel, axis)``: EE positions (n_arms·dim,) in m, linear
+        velocities (n_arms·dim,) in m/s and approach axes (n_arms·dim,) in world axes."""
+        q, v, d = self._q, self._v, self.sizes.dim
+        ps, vs, axs = [], [], []
+        ax = ca.DM(np.asarray(self.settings.approach_axis, float) / np.linalg.norm(self.settings.approach_axis))
+        for f in self.robot.ee_frames:
+            p, R = self.sym[f"placement_{f}"](q)
+            J = self.sym[f"jacobian_{f}"](q)
+            ps.append(p[:d])
+            vs.append((J[:3, :] @ v)[:d])
+            axs.append((R @ ax)[:d])
+        return ca.Function("ee_state", [q, v], [ca.vertcat(*ps), ca.vertcat(*vs), ca.vertcat(*axs)],
+                           ["q", "v"], ["p", "vel", "axis"])
+
+    def task_velocity(self) -> ca.Function:
+        """``task_velocity(q, v) -> xh_dot`` (m,): EE task velocities from the LOCAL_WORLD_ALIGNED
+        Jacobian rows ``robot.task_rows`` (planar: vx, vy, ω per arm)."""
+        q, v = self._q, self._v
+        rows = list(self.robot.task_rows)
+        out = ca.vertcat(*[self.sym[f"jacobian_{f}"](q)[rows, :] @ v for f in self.robot.ee_frames])
+        return ca.Function("task_velocity", [q, v], [out], ["q", "v"], ["xh_dot"])
+
+    # --- node constraints ----------------------------------------------------------------
+    def _clearance(self, q, final: bool):
+        """Squared-distance margins of every link segment to the target disc, (n_segments,)."""
+        d = self.sizes.dim
+        c = ca.DM(self.center)
+        rmin = self.radius + self.settings.clearance_margin
+        out = []
+        for a, lengths in zip(self.robot.arms, self._link_len):
+            pts = [self.sym[f"placement_{f}"](q)[0][:d] for f in a.link_frames]
+            for j in range(len(pts) - 1):
+                A, B = pts[j], pts[j + 1]
+                if final and j == len(pts) - 2 and lengths[j] > 0:
+                    B = A + (1.0 - min(self.settings.tip_exempt / lengths[j], 1.0)) * (B - A)
+                    rmin_j = self.radius  # the grasping link may touch the surface, not enter it
+                else:
+                    rmin_j = rmin
+                D = B - A
+                s = ca.fmin(ca.fmax(ca.dot(c - A, D) / ca.fmax(ca.dot(D, D), 1e-12), 0.0), 1.0)
+                e = A + s * D - c
+                out.append(ca.dot(e, e) - rmin_j ** 2)
+        return ca.vertcat(*out)
+
+    def node_constraints(self, final: bool = False) -> ca.Function:
+        """``path(q, v) -> (reactionless, attitude, singular, clearance)``, all ``= 0`` or ``≥ 0``.
+
+        Returns
+        -------
+        casadi.Function
+            ``reactionless`` (na,) = H̃bm(q)·φ̇ in kg·m²/s (3b), ``= 0``;
+            ``attitude`` (na,): base attitude change from the start, rad, ``= 0``;
+            ``singular`` (0–1 + n_arms,): smooth forms of S ≥ thr and GJM_i ≥ thr, ``≥ 0``;
+            ``clearance`` (n_segments,) or (0,): |segment − centre|² − (r + margin)², m², ``≥ 0``.
+        """
+        st, q, v = self.settings, self._q, self._v
+        nb = self.sizes.nb
+        react = self.sym["H_bm_tilde"](q) @ v[nb:]
+        dq = self.sym["difference"](ca.DM(self.q0), q)
+        att = dq[list(self.robot.base_angular)]
+        sing = []
+        if st.singularity_bound:
+            sing.append(_barrier_measure(self.sym["H_bh_d"](q), self.sign_S, st.singularity_threshold))
+        if st.gjm_bound:
+            jg = self.sym["Jg"](q)
+            k = self.robot.task_dim
+            for i, s in enumerate(self.robot.arm_phi_slices):
+                blk = jg[i * k:(i + 1) * k, s.start:s.stop]
+                sing.append(_barrier_measure(blk, self.sign_gjm[i], st.gjm_threshold))
+        clear = self._clearance(q, final) if st.clearance else ca.SX(0, 1)
+        sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
+        return ca.Function("path_final" if final else "path", [q, v], [react, att, sing, clear],
+                           ["q", "v"], ["reactionless", "attitude", "singular", "clearance"])
+
+    def reactionless_constraints(self) -> ca.Function:
+        """``reactionless(q, v) -> (reactionless, attitude)``: the two equality outputs of
+        :meth:`node_constraints` alone (used at the RK4 substep states)."""
+        q, v = self._q, self._v
+        react = self.sym["H_bm_tilde"](q) @ v[self.sizes.nb:]
+        att = self.sym["difference"](ca.DM(self.q0), q)[list(self.robot.base_angular)]
+        return ca.Function("reactionless", [q, v], [react, att], ["q", "v"], ["reactionless", "attitude"])
+
+    def terminal(self) -> ca.Function:
+        """``terminal(q, v) -> (position, velocity, orientation)``: EE position error to the
+        grapple points at T (m), EE velocity error to their velocities (m/s), both ``= 0``, and
+        ``cos(angle) − cos(tol)`` between approach axis and inward normal (``≥ 0``; empty if off)."""
+        q, v = self._q, self._v
+        p, vel, ax = self.ee_state()(q, v)
+        perr = p - ca.DM(self.goal_p.ravel())
+        verr = vel - ca.DM(self.goal_v.ravel())
+        tol = self.settings.orientation_tolerance
+        if tol is None:
+            ori = ca.SX(0, 1)
+        else:
+            d = self.sizes.dim
+            ori = ca.vertcat(*[ca.dot(ax[i * d:(i + 1) * d], -ca.DM(self.goal_n[i])) - np.cos(tol)
+                               for i in range(self.sizes.n_arms)])
+        return ca.Function("terminal", [q, v], [perr, verr, ori], ["q", "v"], ["position", "velocity", "orientation"])
+
+    def singularity_indices(self) -> ca.Function:
+        """``indices(q) -> (S, gjm)``: S of H̃bh^d (14) and each arm's GJM index, for the plan."""
+        q = self._q
+        return ca.Function("indices", [q], [self.sym["S"](q), self.sym["gjm_index"](q)], ["q"], ["S", "gjm"])
+
+    # --- full dynamics --------------------------------------------------------------------
+    def actuation(self, tau):
+        """Generalized force ``[0_base; τ]``: the base is unactuated."""
+        return ca.vertcat(ca.SX.zeros(self.sizes.nb), tau)
+
+    def full_stage(self) -> ca.Function:
+        """One shooting interval of the full dynamics, RK4 on the manifold with ``substeps`` steps.
+
+        ``F(q, v, tau0, tau1, h) -> (q_next, v_next, Q, V, cost)``: the torque is linear in time
+        from ``tau0`` to ``tau1`` over the interval of length ``h`` (s); ``Q`` (nq, substeps) and
+        ``V`` (nv, substeps) are the states at the ends of the substeps; ``cost`` is ∫ of the
+        running cost (energy and acceleration terms, weighted) over the interval.
+        """
+        nq, nv, n = self.sizes.nq, self.sizes.nv, self.sizes.n
+        q, v = ca.SX.sym("q", nq), ca.SX.sym("v", nv)
+        tau0, tau1, h = ca.SX.sym("tau0", n), ca.SX.sym("tau1", n), ca.SX.sym("h")
+        w = self.settings.objective_weights()
+        aba, integ = self.sym["aba"], self.sym["integrate"]
+        A, b, c = RK4
+        m = self.settings.substeps
+        dt = h / m
+        qs, vs, Q, V, cost = q, v, [], [], 0
+        for j in range(m):
+            kq, kv, kl = [], [], []
+            for i in range(len(b)):
+                dq = sum((A[i][l] * kq[l] for l in range(i)), ca.SX.zeros(nv))
+                dv = sum((A[i][l] * kv[l] for l in range(i)), ca.SX.zeros(nv))
+                qi = integ(qs, dt * dq) if i else qs
+                vi = vs + dt * dv
+                s_rel = (j + c[i]) / m
+                taui = tau0 + s_rel * (tau1 - tau0)
+                ai = aba(qi, vi, self.actuation(taui))
+                kq.append(vi)
+                kv.append(ai)
+                kl.append(w.get("energy", 0.0) * ca.sumsqr(taui) + w.get("acceleration", 0.0) * ca.sumsqr(ai[self.sizes.nb:]))
+            qs = integ(qs, dt * sum(b[i] * kq[i] for i in range(len(b))))
+            vs = vs + dt * sum(b[i] * kv[i] for i in range(len(b)))
+            cost = cost + dt * sum(b[i] * kl[i] for i in range(len(b)))
+            Q.append(qs)
+            V.append(vs)
+        return ca.Function("full_stage", [q, v, tau0, tau1, h], [qs, vs, ca.horzcat(*Q), ca.horzcat(*V), cost],
+                           ["q", "v", "tau0", "tau1", "h"], ["q_next", "v_next", "Q", "V", "cost"])
+
+    def joint_acceleration(self) -> ca.Function:
+        """``ddphi(q, v, tau) -> ddphi`` (n,): joint accelerations of the free-floating system."""
+        q, v, tau = self._q, self._v, ca.SX.sym("tau", self.sizes.n)
+        a = self.sym["aba"](q, v, self.actuation(tau))
+        return ca.Function("ddphi", [q, v, tau], [a[self.sizes.nb:]], ["q", "v", "tau"], ["ddphi"])
+
+    # --- momentum-reduced dynamics ----------------------------------------------------------
+    def reduced_point(self) -> ca.Function:
+        """``point(phi, w, u) -> (q, v, dphi, ddphi, tau)`` of the reduced model.
+
+        The joint rates are the reaction-null-space projection ``φ̇ = P(φ)·w`` with
+        ``P = E − H̃bmᵀ(H̃bm H̃bmᵀ)⁻¹H̃bm``, so H̃bm·φ̇ = 0 holds for any ``w``; ``u = ẇ``
+        (rad/s²). The base twist follows from zero momentum, the base position from the fixed CoM,
+        and the torques from the free-floating inverse dynamics (CRBA + non-linear effects) with
+        zero base wrench.
+        """
+        n, nb = self.sizes.n, self.sizes.nb
+        phi, w, u = ca.SX.sym("phi", n), ca.SX.sym("w", n), ca.SX.sym("u", n)
+        q = self.phi_to_q()(phi)
+        Hm = self.sym["H_bm_tilde"](q)
+        P = ca.SX.eye(n) - Hm.T @ ca.solve(Hm @ Hm.T, Hm)
+        dphi = P @ w
+        ddphi = ca.jtimes(dphi, phi, dphi) + P @ u
+        v = self.sym["base_velocity"](q, dphi)
+        M = self.sym["crba"](q)
+        hnl = self.sym["nle"](q, v)
+        Mbb, Mbm = M[:nb, :nb], M[:nb, nb:]
+        ab = -ca.solve(Mbb, Mbm @ ddphi + hnl[:nb])
+        tau = M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + hnl[nb:]
+        return ca.Function("reduced_point", [phi, w, u], [q, v, dphi, ddphi, tau],
+                           ["phi", "w", "u"], ["q", "v", "dphi", "ddphi", "tau"])
+
+    def reduced_stage(self) -> ca.Function:
+        """One interval of the reduced model: RK4 on (φ, w) with ``substeps`` steps, ``u`` constant.
+
+        ``F(phi, w, u, h) -> (phi_next, w_next, PHI, W, TAU, cost)``: ``PHI``, ``W`` (n, substeps)
+        are the states at the substep ends, ``TAU`` (n, substeps + 1) the inverse-dynamics torques
+        at the substep boundaries (start included), and ``cost`` the running cost (energy and
+        acceleration terms, weighted) integrated over the interval from those samples (composite
+        Simpson rule for an even number of substeps, else the trapezoid rule).
+        """
+        n = self.sizes.n
+        phi, w, u, h = ca.SX.sym("phi", n), ca.SX.sym("w", n), ca.SX.sym("u", n), ca.SX.sym("h")
+        pt = self.reduced_point()
+        wt = self.settings.objective_weights()
+        q_of_phi = self.phi_to_q()
+
+        def rate(ph, ww):
+            Hm = self.sym["H_bm_tilde"](q_of_phi(ph))
+            return ww - Hm.T @ ca.solve(Hm @ Hm.T, Hm @ ww)
+
+        A, b, _ = RK4
+        m = self.settings.substeps
+        dt = h / m
+        ps, ws, PH, W = phi, w, [], []
+        for _ in range(m):
+            kp = []
+            for i in range(len(b)):
+                pi = ps + dt * sum((A[i][l] * kp[l] for l in range(i)), ca.SX.zeros(n))
+                wi = ws + dt * c_sum(A[i], i) * u
+                kp.append(rate(pi, wi))
+            ps = ps + dt * sum(b[i] * kp[i] for i in range(len(b)))
+            ws = ws + dt * u
+            PH.append(ps)
+            W.append(ws)
+        TAU, L = [], []
+        for ph, ww in zip([phi] + PH, [w] + W):
+            _, _, _, ddphi, tau = pt(ph, ww, u)
+            TAU.append(tau)
+            L.append(wt.get("energy", 0.0) * ca.sumsqr(tau) + wt.get("acceleration", 0.0) * ca.sumsqr(ddphi))
+        cost = dt * sum(wq * lq for wq, lq in zip(quadrature_weights(m), L))
+        return ca.Function("reduced_stage", [phi, w, u, h],
+                           [ps, ws, ca.horzcat(*PH), ca.horzcat(*W), ca.horzcat(*TAU), cost],
+                           ["phi", "w", "u", "h"], ["phi_next", "w_next", "PHI", "W", "TAU", "cost"])
+
+    def reduced_node(self, final: bool = False) -> ca.Function:
+        """``node(phi, w) -> (reactionless, singular, clearance)``: the node constraints of
+        :meth:`node_constraints` on the reduced model's configuration (the attitude is held by
+        construction and has no constraint)."""
+        n = self.sizes.n
+        phi, w = ca.SX.sym("phi", n), ca.SX.sym("w", n)
+        q = self.phi_to_q()(phi)
+        react, _, sing, clear = self.node_constraints(final)(q, ca.vertcat(ca.SX.zeros(self.sizes.nb), w))
+        return ca.Function("reduced_node_final" if final else "reduced_node", [phi, w], [react, sing, clear],
+                           ["phi", "w"], ["reactionless", "singular", "clearance"])
+
+    def reduced_terminal(self) -> ca.Function:
+        """``terminal(phi, w) -> (position, velocity, orientation)`` of :meth:`terminal` on the
+        reduced model (at a node H̃bm·w = 0, so φ̇ = w there)."""
+        n = self.sizes.n
+        phi, w = ca.SX.sym("phi", n), ca.SX.sym("w", n)
+        q = self.phi_to_q()(phi)
+        v = self.sym["base_velocity"](q, w)
+        return ca.Function("reduced_terminal", [phi, w], list(self.terminal()(q, v)),
+                           ["phi", "w"], ["position", "velocity", "orientation"])
+
+
+def c_sum(row, i: int) -> float:
+    """Sum of the first ``i`` entries of a Butcher row (the stage's time fraction)."""
+    return float(sum(row[:i]))
+
+
+def quadrature_weights(m: int) -> tuple[float, ...]:
+    """Weights (times the step) of the composite Simpson rule on m + 1 equidistant points for an
+    even m, else of the trapezoid rule."""
+    if m % 2 == 0:
+        wq = [1.0] + [4.0 if j % 2 else 2.0 for j in range(1, m)] + [1.0]
+        return tuple(x / 3.0 for x in wq)
+    return tuple([0.5] + [1.0] * (m - 1) + [0.5])
