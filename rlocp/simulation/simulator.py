@@ -33,54 +33,35 @@ STATUS_SIM_FAILED = "simulation-failed"
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Settings of :func:`simulate`.
-
-    Attributes
-    ----------
-    kp : float
-        Proportional gain of the PD law (13) on every joint, N·m/rad (paper: 49).
-    kd : float
-        Derivative gain of the PD law (13) on every joint, N·m·s/rad (paper: 16).
-    integrator : str
-        ``"dopri5"``: adaptive Dormand–Prince 5(4) controlled by ``rtol``/``atol``;
-        ``"rk4"``: classical fixed-step RK4 with step ``step``.
-    rtol : float
-        Relative tolerance of the adaptive integrator (per component of the chart state), 1.
-    atol : float
-        Absolute tolerance of the adaptive integrator, in the state's units (m, rad, m/s, rad/s).
-    step : float
-        Step of the fixed-step integrator, s (the largest step; it is shortened to land on the
-        output samples).
-    max_step : float
-        Largest step of the adaptive integrator, s.
-    dt : float
-        Output sample step, s; the last sample is at the plan's end time.
-    interpolation : str
-        How the plan's joint samples become φ_d(t), φ̇_d(t): ``"quintic"`` (quintic Hermite through
-        the angles, the planned rates and accelerations estimated from the rates: C², no torque
-        kinks at the samples), ``"hermite"`` (cubic Hermite, C¹) or ``"linear"``; φ̇_d is the
-        derivative of φ_d except for ``"linear"``, which interpolates the rates linearly.
-    feedforward : str
-        How ``plan.tau_ff`` is interpolated: ``"zoh"`` (held from each sample to the next, as in a
-        multiple-shooting OCP; the integrator then restarts at every plan sample) or ``"linear"``.
-    max_steps : int
-        Most accepted plus rejected steps before the simulation gives up.
-    """
+    """Settings of :func:`simulate` (docs/simulation.md): the PD law (13), the integrator and the
+    output sampling. A problem file sets them as ``Problem(simulation=SimulationSettings(...))``."""
 
     kp: float = 49.0
+    """Proportional gain of the PD law (13) on every joint, N·m/rad (the paper: 49)."""
     kd: float = 16.0
+    """Derivative gain of the PD law (13) on every joint, N·m·s/rad (the paper: 16)."""
     integrator: str = "dopri5"
+    """``"dopri5"``: adaptive Dormand–Prince 5(4) with dense output; ``"rk4"``: fixed-step RK4."""
     rtol: float = 1e-6
+    """Relative tolerance of ``dopri5`` on each component of the chart state (dimensionless)."""
     atol: float = 1e-8
+    """Absolute tolerance of ``dopri5``, in the state's units (m, rad, m/s, rad/s)."""
     step: float = 0.05
+    """Largest step of ``rk4``, s (shortened to land on every output sample)."""
     max_step: float = 0.5
+    """Largest step of ``dopri5``, s."""
     dt: float = 0.1
+    """Output sample step, s; the last sample is at the plan's end time."""
     interpolation: str = "quintic"
+    """φ_d(t) from the plan's samples: ``"quintic"`` (C² Hermite, rates and estimated accelerations),
+    ``"hermite"`` (C¹ cubic) or ``"linear"``; φ̇_d is its derivative (linear: the rates, linearly)."""
     feedforward: str = "zoh"
+    """``plan.tau_ff`` between samples: ``"zoh"`` (held; the integrator restarts at each sample) or ``"linear"``."""
     max_steps: int = 2_000_000
+    """Most steps (accepted plus rejected) before the simulation gives up (count)."""
 
-    def validate(self) -> None:
-        """Raise :class:`InputError` naming the first bad field."""
+    def validate(self, problem=None) -> None:
+        """Raise :class:`InputError` naming the first bad field (``problem`` is not needed)."""
         for name in ("kp", "kd"):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val < 0:
@@ -258,7 +239,8 @@ class _FreeFloatingPlant:
         if self.ff is None:
             return np.zeros(np.shape(t) + (self.n,))
         if self.ff_zoh:
-            k = np.searchsorted(self.ff_t, np.asarray(t) + 1e-9, side="right") - 1
+            t = np.asarray(t, dtype=float)
+            k = np.searchsorted(self.ff_t, t + 1e-9 * np.maximum(1.0, np.abs(t)), side="right") - 1
             return self.ff[np.clip(k, 0, len(self.ff) - 1)]
         return np.stack([np.interp(t, self.ff_t, self.ff[:, j]) for j in range(self.n)], axis=-1)
 
@@ -318,7 +300,7 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
     wall0 = time.perf_counter()
     t_p, q_p, v_p, ff, truncated = _clean_plan(robot, plan)
     if t_p.size == 0:
-        return _failed_empty(plan, "the plan has no finite sample")
+        return _failed_empty(robot, "the plan has no finite sample")
     ref = JointReference(t_p, q_p[:, robot.nqb:], v_p[:, robot.nb:], settings.interpolation)
     plant = _FreeFloatingPlant(robot, settings, ref, ff, t_p if ff is not None else None, q_p[0])
     t_end = float(t_p[-1])
@@ -343,11 +325,13 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
     return SimResult(success=run.success, status=status, message=msg, t=T_sim, q=Q, v=V, stats=stats, **out)
 
 
-def _failed_empty(plan, message: str) -> SimResult:
-    z = np.zeros((0,))
-    e2 = np.zeros((0, 0))
-    e3 = np.zeros((0, 0, 0))
-    return SimResult(success=False, status=STATUS_SIM_FAILED, message=message, t=z, q=e2, v=e2, base_pose=e2,
-                     base_twist=e2, ee_positions=e3, ee_velocities=e3, tau=e2, momentum=e2,
-                     singularity_index=z, gjm_index=e2, target_clearance=z, target_clearance_per_arm=e2,
-                     phi_ref=e2, dphi_ref=e2, stats={})
+def _failed_empty(robot, message: str) -> SimResult:
+    """A failed result without samples (the arrays have K = 0 rows and their usual columns)."""
+    n, A = robot.n_phi, robot.n_arms
+    dim = 2 if robot.planar else 3
+    z = lambda *shape: np.zeros((0, *shape))  # noqa: E731
+    return SimResult(success=False, status=STATUS_SIM_FAILED, message=message, t=z(), q=z(robot.nq),
+                     v=z(robot.nv), base_pose=z(3 if robot.planar else 7), base_twist=z(robot.nb),
+                     ee_positions=z(A, dim), ee_velocities=z(A, robot.task_dim), tau=z(n), momentum=z(6),
+                     singularity_index=z(), gjm_index=z(A), target_clearance=z(), target_clearance_per_arm=z(A),
+                     phi_ref=z(n), dphi_ref=z(n), stats={})
