@@ -24,7 +24,7 @@ METRIC_KEYS = (
     "final_base_attitude_drift", "max_linear_momentum_change", "max_angular_momentum_change",
     "min_singularity_index", "min_plan_singularity_index", "max_joint_torque", "min_target_clearance",
     "min_target_clearance_per_arm", "collision", "max_tracking_error", "energy", "wall_time",
-    "simulation_wall_time", "simulation_status", "simulation_message",
+    "simulation_status", "simulation_message",
 )
 
 
@@ -171,7 +171,6 @@ def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
         "max_tracking_error": _max(tracking),
         "energy": _num(energy),
         "wall_time": float(wall_time),
-        "simulation_wall_time": _num(sim.stats.get("wall_time")),
         "simulation_status": str(sim.status),
         "simulation_message": str(sim.message),
     }
