@@ -319,6 +319,29 @@ def test_zero_order_hold_feedforward(stationary):
     assert compute_metrics(stationary, plan, b, 0.0)["max_angular_momentum_change"] < 1e-9
 
 
+@pytest.mark.parametrize("mode", ["quintic", "hermite"])
+def test_joint_reference_reproduces_cubics_on_a_nonuniform_grid(mode):
+    """With exact rates both Hermite forms reproduce a cubic (the quintic's accelerations come
+    from three-point differences of the rates, exact for a quadratic rate); quintic is C²."""
+    t = np.array([0.0, 0.3, 0.35, 1.0, 1.7, 2.0, 2.9])
+    c = np.array([[0.2, -1.0], [0.5, 0.3], [-0.4, 0.1], [0.15, -0.05]])  # φ_j(t) = Σ c[i, j] t^i
+    phi = lambda x: np.stack([sum(c[i, j] * x ** i for i in range(4)) for j in range(2)], axis=-1)  # noqa: E731
+    dphi = lambda x: np.stack([sum(i * c[i, j] * x ** (i - 1) for i in range(1, 4)) for j in range(2)], axis=-1)  # noqa: E731
+    ref = JointReference(t, phi(t), dphi(t), mode)
+    x = np.linspace(0.0, 2.9, 301)
+    got_p, got_v = ref.eval_many(x)
+    assert np.max(np.abs(got_p - phi(x))) < 1e-12 and np.max(np.abs(got_v - dphi(x))) < 1e-11
+    # not a cubic: C² (quintic) or C¹ (hermite) across the samples, by one-sided differences
+    ref = JointReference(t, np.sin(3 * t)[:, None], 3 * np.cos(3 * t)[:, None], mode)
+    e = 1e-5
+    jumps = []
+    for tk in t[1:-1]:
+        (_, v_minus), (_, v_plus) = ref(tk - e), ref(tk + e)
+        (_, v_0) = ref(tk)
+        jumps.append(abs((v_plus - v_0) / e - (v_0 - v_minus) / e)[0])
+    assert (max(jumps) < 1e-3) if mode == "quintic" else (max(jumps) > 1e-2)
+
+
 # --- result and metrics ---------------------------------------------------------------------------------
 def test_simulation_result_shapes_and_quantities(stationary):
     robot = stationary.robot
