@@ -110,7 +110,24 @@ def polyline_ball_clearance(points: np.ndarray, center: np.ndarray, radius: floa
                                   radius, link_radius)
 
 
-def arms_target_clearance(arm_points, link_radii, center: np.ndarray, radius: float) -> np.ndarray:
+def shorten_tip(points: np.ndarray, allowance: float) -> np.ndarray:
+    """Move the last point of a polyline back along its last segment by ``allowance`` m.
+
+    The grasping tip is meant to touch the target at capture, so its own contact is not a
+    collision: the last link is checked only up to ``allowance`` from the tip (never shorter than
+    half its length).
+    """
+    P = np.array(points, dtype=float, copy=True)
+    seg = P[..., -1, :] - P[..., -2, :]
+    length = np.linalg.norm(seg, axis=-1, keepdims=True)
+    cut = np.minimum(allowance, 0.5 * length)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        P[..., -1, :] -= np.where(length > 0, seg * cut / length, 0.0)
+    return P
+
+
+def arms_target_clearance(arm_points, link_radii, center: np.ndarray, radius: float,
+                          grasp_allowance: float = 0.0) -> np.ndarray:
     """Minimum clearance of each arm from the target.
 
     Parameters
@@ -123,13 +140,17 @@ def arms_target_clearance(arm_points, link_radii, center: np.ndarray, radius: fl
         Target centre in m.
     radius : float
         Target radius in m.
+    grasp_allowance : float
+        Length in m at the tip of each arm's last link that is exempt (see :func:`shorten_tip`);
+        the link's capsule radius is added to it.
 
     Returns
     -------
     ndarray, shape (..., n_arms)
         For each arm, the minimum over its links of the clearance in m.
     """
-    per_arm = [polyline_ball_clearance(P, center, radius, r).min(axis=-1)
+    per_arm = [polyline_ball_clearance(shorten_tip(P, grasp_allowance + r) if grasp_allowance > 0 else P,
+                                       center, radius, r).min(axis=-1)
                for P, r in zip(arm_points, link_radii)]
     return np.stack(per_arm, axis=-1)
 

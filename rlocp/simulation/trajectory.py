@@ -334,7 +334,8 @@ def sample_outputs(problem, plant, t: np.ndarray, Q: np.ndarray, V: np.ndarray) 
     phi_ref, dphi_ref = plant.ref.eval_many(t)
     tau = plant.kp * (phi_ref - Q[:, nqb:]) + plant.kd * (dphi_ref - V[:, nb:]) + plant.feedforward(t)
     per_arm = (arms_target_clearance(links, [arm.link_radius for arm in robot.arms],
-                                     np.asarray(target.center, dtype=float), target.radius)
+                                     np.asarray(target.center, dtype=float), target.radius,
+                                     grasp_allowance=problem.tolerances.position)
                if K else np.zeros((0, robot.n_arms)))
     return dict(base_pose=base_pose, base_twist=base_tw, ee_positions=ee_p, ee_velocities=ee_v, tau=tau,
                 momentum=momentum, singularity_index=idx["S"], gjm_index=idx["gjm_index"],
