@@ -177,6 +177,10 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
             run = run_method(problem, name, log=log)
             write_method(tmp / name, problem, run, figures=figures)
             runs.append(run)
+        if figures and runs:
+            from rlocp.report.figures import write_comparison_figures  # noqa: PLC0415
+            log("writing the comparison figures ...")
+            write_comparison_figures(tmp / "comparison", [(r.name, problem, r.plan, r.sim) for r in runs])
         _write_json(tmp / "run.json", {
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),

@@ -304,3 +304,30 @@ def write_figures(out_dir, problem, plan, sim, label: str | None = None) -> list
         plot_joint_torques(runs, out / FIGURE_FILES[4]),
         plot_momenta(runs, out / FIGURE_FILES[5]),
     ]
+
+
+def write_comparison_figures(out_dir, runs: Sequence[tuple]) -> list[Path]:
+    """Overlay every method in the figures where that reads well (all but the X–Y motion).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Folder (created if needed).
+    runs : sequence of (label, problem, plan, sim)
+
+    Returns
+    -------
+    list of Path
+        The PNG files, named as in :data:`FIGURE_FILES` (without the X–Y motion).
+    """
+    out = Path(out_dir)
+    runs = [r for r in runs if not _empty(r[3])]
+    if not runs:
+        return []
+    return [
+        plot_ee_velocities(runs, out / FIGURE_FILES[1]),
+        plot_base_angular_velocity(runs, out / FIGURE_FILES[2]),
+        plot_singularity(runs, out / FIGURE_FILES[3]),
+        plot_joint_torques(runs, out / FIGURE_FILES[4]),
+        plot_momenta(runs, out / FIGURE_FILES[5]),
+    ]

@@ -55,7 +55,7 @@ def load_results(folder: str | Path) -> dict:
                         "solver": json.loads(solver.read_text()) if solver.is_file() else None,
                         "figures": sorted(sub.glob("*.png")),
                         "animation": next(iter(sorted(sub.glob("*.gif"))), None)})
-    return {"run": run, "methods": methods}
+    return {"run": run, "methods": methods, "folder": folder}
 
 
 def format_value(key: str, value, fmt: str | None) -> str:
@@ -93,6 +93,9 @@ def render_html(results: dict) -> str:
         anim = (f'<p><a href="{e(os.path.relpath(m["animation"], m["animation"].parents[1]))}">'
                 "animation of the capture</a></p>") if m["animation"] else ""
         figs.append(f'<section><h3>{e(m["name"])}</h3>{anim}<div class="figs">{imgs}</div></section>')
+    comparison = sorted((results["folder"] / "comparison").glob("*.png")) if results.get("folder") else []
+    overlay = (f'<h3>All methods overlaid</h3><div class="figs">{"".join(_img(p) for p in comparison)}</div>'
+               if comparison else "")
     solvers = "".join(f"<h3>{e(m['name'])}</h3><pre>{e(json.dumps(m['solver'], indent=2))}</pre>"
                       for m in methods if m["solver"])
     params = e(json.dumps(run.get("problem_parameters", {}), indent=2))
@@ -112,7 +115,7 @@ pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
 <h2>Comparison</h2>
 <table id="metrics"><tr><th>method</th>{head}</tr>{''.join(rows)}</table>
 <h2>Outcome of each method</h2><ul>{reasons}</ul>
-<h2>Figures</h2>{''.join(figs)}
+<h2>Figures</h2>{overlay}{''.join(figs)}
 <h2>Solver statistics</h2>{solvers or '<p>No solver statistics (no OCP in this run).</p>'}
 <h2>Problem parameters</h2><pre>{params}</pre>
 <h2>Environment</h2><pre>{env}</pre>
