@@ -137,19 +137,28 @@ class Problem:
             out.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
         return np.array(out)
 
-    def check_reach(self) -> None:
-        """Raise :class:`InputError` if a grapple point at T lies beyond its arm's reach
-        measured from the arm's shoulder at t = 0."""
+    def check_reach(self, points: np.ndarray | None = None, what: str | None = None) -> None:
+        """Raise :class:`InputError` if a point lies beyond its arm's reach, measured from the
+        arm's shoulder at t = 0.
+
+        Parameters
+        ----------
+        points : ndarray, shape (n_arms, dim), optional
+            One point per arm in m; default the grapple points at T.
+        what : str, optional
+            How the message names the points (default ``"grapple point k at T = ... s"``).
+        """
         from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
         nm = NumericModel(self.robot)
         reach = self.arm_reach()
-        goals = self.target.grapple_positions(self.T, self.T)
+        goals = self.target.grapple_positions(self.T, self.T) if points is None else np.asarray(points, float)
         for k, arm in enumerate(self.robot.arms):
             shoulder = nm.frame_positions(self.q0, arm.link_frames[:1])[0][: self.target.dim]
             dist = float(np.linalg.norm(goals[k] - shoulder))
             if dist > reach[k]:
-                raise InputError(f"grapple point {k + 1} at T = {self.T:g} s, {np.round(goals[k], 4).tolist()}, "
-                                 f"is out of {arm.name}'s reach: {dist:.3f} m from its shoulder, reach {reach[k]:.3f} m")
+                name = what or f"grapple point {k + 1} at T = {self.T:g} s"
+                raise InputError(f"{name}, {np.round(goals[k], 4).tolist()}, is out of {arm.name}'s reach: "
+                                 f"{dist:.3f} m from its shoulder, reach {reach[k]:.3f} m")
 
 
 def load_problem(path: str | Path) -> Problem:

@@ -43,15 +43,8 @@ def check_points(problem, points, field: str, allow_none: bool = True) -> np.nda
 
 def check_reach(problem, points: np.ndarray, field: str) -> None:
     """InputError if a point lies beyond its arm's reach from the arm's shoulder at t = 0
-    (the test of :meth:`rlocp.problem.Problem.check_reach`, for any points)."""
-    nm = NumericModel(problem.robot)
-    reach = problem.arm_reach()
-    for k, arm in enumerate(problem.robot.arms):
-        shoulder = nm.frame_positions(problem.q0, arm.link_frames[:1])[0][: problem.target.dim]
-        dist = float(np.linalg.norm(points[k] - shoulder))
-        if dist > reach[k]:
-            raise InputError(f"{field}: point {np.round(points[k], 4).tolist()} is out of {arm.name}'s reach: "
-                             f"{dist:.3f} m from its shoulder, reach {reach[k]:.3f} m")
+    (:meth:`rlocp.problem.Problem.check_reach` for any points)."""
+    problem.check_reach(points, what=f"{field}: point")
 
 
 def check_partition(problem, independent: Sequence[str], field: str, square: bool):

@@ -296,14 +296,12 @@ def write_figures(out_dir, problem, plan, sim, label: str | None = None) -> list
     """
     out = Path(out_dir)
     runs = [(label or plan.method, problem, plan, sim)]
-    return [
-        plot_xy_motion(runs, out / FIGURE_FILES[0]),
-        plot_ee_velocities(runs, out / FIGURE_FILES[1]),
-        plot_base_angular_velocity(runs, out / FIGURE_FILES[2]),
-        plot_singularity(runs, out / FIGURE_FILES[3]),
-        plot_joint_torques(runs, out / FIGURE_FILES[4]),
-        plot_momenta(runs, out / FIGURE_FILES[5]),
-    ]
+    return [plot_xy_motion(runs, out / FIGURE_FILES[0]), *_time_series_figures(out, runs)]
+
+
+def _time_series_figures(out: Path, runs) -> list[Path]:
+    plots = (plot_ee_velocities, plot_base_angular_velocity, plot_singularity, plot_joint_torques, plot_momenta)
+    return [plot(runs, out / name) for plot, name in zip(plots, FIGURE_FILES[1:])]
 
 
 def write_comparison_figures(out_dir, runs: Sequence[tuple]) -> list[Path]:
@@ -322,12 +320,4 @@ def write_comparison_figures(out_dir, runs: Sequence[tuple]) -> list[Path]:
     """
     out = Path(out_dir)
     runs = [r for r in runs if not _empty(r[3])]
-    if not runs:
-        return []
-    return [
-        plot_ee_velocities(runs, out / FIGURE_FILES[1]),
-        plot_base_angular_velocity(runs, out / FIGURE_FILES[2]),
-        plot_singularity(runs, out / FIGURE_FILES[3]),
-        plot_joint_torques(runs, out / FIGURE_FILES[4]),
-        plot_momenta(runs, out / FIGURE_FILES[5]),
-    ]
+    return _time_series_figures(out, runs) if runs else []
