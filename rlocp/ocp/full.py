@@ -48,14 +48,16 @@ class FullOcp(OcpMethod):
         V : ndarray, shape (nv, N + 1)
             Velocities with the base from zero momentum.
         TAU : ndarray, shape (n, N + 1)
-            Inverse-dynamics torques for joint accelerations from finite differences, N·m.
+            The guess's torques if it has them (an OCP plan), else the inverse-dynamics torques
+            for joint accelerations from finite differences, N·m.
         """
         N = guess.phi.shape[0] - 1
         h = float(guess.t[1] - guess.t[0])
         ug = np.diff(guess.dphi, axis=0) / h
         ug = np.vstack([ug, ug[-1:]])
         q, v, _, _, tau = fns.reduced_point().map(N + 1)(guess.phi.T, guess.dphi.T, ug.T)
-        return np.asarray(q), np.asarray(v), np.asarray(tau)
+        tau = np.asarray(tau) if guess.tau is None else guess.tau.T
+        return np.asarray(q), np.asarray(v), tau
 
     def transcribe(self, fns, guess) -> Nlp:
         """Build the full-dynamics NLP (MX decision matrices, stage Functions mapped)."""
@@ -128,14 +130,17 @@ class FullOcp(OcpMethod):
                    info={"constraints": c.count, "objective_at_guess": J0, "torque_scale": stau})
 
     def _decode(self, fns, xs, F, Qref, h, sv, stau) -> dict:
-        """Plan arrays on the substep grid (K = N·substeps + 1) from a decision vector."""
-        sz, N, m = fns.sizes, self.settings.N, self.settings.substeps
+        """Plan arrays from a decision vector, each interval re-integrated in
+        ``ceil(h/output_dt)`` RK4 steps (K = N·that + 1 samples), torques linear in between."""
+        sz, N = fns.sizes, self.settings.N
         nv, n = sz.nv, sz.n
+        m = max(1, int(np.ceil(h / self.settings.output_dt - 1e-9)))
         DQ = xs[:nv * (N + 1)].reshape(N + 1, nv).T
         V = sv * xs[nv * (N + 1):2 * nv * (N + 1)].reshape(N + 1, nv).T
         TAU = stau * xs[2 * nv * (N + 1):].reshape(N + 1, n).T
         Q = np.asarray(fns.sym["integrate"].map(N + 1)(Qref, DQ))
-        _, _, QS, VS, _ = (np.asarray(a) for a in F.map(N)(Q[:, :N], V[:, :N], TAU[:, :N], TAU[:, 1:], h))
+        Fo = fns.full_stage(substeps=m) if m != self.settings.substeps else F
+        _, _, QS, VS, _ = (np.asarray(a) for a in Fo.map(N)(Q[:, :N], V[:, :N], TAU[:, :N], TAU[:, 1:], h))
         K = N * m + 1
         q, v, tau = np.zeros((K, sz.nq)), np.zeros((K, nv)), np.zeros((K, n))
         for k in range(N + 1):

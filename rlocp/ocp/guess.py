@@ -6,7 +6,6 @@ it (base from the fixed CoM and zero momentum, torques from inverse dynamics) in
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -31,6 +30,8 @@ class Guess:
         ``"interpolation"`` or the registry name of the heuristic that gave it.
     note : str
         Why the interpolation was used, when a heuristic was asked for; else "".
+    tau : ndarray, shape (N + 1, n), optional
+        Joint torques, N·m, when the source plan has feedforward torques (an OCP's plan).
     """
 
     t: np.ndarray
@@ -38,6 +39,7 @@ class Guess:
     dphi: np.ndarray
     source: str
     note: str = ""
+    tau: np.ndarray | None = None
 
 
 def terminal_joint_angles(fns) -> np.ndarray:
@@ -117,7 +119,11 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     phi = np.column_stack([np.interp(t, pt, Q[:, nqb + j]) for j in range(fns.sizes.n)])
     dphi = np.column_stack([np.interp(t, pt, V[:, nb + j]) for j in range(fns.sizes.n)])
     phi[0] = np.asarray(fns.problem.phi0, dtype=float)
-    return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method)
+    tau = None
+    if plan.tau_ff is not None:
+        F = np.asarray(plan.tau_ff, dtype=float)
+        tau = np.column_stack([np.interp(t, pt, F[:, j]) for j in range(fns.sizes.n)])
+    return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method, tau=tau)
 
 
 def initial_guess(fns, t: np.ndarray) -> Guess:
@@ -141,8 +147,3 @@ def initial_guess(fns, t: np.ndarray) -> Guess:
         g = interpolation_guess(fns, t)
         g.note = f"warm start {name!r} unavailable ({str(exc).splitlines()[0]}); used the interpolation"
         return g
-
-
-def finite(x) -> bool:
-    """True if every entry of ``x`` is finite."""
-    return bool(np.all(np.isfinite(np.asarray(x, dtype=float)))) and not math.isnan(float(np.sum(x)))

@@ -93,27 +93,25 @@ class ReducedOcp(OcpMethod):
                    info={"constraints": c.count, "objective_at_guess": J0})
 
     def _decode(self, fns, xs, F, h, sw, su) -> dict:
-        """Plan arrays on the substep grid (K = N·substeps + 1) from a decision vector."""
-        n, N, m = fns.sizes.n, self.settings.N, self.settings.substeps
+        """Plan arrays from a decision vector, each interval re-integrated in
+        ``ceil(h/output_dt)`` RK4 steps (K = N·that + 1 samples)."""
+        n, N = fns.sizes.n, self.settings.N
+        m = max(1, int(np.ceil(h / self.settings.output_dt - 1e-9)))
         PHI = xs[:n * (N + 1)].reshape(N + 1, n).T
         W = sw * xs[n * (N + 1):2 * n * (N + 1)].reshape(N + 1, n).T
         U = su * xs[2 * n * (N + 1):].reshape(N, n).T
-        _, _, PH, WS, TAU, _ = (np.asarray(a) for a in F.map(N)(PHI[:, :N], W[:, :N], U, h))
-        # samples: node k, then its substeps 1..m-1; finally node N with the last interval's u
+        Fo = fns.reduced_stage(substeps=m) if m != self.settings.substeps else F
+        _, _, PH, WS, TAU, _ = (np.asarray(a) for a in Fo.map(N)(PHI[:, :N], W[:, :N], U, h))
         ph = np.concatenate([PHI[:, :1], PH], axis=1)
         ww = np.concatenate([W[:, :1], WS], axis=1)
-        # interval k's substep ends are columns k*m .. k*m+m-1 of PH; the end of the interval is
-        # replaced by the next node (equal at a converged solution)
-        for k in range(N):
+        for k in range(N):  # each interval ends at the next node (equal at a converged solution)
             ph[:, (k + 1) * m] = PHI[:, k + 1]
             ww[:, (k + 1) * m] = W[:, k + 1]
         tau = np.zeros((n, N * m + 1))
         for k in range(N):
             tau[:, k * m:(k + 1) * m] = TAU[:, k * (m + 1):k * (m + 1) + m]
         tau[:, N * m] = TAU[:, -1]
-        point = fns.reduced_point()
         K = N * m + 1
         uu = np.concatenate([np.repeat(U, m, axis=1), U[:, -1:]], axis=1)
-        q, v, _, _, _ = point.map(K)(ph, ww, uu)
-        t = np.linspace(0.0, N * h, K)
-        return {"t": t, "q": np.asarray(q).T, "v": np.asarray(v).T, "tau": tau.T}
+        q, v, _, _, _ = fns.reduced_point().map(K)(ph, ww, uu)
+        return {"t": np.linspace(0.0, N * h, K), "q": np.asarray(q).T, "v": np.asarray(v).T, "tau": tau.T}

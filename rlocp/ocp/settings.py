@@ -62,7 +62,11 @@ class OcpSettings:
     N: int = 100
     """Number of shooting intervals on [0, T]."""
     substeps: int = 2
-    """RK4 steps per interval; their states are also the plan's samples (K = N·substeps + 1)."""
+    """RK4 steps per interval of the transcription."""
+    output_dt: float = 0.1
+    """Largest sample step of the returned plan, s: each interval is re-integrated with its
+    optimal control in ``ceil(h/output_dt)`` RK4 steps, so the simulator's interpolation of the
+    plan and its zero-order-hold feedforward follow the optimal trajectory closely."""
     objective: str | tuple = "energy"
     """``"energy"`` (∫‖τ‖² dt, N²·m²·s), ``"acceleration"`` (∫‖φ̈‖² dt), ``"jerk"`` (∫‖φ⃛‖² dt), or
     weights of a sum, as pairs or a mapping, e.g. ``(("energy", 1.0), ("jerk", 1e3))``."""
@@ -94,10 +98,14 @@ class OcpSettings:
     """Also impose H̃bm·φ̇ = 0 and the base attitude at the RK4 substep states (full transcription)."""
     ipopt_options: tuple = ()
     """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
-    warm_start: str | None = "strategy-a"
-    """Registry name of a heuristic method whose plan is the initial guess (run with the problem's
-    settings for it, or its defaults). If it is None, unavailable or fails, the guess is the
-    interpolation of :func:`rlocp.ocp.guess.interpolation_guess`."""
+    warm_start: str | None = "ocp-reduced"
+    """Registry name of a method whose plan is the initial guess (run with the problem's settings
+    for it, or its defaults): a heuristic such as ``"strategy-a"``, or ``"ocp-reduced"`` (the
+    default of ``ocp``: the full dynamics then start from the reduced optimum, torques included).
+    If it is None, unavailable or fails, the guess is the interpolation of
+    :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves the feasible side of
+    a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0 on the paper's
+    problems) makes a poor guess: Ipopt may then report local infeasibility."""
     expand: bool = False
     """Expand the MX NLP into one SX graph before solving. It makes each evaluation slightly
     faster but building the Hessian takes far longer (25–45 s at N = 50), so it is off."""
@@ -161,6 +169,7 @@ class OcpSettings:
         _finite(self.gjm_threshold, f"{tag}: gjm_threshold", positive=True)
         _finite(self.clearance_margin, f"{tag}: clearance_margin", nonneg=True)
         _finite(self.tip_exempt, f"{tag}: tip_exempt", nonneg=True)
+        _finite(self.output_dt, f"{tag}: output_dt", positive=True)
         if self.orientation_tolerance is not None:
             _finite(self.orientation_tolerance, f"{tag}: orientation_tolerance", nonneg=True)
             if self.orientation_tolerance >= math.pi:
@@ -192,3 +201,5 @@ class OcpReducedSettings(OcpSettings):
 
     substeps: int = 1
     """RK4 steps per interval (the reduced dynamics are smooth and cheap to integrate)."""
+    warm_start: str | None = None
+    """As for ``ocp``; the default is the interpolation (see the note there on heuristic plans)."""

@@ -111,7 +111,11 @@ class OcpFunctions:
         phi = ca.SX.sym("phi", n)
         qa = ca.vertcat(ca.DM(self.q0[:nqb]), phi)
         lin = list(range(len(self.robot.base_linear)))
-        shift = ca.DM(self.com0[lin]) - self.sym["com"](qa)[lin]
+        # the CoM is affine in the base translation coordinates (expressed in the root joint's
+        # parent frame): com = A·q_lin + f(attitude, φ), with A constant
+        qs = ca.SX.sym("qs", self.robot.nq)
+        A = np.asarray(ca.Function("dcom", [qs], [ca.jacobian(self.sym["com"](qs)[lin], qs[lin])])(self.q0))
+        shift = ca.DM(np.linalg.inv(A)) @ (ca.DM(self.com0[lin]) - self.sym["com"](qa)[lin])
         base = ca.vertcat(qa[lin] + shift, qa[len(lin):nqb])
         return ca.Function("q_of_phi", [phi], [ca.vertcat(base, phi)], ["phi"], ["q"])
 
@@ -225,7 +229,7 @@ class OcpFunctions:
         """Generalized force ``[0_base; τ]``: the base is unactuated."""
         return ca.vertcat(ca.SX.zeros(self.sizes.nb), tau)
 
-    def full_stage(self) -> ca.Function:
+    def full_stage(self, substeps: int | None = None) -> ca.Function:
         """One shooting interval of the full dynamics, RK4 on the manifold with ``substeps`` steps.
 
         ``F(q, v, tau0, tau1, h) -> (q_next, v_next, Q, V, cost)``: the torque is linear in time
@@ -239,7 +243,7 @@ class OcpFunctions:
         w = self.settings.objective_weights()
         aba, integ = self.sym["aba"], self.sym["integrate"]
         A, b, c = RK4
-        m = self.settings.substeps
+        m = self.settings.substeps if substeps is None else substeps
         dt = h / m
         qs, vs, Q, V, cost = q, v, [], [], 0
         for j in range(m):
@@ -295,7 +299,7 @@ class OcpFunctions:
         return ca.Function("reduced_point", [phi, w, u], [q, v, dphi, ddphi, tau],
                            ["phi", "w", "u"], ["q", "v", "dphi", "ddphi", "tau"])
 
-    def reduced_stage(self) -> ca.Function:
+    def reduced_stage(self, substeps: int | None = None) -> ca.Function:
         """One interval of the reduced model: RK4 on (φ, w) with ``substeps`` steps, ``u`` constant.
 
         ``F(phi, w, u, h) -> (phi_next, w_next, PHI, W, TAU, cost)``: ``PHI``, ``W`` (n, substeps)
@@ -315,7 +319,7 @@ class OcpFunctions:
             return ww - Hm.T @ ca.solve(Hm @ Hm.T, Hm @ ww)
 
         A, b, _ = RK4
-        m = self.settings.substeps
+        m = self.settings.substeps if substeps is None else substeps
         dt = h / m
         ps, ws, PH, W = phi, w, [], []
         for _ in range(m):
