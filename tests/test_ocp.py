@@ -1,0 +1,232 @@
+"""The reactionless capture OCPs (issue 4): stage Functions against numeric Pinocchio, bad input,
+failed solves, and the acceptance checks in an independent forward simulation.
+
+The solves use N = 50 (fast variants). The refinement study N = 50 → 100 → 200 is marked slow
+and runs only with ``RLOCP_SLOW=1``; bench/bench_ocp.py has the timings.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rlocp.errors import InputError
+from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
+from rlocp.ocp.stages import OcpFunctions
+from rlocp.problem import load_problem
+from rlocp.registry import get_method
+from rlocp.results import STATUS_SOLVER_FAILED
+
+from conftest import PROBLEMS
+
+slow = pytest.mark.skipif(not os.environ.get("RLOCP_SLOW"), reason="slow: set RLOCP_SLOW=1")
+
+#: Acceptance tolerances of issue 4.
+POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
+
+
+@pytest.fixture(scope="module")
+def spinning():
+    return load_problem(PROBLEMS / "spinning.py")
+
+
+@pytest.fixture(scope="module")
+def stationary():
+    return load_problem(PROBLEMS / "stationary.py")
+
+
+def _check(problem, plan, settings):
+    """Simulate ``plan`` independently and check the issue's acceptance bounds; return metrics."""
+    from rlocp.simulation import compute_metrics, simulate
+    sim = simulate(problem, plan)
+    m = compute_metrics(problem, plan, sim, wall_time=0.0)
+    assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
+    assert m["terminal_position_error"] <= POS_TOL, m
+    assert m["terminal_velocity_error"] <= VEL_TOL, m
+    assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
+    assert m["min_target_clearance"] >= 0.0, m
+    # the bounds hold at the nodes; between them the index may dip by the discretization error
+    node = slice(None, None, max(1, (len(plan.t) - 1) // settings.N))
+    assert plan.singularity_index[node][1:].min() >= settings.singularity_threshold * (1 - 1e-6)
+    assert m["min_singularity_index"] >= 0.9 * settings.singularity_threshold, m
+    return m
+
+
+# --- stage Functions against numeric Pinocchio ---------------------------------------------------
+
+def test_reduced_point_is_free_floating_inverse_dynamics(spinning):
+    """τ of the reduced model, applied with zero base wrench, gives back φ̈ (numeric ABA), and the
+    projected rates are reactionless (3b) with zero momentum."""
+    fns = OcpFunctions(spinning, OcpReducedSettings())
+    rng = np.random.default_rng(1)
+    phi = np.asarray(spinning.phi0) + rng.normal(scale=0.3, size=6)
+    w, u = rng.normal(scale=0.02, size=6), rng.normal(scale=1e-3, size=6)
+    q, v, dphi, ddphi, tau = (np.asarray(a).ravel() for a in fns.reduced_point()(phi, w, u))
+    model, data = spinning.robot.model, spinning.robot.model.createData()
+    a = pin.aba(model, data, q, v, np.concatenate([np.zeros(3), tau]))
+    np.testing.assert_allclose(a[3:], ddphi, atol=1e-10)
+    assert np.abs(np.asarray(fns.sym["H_bm_tilde"](q)) @ dphi).max() < 1e-10
+    np.testing.assert_allclose(pin.computeCentroidalMap(model, data, q) @ v, 0.0, atol=1e-10)
+    # the base keeps the system CoM where it was at t = 0
+    np.testing.assert_allclose(pin.centerOfMass(model, data, q), pin.centerOfMass(model, data, spinning.q0), atol=1e-12)
+
+
+def test_full_stage_matches_numeric_rk4(spinning):
+    """One interval of the full stage Function equals RK4 on numeric Pinocchio ABA."""
+    fns = OcpFunctions(spinning, OcpSettings(substeps=1))
+    model, data = spinning.robot.model, spinning.robot.model.createData()
+    rng = np.random.default_rng(2)
+    q, v = spinning.q0.copy(), np.concatenate([[0.01, -0.02, 0.003], rng.normal(scale=0.02, size=6)])
+    tau0, tau1, h = rng.normal(scale=0.01, size=6), rng.normal(scale=0.01, size=6), 0.5
+
+    def f(qq, vv, s):
+        return vv, pin.aba(model, data, qq, vv, np.concatenate([np.zeros(3), tau0 + s * (tau1 - tau0)]))
+    k1 = f(q, v, 0.0)
+    k2 = f(pin.integrate(model, q, h / 2 * k1[0]), v + h / 2 * k1[1], 0.5)
+    k3 = f(pin.integrate(model, q, h / 2 * k2[0]), v + h / 2 * k2[1], 0.5)
+    k4 = f(pin.integrate(model, q, h * k3[0]), v + h * k3[1], 1.0)
+    q1 = pin.integrate(model, q, h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]))
+    v1 = v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    qn, vn, *_ = fns.full_stage()(q, v, tau0, tau1, h)
+    np.testing.assert_allclose(np.asarray(qn).ravel(), q1, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(vn).ravel(), v1, atol=1e-12)
+
+
+def test_clearance_function_matches_simulator_geometry(spinning):
+    """The smooth clearance constraint is |closest point − centre|² − (r + margin)², the
+    simulator's segment–disc distance squared."""
+    from rlocp.simulation.collision import point_segment_distance
+    st = OcpSettings(clearance_margin=0.0)
+    fns = OcpFunctions(spinning, st)
+    q = spinning.q0
+    _, _, _, clear = fns.node_constraints()(q, np.zeros(9))
+    nm_P = [np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel()[:2] for a in spinning.robot.arms for f in a.link_frames]
+    c, r = np.asarray(spinning.target.center), spinning.target.radius
+    d = [point_segment_distance(c, nm_P[i + j], nm_P[i + j + 1]) for i in (0, 4) for j in range(3)]
+    np.testing.assert_allclose(np.asarray(clear).ravel(), np.square(d) - r ** 2, atol=1e-12)
+
+
+# --- contract and bad input -------------------------------------------------------------------
+
+def test_registered_methods():
+    assert get_method("ocp") is FullOcp
+    assert get_method("ocp-reduced") is ReducedOcp
+    assert OcpSettings.method == "ocp" and OcpReducedSettings.method == "ocp-reduced"
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(N=1), "N must be at least 2"),
+    (dict(N=0), "N must be at least 2"),
+    (dict(torque_bounds=(1.0, -1.0)), "lower bound 1.0 > upper bound -1.0"),
+    (dict(joint_velocity_bounds=(0.5, 0.1)), "lower bound"),
+    (dict(singularity_threshold=float("nan")), "singularity_threshold"),
+    (dict(torque_bounds=(float("nan"), 1.0)), "torque_bounds lower bound"),
+    (dict(objective=(("energy", float("nan")),)), "objective weight"),
+    (dict(objective="snap"), "unknown objective term"),
+    (dict(ipopt_options={"tol": float("nan")}), "NaN"),
+])
+def test_bad_settings_one_line(spinning, kwargs, needle):
+    with pytest.raises(InputError) as exc:
+        ReducedOcp(OcpReducedSettings(**kwargs)).run(spinning)
+    msg = str(exc.value)
+    assert needle in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("T", [0.0, -5.0, float("nan")])
+def test_bad_capture_time_is_the_problems_error(spinning, T):
+    with pytest.raises(InputError) as exc:
+        replace(spinning, T=T).validate()
+    assert "problem.T" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_settings_in_problem_are_validated(spinning):
+    with pytest.raises(InputError, match="N must be at least 2"):
+        replace(spinning, methods=(OcpSettings(N=1),)).validate()
+
+
+def test_settings_are_frozen_without_mutable_defaults():
+    s = OcpSettings(ipopt_options={"max_iter": 3}, objective={"energy": 1.0, "jerk": 2.0})
+    assert s.ipopt_options == (("max_iter", 3),)
+    assert s.objective_weights() == {"energy": 1.0, "jerk": 2.0}
+    assert s.ipopt()["max_iter"] == 3
+    with pytest.raises(Exception):
+        s.N = 3  # frozen
+    assert hash(OcpSettings()) == hash(OcpSettings())
+
+
+def test_failed_solve_is_a_failed_result(spinning):
+    """An iteration limit (or infeasibility) is a failed result with Ipopt's reason, not an exception."""
+    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 2})
+    plan = ReducedOcp(st).run(spinning)
+    assert not plan.success
+    assert plan.status == STATUS_SOLVER_FAILED
+    assert "Maximum_Iterations_Exceeded" in plan.message
+    assert plan.stats["iterations"] == 2
+
+
+def test_infeasible_torque_bound_is_reported(stationary):
+    """No motion reaches the grapple points with |τ| ≤ 1e-9 N·m in 120 s: Ipopt says so."""
+    st = OcpReducedSettings(N=5, torque_bounds=(-1e-9, 1e-9), ipopt_options={"max_iter": 300})
+    plan = ReducedOcp(st).run(stationary)
+    assert not plan.success and plan.status == STATUS_SOLVER_FAILED
+    assert "Ipopt:" in plan.message
+
+
+# --- acceptance: solves checked in the forward simulation ----------------------------------------
+
+@pytest.fixture(scope="module")
+def reduced_spinning(spinning):
+    st = OcpReducedSettings(N=50)
+    return st, ReducedOcp(st).run(spinning)
+
+
+def test_reduced_spinning_acceptance(spinning, reduced_spinning):
+    st, plan = reduced_spinning
+    assert plan.success, plan.message
+    assert plan.tau_ff.shape == (len(plan.t), 6)
+    assert plan.task_velocities.shape == (len(plan.t), 6)
+    m = _check(spinning, plan, st)
+    assert abs(m["energy"] - plan.stats["objective"]) < 0.1 * plan.stats["objective"]
+
+
+def test_reduced_stationary_acceptance(stationary):
+    st = OcpReducedSettings(N=50)
+    plan = ReducedOcp(st).run(stationary)
+    _check(stationary, plan, st)
+
+
+def test_full_spinning_acceptance(spinning, reduced_spinning):
+    """``ocp`` warm-started from the reduced optimum: same physics, full dynamics."""
+    st = OcpSettings(N=50)
+    plan = FullOcp(st).run(replace(spinning, methods=(reduced_spinning[0],)))
+    m = _check(spinning, plan, st)
+    assert plan.stats["warm_start"] == "ocp-reduced"
+    # both transcriptions find the same optimum to the discretization error
+    assert abs(plan.stats["objective"] - reduced_spinning[1].stats["objective"]) < 0.1 * plan.stats["objective"]
+    assert m["base_attitude_drift"] <= 1e-4
+
+
+@slow
+def test_full_stationary_acceptance(stationary):
+    st = OcpSettings(N=50)
+    plan = FullOcp(st).run(replace(stationary, methods=(OcpReducedSettings(N=50),)))
+    _check(stationary, plan, st)
+
+
+@slow
+def test_refinement_shrinks(spinning):
+    """Refining N 50 → 100 → 200 changes the optimal cost and terminal state by shrinking amounts."""
+    costs, finals = [], []
+    for N in (50, 100, 200):
+        plan = ReducedOcp(OcpReducedSettings(N=N)).run(spinning)
+        assert plan.success, plan.message
+        costs.append(plan.stats["objective"])
+        finals.append(np.concatenate([plan.q[-1], plan.v[-1]]))
+    dc = [abs(costs[1] - costs[0]), abs(costs[2] - costs[1])]
+    dx = [np.linalg.norm(finals[1] - finals[0]), np.linalg.norm(finals[2] - finals[1])]
+    assert dc[1] < dc[0], (costs, dc)
+    assert dx[1] < dx[0], dx
