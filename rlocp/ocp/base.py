@@ -20,9 +20,9 @@ import time
 
 import numpy as np
 
-from rlocp.ocp.guess import initial_guess
+from rlocp.ocp.guess import initial_guess, plan_guess
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.solve import Nlp, solve_nlp
+from rlocp.ocp.solve import Nlp, normalize_rows, solve_nlp
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
@@ -51,17 +51,26 @@ class OcpMethod:
         """Build the NLP from the stage Functions and the guess (see the subclasses)."""
         raise NotImplementedError
 
-    def run(self, problem) -> PlanResult:
-        """Solve the OCP on ``problem`` and return the plan (module docstring: the contract)."""
+    def run(self, problem, initial_plan: PlanResult | None = None) -> PlanResult:
+        """Solve the OCP on ``problem`` and return the plan (module docstring: the contract).
+
+        Parameters
+        ----------
+        problem : Problem
+        initial_plan : PlanResult, optional
+            A plan to start from instead of the ``warm_start`` setting (for instance the solution
+            on a coarser grid, for a refinement study). It must cover [0, T].
+        """
         st = self.settings
         st.validate(problem)
         t0 = time.perf_counter()
         fns = OcpFunctions(problem, st)
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
-        guess = initial_guess(fns, t)
+        guess = initial_guess(fns, t) if initial_plan is None else plan_guess(fns, t, initial_plan)
         t_guess = time.perf_counter() - t_g
         nlp = self.transcribe(fns, guess)
+        normalize_rows(nlp)
         t_setup = time.perf_counter() - t0 - t_guess
         out = solve_nlp(nlp, st.ipopt(), expand=st.expand)
         plan = nlp.decode(out.x)

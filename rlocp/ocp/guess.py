@@ -30,8 +30,9 @@ class Guess:
         ``"interpolation"`` or the registry name of the heuristic that gave it.
     note : str
         Why the interpolation was used, when a heuristic was asked for; else "".
-    tau : ndarray, shape (N + 1, n), optional
-        Joint torques, N·m, when the source plan has feedforward torques (an OCP's plan).
+    tau : ndarray, shape (N, n), optional
+        Mean joint torque over each interval, N·m, when the source plan has feedforward torques
+        (an OCP's plan).
     """
 
     t: np.ndarray
@@ -122,7 +123,11 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     tau = None
     if plan.tau_ff is not None:
         F = np.asarray(plan.tau_ff, dtype=float)
-        tau = np.column_stack([np.interp(t, pt, F[:, j]) for j in range(fns.sizes.n)])
+        # interval means from 16 midpoint samples per interval
+        s = (np.arange(16) + 0.5) / 16
+        tf = (t[:-1, None] + s[None, :] * np.diff(t)[:, None]).ravel()
+        tau = np.column_stack([np.interp(tf, pt, F[:, j]).reshape(len(t) - 1, 16).mean(axis=1)
+                               for j in range(fns.sizes.n)])
     return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method, tau=tau)
 
 

@@ -21,7 +21,7 @@ OBJECTIVE_TERMS = ("energy", "acceleration", "jerk")
 #: Ipopt options every solve gets unless the settings override them.
 DEFAULT_IPOPT_OPTIONS = (("print_level", 0), ("max_iter", 1000), ("tol", 1e-8),
                          ("constr_viol_tol", 1e-9), ("acceptable_tol", 1e-6),
-                         ("mu_strategy", "adaptive"), ("max_cpu_time", 600.0))
+                         ("max_cpu_time", 600.0))
 
 
 def _pairs(value, name: str) -> tuple[tuple[str, Any], ...]:
@@ -94,7 +94,9 @@ class OcpSettings:
     normal, rad; None leaves the orientation free."""
     approach_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     """EE-frame axis that must point into the target for ``orientation_tolerance``."""
-    reactionless_substeps: bool = True
+    hold_attitude: bool = True
+    """Full transcription: hold the base attitude at its start value at every node (bounds)."""
+    reactionless_substeps: bool = False
     """Also impose H̃bm·φ̇ = 0 and the base attitude at the RK4 substep states (full transcription)."""
     ipopt_options: tuple = ()
     """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""

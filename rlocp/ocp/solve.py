@@ -95,6 +95,23 @@ def bounds(pair, n: int):
     return np.full(n, -np.inf if lo is None else lo), np.full(n, np.inf if hi is None else hi)
 
 
+def normalize_rows(nlp: Nlp, floor: float = 1e-8) -> None:
+    """Scale up every constraint row whose gradient at the guess has a norm below 1 to norm 1.
+
+    Ipopt's gradient-based scaling only scales rows down; rows with tiny gradients (a base
+    attitude change over one interval, say) otherwise stall its restoration phase.
+    """
+    J = ca.Function("jac_g", [nlp.x], [ca.jacobian(nlp.g, nlp.x)])(nlp.x0)
+    J = ca.sparsify(J)
+    norms = np.sqrt(np.asarray(ca.sum2(J * J)).ravel())
+    scale = 1.0 / np.clip(norms, floor, 1.0)
+    scale[norms == 0] = 1.0
+    nlp.g = nlp.g * ca.DM(scale)
+    nlp.lbg = nlp.lbg * scale
+    nlp.ubg = nlp.ubg * scale
+    nlp.info["rows_scaled_up"] = int(np.sum(scale > 1.0))
+
+
 def violation(nlp: Nlp, x: np.ndarray, g: np.ndarray) -> float:
     """Max violation of the bounds and constraints at ``x`` (scaled units)."""
     vx = np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)
