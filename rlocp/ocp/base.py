@@ -70,7 +70,8 @@ class OcpMethod:
         guess = initial_guess(fns, t) if initial_plan is None else plan_guess(fns, t, initial_plan)
         t_guess = time.perf_counter() - t_g
         nlp = self.transcribe(fns, guess)
-        normalize_rows(nlp)
+        if st.normalize_rows:
+            normalize_rows(nlp)
         t_setup = time.perf_counter() - t0 - t_guess
         out = solve_nlp(nlp, st.ipopt(), expand=st.expand)
         plan = nlp.decode(out.x)

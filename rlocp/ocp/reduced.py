@@ -62,7 +62,7 @@ class ReducedOcp(OcpMethod):
         x0 = np.concatenate([guess.phi.ravel(), (guess.dphi / sw).ravel(), (ug / su).ravel()])
 
         c = Constraints()
-        phn, wn, _, _, TAU, cost = F.map(N)(PHI[:, :N], W[:, :N], U, h)
+        phn, wn, PHS, WS, TAU, cost = F.map(N)(PHI[:, :N], W[:, :N], U, h)
         c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
         c.add("continuity", ca.vec(W[:, 1:] - wn), 0.0, 0.0, sw)
         tlo, thi = st.torque_bounds
@@ -73,6 +73,12 @@ class ReducedOcp(OcpMethod):
         c.add("reactionless", ca.vertcat(ca.vec(react), rf), 0.0, 0.0, Hs * sw)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
+        if st.path_substeps and m > 1:
+            # singularity and clearance also at the substep states inside the intervals
+            cols = [k * m + j for k in range(N) for j in range(m - 1)]
+            _, ss, cs = node.map(len(cols))(PHS[:, cols], WS[:, cols])
+            c.add("singularity_substeps", ca.vec(ss), 0.0, np.inf)
+            c.add("clearance_substeps", ca.vec(cs), 0.0, np.inf)
         perr, verr, ori = term(PHI[:, N], W[:, N])
         c.add("terminal_position", perr, 0.0, 0.0)
         c.add("terminal_velocity", verr, 0.0, 0.0, sw)

@@ -94,6 +94,13 @@ class OcpSettings:
     normal, rad; None leaves the orientation free."""
     approach_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     """EE-frame axis that must point into the target for ``orientation_tolerance``."""
+    path_substeps: bool = True
+    """Reduced transcription: impose the singularity and clearance bounds at the substep states
+    too (between the nodes the indices otherwise dip below their bounds: S = 0.83 for a bound of
+    1 at N = 50 on problems/stationary.py)."""
+    normalize_rows: bool = False
+    """Scale up constraint rows whose gradient norm at the guess is below 1 (Ipopt only scales
+    down); tried for the full transcription's attitude rows, it did not make Ipopt converge."""
     hold_attitude: bool = True
     """Full transcription: hold the base attitude at its start value at every node (bounds)."""
     reactionless_substeps: bool = False
@@ -202,6 +209,8 @@ class OcpReducedSettings(OcpSettings):
     method: ClassVar[str] = "ocp-reduced"
 
     substeps: int = 1
-    """RK4 steps per interval (the reduced dynamics are smooth and cheap to integrate)."""
+    """RK4 steps per interval; with two or more and ``path_substeps`` the singularity and
+    clearance bounds also hold at the substep states (slower, and at N = 50 on
+    problems/spinning.py it did not converge in 1000 iterations)."""
     warm_start: str | None = None
     """As for ``ocp``; the default is the interpolation (see the note there on heuristic plans)."""
