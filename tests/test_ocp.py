@@ -106,7 +106,12 @@ def test_clearance_function_matches_simulator_geometry(spinning):
     _, _, _, clear = fns.node_constraints()(q, np.zeros(9))
     nm_P = [np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel()[:2] for a in spinning.robot.arms for f in a.link_frames]
     c, r = np.asarray(spinning.target.center), spinning.target.radius
-    d = [point_segment_distance(c, nm_P[i + j], nm_P[i + j + 1]) for i in (0, 4) for j in range(3)]
+    d = []
+    for i in (0, 4):
+        d += [point_segment_distance(c, nm_P[i + j], nm_P[i + j + 1]) for j in range(2)]
+        a, b = nm_P[i + 2], nm_P[i + 3]
+        bm = a + (1 - st.tip_exempt / np.linalg.norm(b - a)) * (b - a)
+        d += [point_segment_distance(c, a, bm), point_segment_distance(c, bm, b)]
     np.testing.assert_allclose(np.asarray(clear).ravel(), np.square(d) - r ** 2, atol=1e-12)
 
 

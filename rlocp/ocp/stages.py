@@ -21,6 +21,14 @@ from rlocp.dynamics.symbolic import SymbolicModel
 RK4 = (((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0))
 
 
+def _segment_margin(A, B, c, rmin: float):
+    """|closest point of [A, B] to c|² − rmin² (C¹: the closest point is clamped to the segment)."""
+    D = B - A
+    s = ca.fmin(ca.fmax(ca.dot(c - A, D) / ca.fmax(ca.dot(D, D), 1e-12), 0.0), 1.0)
+    e = A + s * D - c
+    return ca.dot(e, e) - rmin ** 2
+
+
 def _sign(x: float) -> float:
     return 1.0 if x >= 0 else -1.0
 
@@ -153,15 +161,16 @@ class OcpFunctions:
             pts = [self.sym[f"placement_{f}"](q)[0][:d] for f in a.link_frames]
             for j in range(len(pts) - 1):
                 A, B = pts[j], pts[j + 1]
-                if final and j == len(pts) - 2 and lengths[j] > 0:
-                    B = A + (1.0 - min(self.settings.tip_exempt / lengths[j], 1.0)) * (B - A)
-                    rmin_j = self.radius  # the grasping link may touch the surface, not enter it
+                if j == len(pts) - 2 and lengths[j] > 0:
+                    # the grasping link: its tip (last tip_exempt m) must approach the grapple
+                    # point, so the margin does not apply to it (only r), and at the final node
+                    # it is not checked; the rest of the link keeps the margin except at T
+                    Bm = A + (1.0 - min(self.settings.tip_exempt / lengths[j], 1.0)) * (B - A)
+                    out.append(_segment_margin(A, Bm, c, self.radius if final else rmin))
+                    if not final:
+                        out.append(_segment_margin(Bm, B, c, self.radius))
                 else:
-                    rmin_j = rmin
-                D = B - A
-                s = ca.fmin(ca.fmax(ca.dot(c - A, D) / ca.fmax(ca.dot(D, D), 1e-12), 0.0), 1.0)
-                e = A + s * D - c
-                out.append(ca.dot(e, e) - rmin_j ** 2)
+                    out.append(_segment_margin(A, B, c, rmin))
         return ca.vertcat(*out)
 
     def node_constraints(self, final: bool = False) -> ca.Function:
@@ -173,7 +182,10 @@ class OcpFunctions:
             ``reactionless`` (na,) = H̃bm(q)·φ̇ in kg·m²/s (3b), ``= 0``;
             ``attitude`` (na,): base attitude change from the start, rad, ``= 0``;
             ``singular`` (0–1 + n_arms,): smooth forms of S ≥ thr and GJM_i ≥ thr, ``≥ 0``;
-            ``clearance`` (n_segments,) or (0,): |segment − centre|² − (r + margin)², m², ``≥ 0``.
+            ``clearance`` (n_segments + n_arms,) or (n_segments,) at the final node, or (0,):
+            |segment − centre|² − (r + margin)², m², ``≥ 0``; each arm's last link is split into
+            its body (margin, none at the final node) and its grasping tip (no margin; not
+            checked at the final node).
         """
         st, q, v = self.settings, self._q, self._v
         nb = self.sizes.nb
