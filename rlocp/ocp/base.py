@@ -27,6 +27,13 @@ from rlocp.ocp.stages import OcpFunctions
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
 
+def replace_settings(fns: OcpFunctions, **changes) -> OcpFunctions:
+    """``fns`` with its settings replaced by ``dataclasses.replace(settings, **changes)``."""
+    from dataclasses import replace  # noqa: PLC0415
+    fns.settings = replace(fns.settings, **changes)
+    return fns
+
+
 class OcpMethod:
     """Base class of the OCP methods; subclasses set ``settings_class`` and :meth:`transcribe`.
 
@@ -67,7 +74,14 @@ class OcpMethod:
         fns = OcpFunctions(problem, st)
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
-        guess = initial_guess(fns, t) if initial_plan is None else plan_guess(fns, t, initial_plan)
+        if initial_plan is None:
+            guess = initial_guess(fns, t)
+        else:
+            try:
+                guess = plan_guess(fns, t, initial_plan)
+            except ValueError as exc:  # a failed or short plan: the documented interpolation
+                guess = initial_guess(replace_settings(fns, warm_start=None), t)
+                guess.note = f"initial plan unusable ({exc}); used the interpolation"
         t_guess = time.perf_counter() - t_g
         nlp = self.transcribe(fns, guess)
         if st.normalize_rows:
