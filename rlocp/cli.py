@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
 from typing import Sequence
 
@@ -109,15 +111,9 @@ def _cmd_info(args) -> int:
 EXIT_OCP_FAILED = 3
 
 
-def _cmd_solve(args) -> int:
-    from pathlib import Path  # noqa: PLC0415
-
+def _solve_in_this_process(args, problem, methods, out) -> int:
     from rlocp import runner  # noqa: PLC0415
-    from rlocp.problem import load_problem  # noqa: PLC0415
 
-    problem = load_problem(args.problem)
-    methods = runner.parse_methods(args.methods, problem)
-    out = Path(args.out) if args.out else Path("results") / Path(args.problem).stem
     runs = runner.solve(args.problem, problem, methods, out, force=args.force,
                         figures=not args.no_figures, argv=sys.argv,
                         log=lambda s: print(s, flush=True))
@@ -126,6 +122,51 @@ def _cmd_solve(args) -> int:
         print(runner.summary_line(run.metrics))
     failed_ocp = [r.name for r in runs if r.name in runner.OCP_METHODS and not r.plan.success]
     return EXIT_OCP_FAILED if failed_ocp else 0
+
+
+def _solve_worker(args, problem, methods, out) -> None:
+    """Child process body: solve and exit with the CLI's code."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    try:
+        code = _solve_in_this_process(args, problem, methods, out)
+    except RlocpError as exc:
+        print(f"rlocp: error: {exc}", file=sys.stderr, flush=True)
+        code = EXIT_BAD_INPUT
+    sys.stdout.flush()
+    os._exit(code)
+
+
+def _cmd_solve(args) -> int:
+    """Validate in this process, then solve in a forked child.
+
+    Ipopt and CasADi's compiled code do not return to Python while they run, so a SIGINT would
+    wait for the whole solve. The parent stays responsive: on Ctrl-C it kills the child, removes
+    the child's temporary results folder and exits with code 130, leaving earlier results intact.
+    """
+    import multiprocessing as mp  # noqa: PLC0415
+    import shutil  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    from rlocp import runner  # noqa: PLC0415
+    from rlocp.problem import load_problem  # noqa: PLC0415
+
+    problem = load_problem(args.problem)
+    methods = runner.parse_methods(args.methods, problem)
+    out = Path(args.out) if args.out else Path("results") / Path(args.problem).stem
+    if out.exists() and not args.force:
+        raise RlocpError(f"results folder {out} exists; pass --force to overwrite it")
+    sys.stdout.flush()
+    child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
+    child.start()
+    try:
+        while child.is_alive():
+            child.join(0.2)
+    except KeyboardInterrupt:
+        child.kill()
+        child.join()
+        shutil.rmtree(out.parent / f".{out.name}.tmp-{child.pid}", ignore_errors=True)
+        raise
+    return child.exitcode if child.exitcode is not None and child.exitcode >= 0 else EXIT_INTERRUPTED
 
 
 def _cmd_report(args) -> int:
