@@ -5,14 +5,13 @@ The task-level planner meets the H̃bh^d singularity sooner than at 0.02 rad/s; 
 succeed or report Ipopt's reason.
 """
 
-from rlocp import PAPER_START_PHI, Problem, Target, paper_robot
+from rlocp import PAPER_START_PHI, Problem, paper_robot, paper_target
 from rlocp.planners import StrategyASettings, TaskLevelSettings
 
 problem = Problem(
     name="fast_spin",
     robot=paper_robot(),
-    target=Target(center=(2.0, 1.0), radius=0.5, spin=0.04, grapple_points=((2.0, 1.5), (2.0, 0.5)),
-                  points_at="capture"),
+    target=paper_target(spin=0.04),
     phi0=tuple(PAPER_START_PHI),
     T=120.0,
     independent=("vE1x", "vE1y", "vE2x", "vE2y", "wE2"),

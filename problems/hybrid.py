@@ -8,14 +8,13 @@
 - Stage 3 (80–120 s), task level (15): to the grapple points with their velocities.
 """
 
-from rlocp import PAPER_START_PHI, Problem, Target, paper_robot
+from rlocp import PAPER_START_PHI, Problem, paper_robot, paper_target
 from rlocp.planners import JointStage, StrategyCSettings, TaskStage
 
 problem = Problem(
     name="hybrid",
     robot=paper_robot(),
-    target=Target(center=(2.0, 1.0), radius=0.5, spin=0.02, grapple_points=((2.0, 1.5), (2.0, 0.5)),
-                  points_at="capture"),
+    target=paper_target(spin=0.02),
     phi0=tuple(PAPER_START_PHI),
     T=120.0,
     independent=("vE1x", "vE1y", "vE2x", "vE2y"),

@@ -6,14 +6,13 @@ EEs pass the points: this file uses the middle of the manoeuvre, t = 60 s (two 6
 choice is discussed in docs/planners.md).
 """
 
-from rlocp import PAPER_START_PHI, Problem, Target, paper_robot
+from rlocp import PAPER_START_PHI, Problem, paper_robot, paper_target
 from rlocp.planners import StrategyBSettings, Waypoint
 
 problem = Problem(
     name="intermediate",
     robot=paper_robot(),
-    target=Target(center=(2.0, 1.0), radius=0.5, spin=0.02, grapple_points=((2.0, 1.5), (2.0, 0.5)),
-                  points_at="capture"),
+    target=paper_target(spin=0.02),
     phi0=tuple(PAPER_START_PHI),
     T=120.0,
     independent=("vE1x", "vE1y", "vE2x", "vE2y"),

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from rlocp.models.robot import BASE_FRAME, Arm, Robot
+from rlocp.models.target import Target
 
 #: Table I and model-notes: base 500 kg, 1 m × 1 m, Izz 83.61 kg·m².
 BASE_MASS = 500.0
@@ -66,3 +67,17 @@ def paper_robot(link_lengths=(1.0, 1.0, 1.0), link_mass: float = LINK_MASS,
         model.addFrame(pin.Frame(ee, parent, placement, pin.FrameType.OP_FRAME))
         arms.append(Arm(name=f"arm{k}", joint_names=tuple(names), ee_frame=ee, link_frames=(*links, ee)))
     return Robot(model=model, arms=tuple(arms), planar=True, name="paper planar dual-arm")
+
+
+def paper_target(spin: float = 0.02, points_at: str = "capture") -> Target:
+    """The paper's object: centre (2, 1) m, 1 m diameter, grapple points (2, 1.5) and (2, 0.5) m.
+
+    Parameters
+    ----------
+    spin : float
+        Rate about z in rad/s (the paper: 0 in III-B, 0.02 from III-C on).
+    points_at : {"capture", "start"}
+        Epoch of the grapple points (the paper's are at the capture time T).
+    """
+    return Target(center=(2.0, 1.0), radius=0.5, spin=spin, grapple_points=((2.0, 1.5), (2.0, 0.5)),
+                  points_at=points_at)
