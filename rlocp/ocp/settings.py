@@ -23,6 +23,11 @@ DEFAULT_IPOPT_OPTIONS = (("print_level", 0), ("max_iter", 1000), ("tol", 1e-8),
                          ("constr_viol_tol", 1e-9), ("acceptable_tol", 1e-6),
                          ("max_cpu_time", 600.0))
 
+#: Ipopt options added when the guess is a plan (a warm start), unless the settings set them. With
+#: Ipopt's default μ₀ = 0.1 the barrier first pushed the full transcription far from the reduced
+#: optimum (262 iterations at N = 100); with 1e-4, 14 iterations to the same optimum (docs/ocp.md).
+WARM_START_IPOPT_OPTIONS = (("mu_init", 1e-4),)
+
 
 def _pairs(value, name: str) -> tuple[tuple[str, Any], ...]:
     """A mapping or a sequence of (key, value) pairs as a sorted tuple of pairs."""
@@ -101,10 +106,15 @@ class OcpSettings:
     normalize_rows: bool = False
     """Scale up constraint rows whose gradient norm at the guess is below 1 (Ipopt only scales
     down); tried for the full transcription's attitude rows, it did not make Ipopt converge."""
-    hold_attitude: bool = True
-    """Full transcription: hold the base attitude at its start value at every node (bounds)."""
-    reactionless_substeps: bool = False
-    """Also impose H̃bm·φ̇ = 0 and the base attitude at the RK4 substep states (full transcription)."""
+    hold_attitude: bool = False
+    """Full transcription: also hold the base attitude at its start value at every node (bounds).
+    Off by default: with (3b) at the nodes it is a nearly repeated constraint (each interval's
+    torques move the base's angle and rate through one scalar to first order), the constraint
+    Jacobian's smallest singular values fall to 1e-6 and Ipopt stalls (docs/ocp.md)."""
+    reactionless_substeps: bool = True
+    """Full transcription: one torque per RK4 step (``substeps`` pieces per interval) and (3b) at
+    every piece boundary, not only at the nodes. Between the points where (3b) holds the base
+    still turns slightly; halving that spacing cut max |ω_base| by about 6 (docs/ocp.md)."""
     ipopt_options: tuple = ()
     """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
     warm_start: str | None = "ocp-reduced"
@@ -131,9 +141,12 @@ class OcpSettings:
             return {self.objective: 1.0}
         return dict(self.objective)
 
-    def ipopt(self) -> dict[str, Any]:
-        """The Ipopt options to pass: defaults updated by ``ipopt_options``."""
+    def ipopt(self, warm: bool = False) -> dict[str, Any]:
+        """The Ipopt options to pass: defaults (and, for a ``warm`` start,
+        ``WARM_START_IPOPT_OPTIONS``) updated by ``ipopt_options``."""
         out = dict(DEFAULT_IPOPT_OPTIONS)
+        if warm:
+            out.update(dict(WARM_START_IPOPT_OPTIONS))
         out.update(dict(self.ipopt_options))
         return out
 

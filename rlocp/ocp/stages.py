@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from rlocp.dynamics.chart import RootChart
 from rlocp.dynamics.symbolic import SymbolicModel
 
 #: The classical RK4 Butcher tableau, as data: (A, b, c).
@@ -92,6 +93,7 @@ class OcpFunctions:
         self.goal_p = problem.target.grapple_positions(T, T)
         self.goal_v = problem.target.grapple_velocities(T, T)
         self.goal_n = problem.target.grapple_normals(T, T)
+        self.chart = RootChart(robot)
         self._q = ca.SX.sym("q", robot.nq)
         self._v = ca.SX.sym("v", robot.nv)
         # signs of the square singularity measures at the start (kept along a feasible path)
@@ -190,8 +192,7 @@ class OcpFunctions:
         st, q, v = self.settings, self._q, self._v
         nb = self.sizes.nb
         react = self.sym["H_bm_tilde"](q) @ v[nb:]
-        dq = self.sym["difference"](ca.DM(self.q0), q)
-        att = dq[list(self.robot.base_angular)]
+        att = self.chart.error(ca.DM(self.q0), q)[list(self.robot.base_angular)]
         sing = []
         if st.singularity_bound:
             sing.append(_barrier_measure(self.sym["H_bh_d"](q), self.sign_S, st.singularity_threshold))
@@ -206,13 +207,12 @@ class OcpFunctions:
         return ca.Function("path_final" if final else "path", [q, v], [react, att, sing, clear],
                            ["q", "v"], ["reactionless", "attitude", "singular", "clearance"])
 
-    def reactionless_constraints(self) -> ca.Function:
-        """``reactionless(q, v) -> (reactionless, attitude)``: the two equality outputs of
-        :meth:`node_constraints` alone (used at the RK4 substep states)."""
+    def reactionless_constraint(self) -> ca.Function:
+        """``reactionless(q, v) -> H̃bm(q)·φ̇`` (na,), kg·m²/s: the (3b) output of
+        :meth:`node_constraints` alone (used at the torque-piece boundaries inside an interval)."""
         q, v = self._q, self._v
         react = self.sym["H_bm_tilde"](q) @ v[self.sizes.nb:]
-        att = self.sym["difference"](ca.DM(self.q0), q)[list(self.robot.base_angular)]
-        return ca.Function("reactionless", [q, v], [react, att], ["q", "v"], ["reactionless", "attitude"])
+        return ca.Function("reactionless", [q, v], [react], ["q", "v"], ["reactionless"])
 
     def terminal(self) -> ca.Function:
         """``terminal(q, v) -> (position, velocity, orientation)``: EE position error to the
@@ -241,43 +241,51 @@ class OcpFunctions:
         """Generalized force ``[0_base; τ]``: the base is unactuated."""
         return ca.vertcat(ca.SX.zeros(self.sizes.nb), tau)
 
-    def full_stage(self, substeps: int | None = None) -> ca.Function:
-        """One shooting interval of the full dynamics, RK4 on the manifold with ``substeps`` steps.
+    def full_stage(self, substeps: int | None = None, pieces: int | None = None) -> ca.Function:
+        """One shooting interval of the full dynamics, RK4 with ``substeps`` steps.
 
-        ``F(q, v, tau0, tau1, h) -> (q_next, v_next, Q, V, cost)``: the torque is linear in time
-        from ``tau0`` to ``tau1`` over the interval of length ``h`` (s); ``Q`` (nq, substeps) and
-        ``V`` (nv, substeps) are the states at the ends of the substeps; ``cost`` is ∫ of the
-        running cost (energy and acceleration terms, weighted) over the interval.
+        ``F(q, v, tau, h) -> (q_next, v_next, Q, V, cost)``. The torque is piecewise constant:
+        ``tau`` (n, pieces) holds one torque per piece, each piece covering ``substeps/pieces``
+        RK4 steps of the interval of length ``h`` (s). ``Q`` (nq, substeps) and ``V`` (nv,
+        substeps) are the states at the ends of the steps; ``cost`` is ∫ of the running cost
+        (energy and acceleration terms, weighted) over the interval.
+
+        RK4 runs on the configuration coordinates with :attr:`chart` (``rate``, and the rotation
+        part normalized at every stage), which has exact derivatives; Pinocchio's ``integrate``
+        does not near a zero rotation (:mod:`rlocp.dynamics.chart`).
         """
         nq, nv, n = self.sizes.nq, self.sizes.nv, self.sizes.n
-        q, v = ca.SX.sym("q", nq), ca.SX.sym("v", nv)
-        tau0, tau1, h = ca.SX.sym("tau0", n), ca.SX.sym("tau1", n), ca.SX.sym("h")
-        w = self.settings.objective_weights()
-        aba, integ = self.sym["aba"], self.sym["integrate"]
-        A, b, c = RK4
         m = self.settings.substeps if substeps is None else substeps
+        pieces = self.settings.substeps if pieces is None else pieces
+        if m % pieces:
+            raise ValueError(f"{m} RK4 steps cannot be split into {pieces} torque pieces")
+        q, v = ca.SX.sym("q", nq), ca.SX.sym("v", nv)
+        tau, h = ca.SX.sym("tau", n, pieces), ca.SX.sym("h")
+        w = self.settings.objective_weights()
+        aba, rate, unit = self.sym["aba"], self.chart.rate, self.chart.normalize
+        A, b, _ = RK4
         dt = h / m
         qs, vs, Q, V, cost = q, v, [], [], 0
         for j in range(m):
-            kq, kv, kl = [], [], []
+            tj = tau[:, j * pieces // m]
+            kq, kv = [], []
             for i in range(len(b)):
-                dq = sum((A[i][l] * kq[l] for l in range(i)), ca.SX.zeros(nv))
+                dq = sum((A[i][l] * kq[l] for l in range(i)), ca.SX.zeros(nq))
                 dv = sum((A[i][l] * kv[l] for l in range(i)), ca.SX.zeros(nv))
-                qi = integ(qs, dt * dq) if i else qs
+                qi = unit(qs + dt * dq) if i else qs
                 vi = vs + dt * dv
-                s_rel = (j + c[i]) / m
-                taui = tau0 + s_rel * (tau1 - tau0)
-                ai = aba(qi, vi, self.actuation(taui))
-                kq.append(vi)
-                kv.append(ai)
-                kl.append(w.get("energy", 0.0) * ca.sumsqr(taui) + w.get("acceleration", 0.0) * ca.sumsqr(ai[self.sizes.nb:]))
-            qs = integ(qs, dt * sum(b[i] * kq[i] for i in range(len(b))))
+                kq.append(rate(qi, vi))
+                kv.append(aba(qi, vi, self.actuation(tj)))
+            if w.get("acceleration", 0.0):
+                nb = self.sizes.nb
+                cost = cost + w["acceleration"] * dt * sum(b[i] * ca.sumsqr(kv[i][nb:]) for i in range(len(b)))
+            cost = cost + w.get("energy", 0.0) * dt * ca.sumsqr(tj)
+            qs = unit(qs + dt * sum(b[i] * kq[i] for i in range(len(b))))
             vs = vs + dt * sum(b[i] * kv[i] for i in range(len(b)))
-            cost = cost + dt * sum(b[i] * kl[i] for i in range(len(b)))
             Q.append(qs)
             V.append(vs)
-        return ca.Function("full_stage", [q, v, tau0, tau1, h], [qs, vs, ca.horzcat(*Q), ca.horzcat(*V), cost],
-                           ["q", "v", "tau0", "tau1", "h"], ["q_next", "v_next", "Q", "V", "cost"])
+        return ca.Function("full_stage", [q, v, tau, h], [qs, vs, ca.horzcat(*Q), ca.horzcat(*V), cost],
+                           ["q", "v", "tau", "h"], ["q_next", "v_next", "Q", "V", "cost"])
 
     def joint_acceleration(self) -> ca.Function:
         """``ddphi(q, v, tau) -> ddphi`` (n,): joint accelerations of the free-floating system."""
