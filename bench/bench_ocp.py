@@ -4,12 +4,14 @@ For each N it prints the solve time, the Ipopt iterations, the time per iteratio
 return status and the share of the time spent in the Hessian of the Lagrangian, for
 
 - ``ocp-reduced`` from its default guess (the interpolation);
-- ``ocp`` warm-started from the ``ocp-reduced`` plan (its default; the reduced solve is not counted);
+- ``ocp`` warm-started from the ``ocp-reduced`` plan (its default); the reduced solve is shown apart (``+warm s``) and counted in the last ratio;
 - ``naive``: casadi.Opti with MX symbols, the bridge's ``aba`` called per RK4 stage of every
   interval (no stage Function, no map, no expand), Ipopt's default options, and a
   linear-interpolation guess (joint angles linear from φ(0) to the IK solution at T, rates constant,
-  torques zero); the same dynamics, reactionless/attitude, terminal and torque constraints as
-  ``ocp`` (no singularity or clearance bounds, which only make it harder).
+  torques zero). It is the same NLP as ``ocp``'s defaults: two RK4 steps per interval with a
+  torque each, (3b) at the nodes and between the steps, the singularity and clearance bounds
+  at the nodes, the terminal, torque and joint-rate constraints; but the configuration is
+  Pinocchio's (``integrate``, equality of the coordinates).
 
 Every solve is bounded by Ipopt's ``max_cpu_time`` (``--time-limit``, s). A run that hits it is
 reported with its status, and its time is a lower bound.
@@ -46,35 +48,45 @@ def naive(problem, N: int, time_limit: float) -> dict:
     h = T / N
     t0 = time.perf_counter()
     opti = ca.Opti()
-    Q, V, U = opti.variable(nq, N + 1), opti.variable(nv, N + 1), opti.variable(n, N)
+    m = fns.settings.substeps  # RK4 steps per interval, one torque each, as in ``ocp``
+    Q, V, U = opti.variable(nq, N + 1), opti.variable(nv, N + 1), opti.variable(n, N * m)
     aba, integ = sym["aba"], sym["integrate"]
+    react = fns.reactionless_constraint()
     A, b, _ = RK4
     opti.subject_to(Q[:, 0] == fns.q0)
     opti.subject_to(V[:, 0] == 0)
-    cost = 0
+    cost, dt = 0, h / m
     for k in range(N):
-        tau = ca.vertcat(ca.MX.zeros(nb), U[:, k])
-        kq, kv = [], []
-        for i in range(4):
-            dq = sum((A[i][l] * kq[l] for l in range(i)), ca.MX.zeros(nv))
-            dv = sum((A[i][l] * kv[l] for l in range(i)), ca.MX.zeros(nv))
-            qi = integ(Q[:, k], h * dq) if i else Q[:, k]
-            vi = V[:, k] + h * dv
-            kq.append(vi)
-            kv.append(aba(qi, vi, tau))
-        opti.subject_to(Q[:, k + 1] == integ(Q[:, k], h * sum(b[i] * kq[i] for i in range(4))))
-        opti.subject_to(V[:, k + 1] == V[:, k] + h * sum(b[i] * kv[i] for i in range(4)))
-        cost = cost + h * ca.sumsqr(U[:, k])
-    react = fns.reactionless_constraints()
+        q, v = Q[:, k], V[:, k]
+        for j in range(m):
+            tau = ca.vertcat(ca.MX.zeros(nb), U[:, k * m + j])
+            kq, kv = [], []
+            for i in range(4):
+                dq = sum((A[i][l] * kq[l] for l in range(i)), ca.MX.zeros(nv))
+                dv = sum((A[i][l] * kv[l] for l in range(i)), ca.MX.zeros(nv))
+                qi = integ(q, dt * dq) if i else q
+                vi = v + dt * dv
+                kq.append(vi)
+                kv.append(aba(qi, vi, tau))
+            q = integ(q, dt * sum(b[i] * kq[i] for i in range(4)))
+            v = v + dt * sum(b[i] * kv[i] for i in range(4))
+            cost = cost + dt * ca.sumsqr(U[:, k * m + j])
+            if j < m - 1:
+                opti.subject_to(react(q, v) == 0)
+        opti.subject_to(Q[:, k + 1] == q)
+        opti.subject_to(V[:, k + 1] == v)
     for k in range(1, N + 1):
-        r, a = react(Q[:, k], V[:, k])
+        r, _, sing, clear = fns.node_constraints(k == N)(Q[:, k], V[:, k])
         opti.subject_to(r == 0)
-        opti.subject_to(a == 0)
+        opti.subject_to(sing >= 0)
+        opti.subject_to(clear >= 0)
     perr, verr, _ = fns.terminal()(Q[:, N], V[:, N])
     opti.subject_to(perr == 0)
     opti.subject_to(verr == 0)
     lo, hi = fns.settings.torque_bounds
     opti.subject_to(opti.bounded(lo, ca.vec(U), hi))
+    dlo, dhi = fns.settings.joint_velocity_bounds
+    opti.subject_to(opti.bounded(dlo, ca.vec(V[nb:, :]), dhi))
     opti.minimize(cost)
     phiF = terminal_joint_angles(fns)
     s = np.linspace(0, 1, N + 1)
@@ -90,7 +102,10 @@ def naive(problem, N: int, time_limit: float) -> dict:
                 {"print_level": 0, "sb": "yes", "max_cpu_time": time_limit})
     t_setup = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sol = opti.solve_limited()
+    try:
+        sol = opti.solve_limited()
+    except RuntimeError:  # Opti raises on some failures even in solve_limited; the stats remain
+        sol = opti.debug
     t_solve = time.perf_counter() - t0
     st = sol.stats()
     return {"return_status": st["return_status"], "iterations": int(st["iter_count"]), "t_solve": t_solve,
@@ -105,7 +120,8 @@ def run_ocp(problem, method: str, N: int, time_limit: float) -> dict:
     if method == "ocp-reduced":
         return red.run(problem).stats
     warm = red.run(problem)
-    return FullOcp(OcpSettings(N=N, ipopt_options=opts)).run(problem, initial_plan=warm).stats
+    st = FullOcp(OcpSettings(N=N, ipopt_options=opts)).run(problem, initial_plan=warm).stats
+    return dict(st, t_warm_start=warm.stats["t_solve"])
 
 
 def main(argv=None) -> int:
@@ -118,7 +134,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     problem = load_problem(args.problem)
     rows = []
-    print(f"{'method':<12} {'N':>4} {'status':<28} {'iter':>5} {'solve s':>9} {'s/iter':>8} {'hess %':>7} {'objective':>11}")
+    print(f"{'method':<12} {'N':>4} {'status':<28} {'iter':>5} {'solve s':>9} {'s/iter':>8} {'hess %':>7} "
+          f"{'objective':>11} {'+warm s':>8}")
     for N in args.N:
         for m in args.methods:
             st = naive(problem, N, args.time_limit) if m == "naive" else run_ocp(problem, m, N, args.time_limit)
@@ -126,10 +143,11 @@ def main(argv=None) -> int:
             hess = 100 * st.get("t_wall_nlp_hess_l", 0.0) / st["t_solve"] if st["t_solve"] > 0 else 0.0
             row = dict(method=m, N=N, status=st["return_status"], iterations=st["iterations"],
                        t_solve=st["t_solve"], t_per_iteration=st["t_solve"] / it, hessian_share=hess,
-                       objective=st["objective"])
+                       objective=st["objective"], t_warm_start=st.get("t_warm_start", 0.0))
             rows.append(row)
             print(f"{m:<12} {N:>4} {row['status']:<28} {row['iterations']:>5} {row['t_solve']:>9.2f} "
-                  f"{row['t_per_iteration']:>8.3f} {hess:>6.0f}% {row['objective']:>11.5g}", flush=True)
+                  f"{row['t_per_iteration']:>8.3f} {hess:>6.0f}% {row['objective']:>11.5g} "
+                  f"{row['t_warm_start']:>8.2f}", flush=True)
     by = {(r["method"], r["N"]): r for r in rows}
     print("\nratios naive / method (solve time):")
     for N in args.N:
@@ -137,6 +155,9 @@ def main(argv=None) -> int:
         if nv_ is None:
             continue
         parts = [f"{m}: {nv_['t_solve'] / by[(m, N)]['t_solve']:.1f}x" for m in ("ocp", "ocp-reduced") if (m, N) in by]
+        if ("ocp", N) in by:
+            r = by[("ocp", N)]
+            parts.append(f"ocp with its warm start: {nv_['t_solve'] / (r['t_solve'] + r['t_warm_start']):.1f}x")
         print(f"  N = {N}: " + ", ".join(parts) + (" (naive hit the time limit: a lower bound)"
                                                    if nv_["status"] == "Maximum_CpuTime_Exceeded" else ""))
     if args.json:

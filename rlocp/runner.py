@@ -29,6 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from rlocp.errors import InputError
+from rlocp.ocp.progress import report_progress
 from rlocp.registry import get_method
 
 #: Methods whose failure makes ``rlocp solve`` exit with code 3.
@@ -85,7 +86,8 @@ def run_method(problem, name: str, log: Callable[[str], None] = print) -> Method
         settings = cls.default_settings(problem)
     log(f"[{name}] planning ...")
     t0 = time.perf_counter()
-    plan = cls(settings).run(problem)
+    with report_progress(log):
+        plan = cls(settings).run(problem)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")
     sim = simulate(problem, plan, problem.simulation)

@@ -192,6 +192,22 @@ def test_failed_solve_is_a_failed_result(spinning):
     assert plan.stats["iterations"] == 2
 
 
+def test_progress_lines_from_the_iterations(spinning):
+    """Inside report_progress, a solve writes one line per iteration (throttle 0 s) naming the
+    method, the iteration, the objective and the constraint violation; outside, none."""
+    import re
+    from rlocp.ocp.progress import report_progress
+    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 3})
+    lines = []
+    with report_progress(lines.append, every=0.0):
+        ReducedOcp(st).run(spinning)
+    assert len(lines) == 4, lines  # iterations 0..3
+    pat = re.compile(r"^\[ocp-reduced\] iteration (\d+): objective \S+, constraint violation \S+, \d+ s$")
+    assert [int(pat.match(x).group(1)) for x in lines] == [0, 1, 2, 3]
+    ReducedOcp(st).run(spinning)
+    assert len(lines) == 4
+
+
 def test_infeasible_torque_bound_is_reported(stationary):
     """No motion reaches the grapple points with |τ| ≤ 1e-9 N·m in 120 s: Ipopt says so."""
     st = OcpReducedSettings(N=5, torque_bounds=(-1e-9, 1e-9), ipopt_options={"max_iter": 300})
@@ -227,7 +243,6 @@ def test_reduced_stationary_acceptance(stationary):
     _check(stationary, plan, st)
 
 
-@slow
 def test_full_spinning_acceptance(spinning, reduced_spinning):
     """``ocp`` warm-started from the reduced optimum: same physics, full dynamics."""
     st = FULL_FAST
@@ -241,7 +256,6 @@ def test_full_spinning_acceptance(spinning, reduced_spinning):
     assert m["base_attitude_drift"] <= 1e-4
 
 
-@slow
 def test_full_stationary_acceptance(stationary):
     st = FULL_FAST
     plan = FullOcp(st).run(replace(stationary, methods=(OcpReducedSettings(N=50),)))

@@ -87,7 +87,7 @@ class OcpMethod:
         if st.normalize_rows:
             normalize_rows(nlp)
         t_setup = time.perf_counter() - t0 - t_guess
-        out = solve_nlp(nlp, st.ipopt(warm=guess.source != "interpolation"), expand=st.expand)
+        out = solve_nlp(nlp, st.ipopt(warm=guess.source != "interpolation"), expand=st.expand, label=self.name)
         plan = nlp.decode(out.x)
         S, gjm = self._indices(fns, plan["q"])
         xh = self._task_velocities(fns, plan["q"], plan["v"])

@@ -9,6 +9,8 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
+from rlocp.ocp.progress import reporter_for
+
 #: Ipopt return statuses that count as success.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -119,7 +121,7 @@ def violation(nlp: Nlp, x: np.ndarray, g: np.ndarray) -> float:
     return float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
 
 
-def solve_nlp(nlp: Nlp, ipopt_options: dict, expand: bool = True) -> SolveOutcome:
+def solve_nlp(nlp: Nlp, ipopt_options: dict, expand: bool = True, label: str = "ocp") -> SolveOutcome:
     """Solve ``nlp`` with Ipopt (MUMPS) and collect the statistics.
 
     Parameters
@@ -129,8 +131,13 @@ def solve_nlp(nlp: Nlp, ipopt_options: dict, expand: bool = True) -> SolveOutcom
         Passed to Ipopt as ``ipopt.<name>``.
     expand : bool
         Expand MX to SX before code evaluation (no effect on an SX NLP).
+    label : str
+        Name in the progress lines (:mod:`rlocp.ocp.progress`), written if a sink is set.
     """
     opts = {"print_time": False, "ipopt.sb": "yes", "error_on_fail": False}
+    reporter = reporter_for(label, nlp)
+    if reporter is not None:
+        opts["iteration_callback"] = reporter
     if isinstance(nlp.x, ca.MX):
         opts["expand"] = expand
     opts.update({f"ipopt.{k}": v for k, v in ipopt_options.items()})

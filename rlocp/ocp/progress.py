@@ -1,0 +1,115 @@
+"""Progress lines from Ipopt's iterations, for long solves run from the command line.
+
+Ipopt's own output is off by default (``print_level`` 0). Instead :func:`report_progress` names a
+sink (``print``, a logger) for the solves run inside it; each of them then writes a line at most
+every ``every`` seconds of wall time, and one when it ends:
+
+``[ocp] iteration 40: objective 0.0102, constraint violation 3.1e-06, 12 s``
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from contextvars import ContextVar
+from typing import Callable, Iterator
+
+import casadi as ca
+import numpy as np
+
+_SINK: ContextVar[tuple[Callable[[str], None], float] | None] = ContextVar("rlocp_progress", default=None)
+
+
+@contextlib.contextmanager
+def report_progress(sink: Callable[[str], None], every: float = 5.0) -> Iterator[None]:
+    """Within this context, every OCP solve reports its iterations to ``sink``.
+
+    Parameters
+    ----------
+    sink : callable
+        Takes one line (str).
+    every : float
+        Least wall time between two lines of one solve, s.
+    """
+    token = _SINK.set((sink, float(every)))
+    try:
+        yield
+    finally:
+        _SINK.reset(token)
+
+
+class IterationReporter(ca.Callback):
+    """Ipopt ``iteration_callback`` that writes throttled progress lines (module docstring).
+
+    Parameters
+    ----------
+    label : str
+        Prefix of the lines, e.g. the method name.
+    nx, ng : int
+        Sizes of the decision vector and the constraints.
+    lbg, ubg : ndarray, shape (ng,)
+        Constraint bounds, for the violation.
+    objective_scale : float
+        The reported objective is ``f / objective_scale`` (physical units).
+    sink : callable
+    every : float
+        Least wall time between two lines, s.
+    """
+
+    def __init__(self, label, nx, ng, lbg, ubg, objective_scale, sink, every):
+        ca.Callback.__init__(self)
+        self.label, self.nx, self.ng = label, nx, ng
+        self.lbg, self.ubg = np.asarray(lbg), np.asarray(ubg)
+        self.scale, self.sink, self.every = objective_scale, sink, every
+        self.iteration, self.t0, self.t_last = 0, time.perf_counter(), -np.inf
+        self.construct("progress_" + "".join(ch if ch.isalnum() else "_" for ch in label).strip("_"), {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        now = time.perf_counter()
+        if now - self.t_last >= self.every:
+            self.t_last = now
+            self.sink(self.line(arg, now))
+        self.iteration += 1
+        return [0]
+
+    def line(self, arg, now: float | None = None) -> str:
+        """The progress line for the iterate in ``arg`` (the callback's inputs)."""
+        now = time.perf_counter() if now is None else now
+        names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
+        f = float(arg[names.index("f")]) / self.scale
+        g = np.asarray(arg[names.index("g")]).ravel()
+        viol = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
+        return (f"[{self.label}] iteration {self.iteration}: objective {f:.4g}, "
+                f"constraint violation {viol:.1e}, {now - self.t0:.0f} s")
+
+
+def reporter_for(label: str, nlp) -> IterationReporter | None:
+    """An :class:`IterationReporter` for ``nlp`` if a sink is set (:func:`report_progress`), else None."""
+    cur = _SINK.get()
+    if cur is None:
+        return None
+    sink, every = cur
+    return IterationReporter(label, int(nlp.x.numel()), int(nlp.g.numel()), nlp.lbg, nlp.ubg,
+                             nlp.objective_scale, sink, every)
