@@ -33,7 +33,7 @@ from rlocp.ocp.progress import report_progress
 from rlocp.registry import get_method
 
 #: Methods whose failure makes ``rlocp solve`` exit with code 3.
-OCP_METHODS = ("ocp", "ocp-reduced")
+OCP_METHODS = ("ocp-reduced", "ocp")  # in this order, so that ocp can start from the ocp-reduced plan
 
 
 @dataclass
@@ -67,7 +67,8 @@ def parse_methods(text: str | None, problem) -> list[str]:
     return names
 
 
-def run_method(problem, name: str, log: Callable[[str], None] = print) -> MethodRun:
+def run_method(problem, name: str, log: Callable[[str], None] = print,
+               earlier: dict | None = None) -> MethodRun:
     """Plan with one method, simulate the plan, and score it.
 
     Parameters
@@ -77,6 +78,10 @@ def run_method(problem, name: str, log: Callable[[str], None] = print) -> Method
         Registry name of the method.
     log : callable
         Progress sink.
+    earlier : dict of str to PlanResult, optional
+        Plans already made in this run. A method whose ``warm_start`` names one of them that
+        succeeded starts from it instead of planning it again (the same method with the same
+        settings gives the same plan).
     """
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
@@ -86,8 +91,14 @@ def run_method(problem, name: str, log: Callable[[str], None] = print) -> Method
         settings = cls.default_settings(problem)
     log(f"[{name}] planning ...")
     t0 = time.perf_counter()
+    warm = getattr(settings, "warm_start", None)
+    reuse = (earlier or {}).get(warm) if warm else None
     with report_progress(log):
-        plan = cls(settings).run(problem)
+        if reuse is not None and reuse.success:
+            log(f"[{name}] warm start from this run's {warm} plan")
+            plan = cls(settings).run(problem, initial_plan=reuse)
+        else:
+            plan = cls(settings).run(problem)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")
     sim = simulate(problem, plan, problem.simulation)
@@ -176,7 +187,8 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
     runs = []
     try:
         for name in methods:
-            run = run_method(problem, name, log=log)
+            run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
+            log(f"[{name}] writing its results{', figures and animation' if figures else ''} ...")
             write_method(tmp / name, problem, run, figures=figures)
             runs.append(run)
         if figures and runs:
@@ -189,6 +201,7 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
             "started": started, "finished": datetime.now(timezone.utc).isoformat(),
             "environment": environment(), "problem_parameters": problem_parameters(problem)})
         from rlocp.report.html import write_report  # noqa: PLC0415
+        log("writing report.html and report.md ...")
         write_report(tmp)
         if out_dir.exists():
             old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
