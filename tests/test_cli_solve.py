@@ -137,7 +137,10 @@ def test_sigint_during_the_ocp_leaves_earlier_results_intact(tmp_path):
     env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.Popen([sys.executable, "-m", "rlocp", "solve", str(PROBLEMS / "spinning.py"),
                              "--methods", "ocp", "--out", str(out), "--force"],
-                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            # as a foreground command: a CI job started in the background inherits
+                            # SIGINT ignored, and Python then keeps ignoring it
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # wait until the OCP is running
     deadline = time.time() + 300
     seen = ""

@@ -276,3 +276,34 @@ def test_refinement_shrinks(spinning):
     dx = [np.linalg.norm(finals[1] - finals[0]), np.linalg.norm(finals[2] - finals[1])]
     assert dc[1] < dc[0], (costs, dc)
     assert dx[1] < dx[0], dx
+
+
+# --- the OCP against the heuristics: energy in the forward simulation -----------------------------
+
+def _simulated(problem, plan):
+    from rlocp.simulation import compute_metrics, simulate
+    return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
+
+
+def test_ocp_energy_below_strategy_b_on_intermediate():
+    """problems/intermediate.py: strategy B reaches and stays out of the target, but it flips arm
+    1's elbow (det Jg1 changes sign), so it does not meet the default GJM bound. Both OCPs under
+    the default bounds, and ``ocp-reduced`` under strategy B's own constraints (singularity bounds
+    off, no clearance margin, warm-started from strategy B), use less energy in simulation."""
+    from rlocp.planners import StrategyBPlanner
+    problem = load_problem(PROBLEMS / "intermediate.py")
+    b_plan = StrategyBPlanner(problem.settings_for("strategy-b")).run(problem)
+    b = _simulated(problem, b_plan)
+    assert b["success"] and b["min_target_clearance"] >= 0.0, b
+    red_st = OcpReducedSettings(N=50)
+    red = ReducedOcp(red_st).run(problem)
+    m_red = _check(problem, red, red_st)
+    full = FullOcp(FULL_FAST).run(problem, initial_plan=red)
+    m_full = _check(problem, full, FULL_FAST)
+    own = OcpReducedSettings(N=50, singularity_bound=False, gjm_bound=False, clearance_margin=0.0)
+    red_own = ReducedOcp(own).run(problem, initial_plan=b_plan)
+    assert red_own.success, red_own.message
+    m_own = _simulated(problem, red_own)
+    assert m_own["min_target_clearance"] >= 0.0 and m_own["max_base_angular_velocity"] <= OMEGA_TOL, m_own
+    for m in (m_red, m_full, m_own):
+        assert m["energy"] <= b["energy"], (m["method"], m["energy"], b["energy"])

@@ -22,6 +22,12 @@ from rlocp.dynamics.symbolic import SymbolicModel
 RK4 = (((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0))
 
 
+def _function(name, ins, outs, names_in, names_out) -> ca.Function:
+    """An SX stage Function with common subexpressions eliminated (Pinocchio's expressions repeat
+    many; the node constraints shrink from 3245 to 1517 instructions, and their Hessian halves)."""
+    return ca.Function(name, ins, outs, names_in, names_out, {"cse": True})
+
+
 def _segment_margin(A, B, c, rmin: float):
     """|closest point of [A, B] to c|² − rmin² (C¹: the closest point is clamped to the segment)."""
     D = B - A
@@ -127,7 +133,7 @@ class OcpFunctions:
         A = np.asarray(ca.Function("dcom", [qs], [ca.jacobian(self.sym["com"](qs)[lin], qs[lin])])(self.q0))
         shift = ca.DM(np.linalg.inv(A)) @ (ca.DM(self.com0[lin]) - self.sym["com"](qa)[lin])
         base = ca.vertcat(qa[lin] + shift, qa[len(lin):nqb])
-        return ca.Function("q_of_phi", [phi], [ca.vertcat(base, phi)], ["phi"], ["q"])
+        return _function("q_of_phi", [phi], [ca.vertcat(base, phi)], ["phi"], ["q"])
 
     def ee_state(self) -> ca.Function:
         """``ee_state(q, v) -> (p, vel, axis)``: EE positions (n_arms·dim,) in m, linear
@@ -141,7 +147,7 @@ class OcpFunctions:
             ps.append(p[:d])
             vs.append((J[:3, :] @ v)[:d])
             axs.append((R @ ax)[:d])
-        return ca.Function("ee_state", [q, v], [ca.vertcat(*ps), ca.vertcat(*vs), ca.vertcat(*axs)],
+        return _function("ee_state", [q, v], [ca.vertcat(*ps), ca.vertcat(*vs), ca.vertcat(*axs)],
                            ["q", "v"], ["p", "vel", "axis"])
 
     def task_velocity(self) -> ca.Function:
@@ -150,7 +156,7 @@ class OcpFunctions:
         q, v = self._q, self._v
         rows = list(self.robot.task_rows)
         out = ca.vertcat(*[self.sym[f"jacobian_{f}"](q)[rows, :] @ v for f in self.robot.ee_frames])
-        return ca.Function("task_velocity", [q, v], [out], ["q", "v"], ["xh_dot"])
+        return _function("task_velocity", [q, v], [out], ["q", "v"], ["xh_dot"])
 
     # --- node constraints ----------------------------------------------------------------
     def _clearance(self, q, final: bool):
@@ -204,7 +210,7 @@ class OcpFunctions:
                 sing.append(_barrier_measure(blk, self.sign_gjm[i], st.gjm_threshold))
         clear = self._clearance(q, final) if st.clearance else ca.SX(0, 1)
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
-        return ca.Function("path_final" if final else "path", [q, v], [react, att, sing, clear],
+        return _function("path_final" if final else "path", [q, v], [react, att, sing, clear],
                            ["q", "v"], ["reactionless", "attitude", "singular", "clearance"])
 
     def reactionless_constraint(self) -> ca.Function:
@@ -212,7 +218,7 @@ class OcpFunctions:
         :meth:`node_constraints` alone (used at the torque-piece boundaries inside an interval)."""
         q, v = self._q, self._v
         react = self.sym["H_bm_tilde"](q) @ v[self.sizes.nb:]
-        return ca.Function("reactionless", [q, v], [react], ["q", "v"], ["reactionless"])
+        return _function("reactionless", [q, v], [react], ["q", "v"], ["reactionless"])
 
     def terminal(self) -> ca.Function:
         """``terminal(q, v) -> (position, velocity, orientation)``: EE position error to the
@@ -229,12 +235,12 @@ class OcpFunctions:
             d = self.sizes.dim
             ori = ca.vertcat(*[ca.dot(ax[i * d:(i + 1) * d], -ca.DM(self.goal_n[i])) - np.cos(tol)
                                for i in range(self.sizes.n_arms)])
-        return ca.Function("terminal", [q, v], [perr, verr, ori], ["q", "v"], ["position", "velocity", "orientation"])
+        return _function("terminal", [q, v], [perr, verr, ori], ["q", "v"], ["position", "velocity", "orientation"])
 
     def singularity_indices(self) -> ca.Function:
         """``indices(q) -> (S, gjm)``: S of H̃bh^d (14) and each arm's GJM index, for the plan."""
         q = self._q
-        return ca.Function("indices", [q], [self.sym["S"](q), self.sym["gjm_index"](q)], ["q"], ["S", "gjm"])
+        return _function("indices", [q], [self.sym["S"](q), self.sym["gjm_index"](q)], ["q"], ["S", "gjm"])
 
     # --- full dynamics --------------------------------------------------------------------
     def actuation(self, tau):
@@ -284,14 +290,14 @@ class OcpFunctions:
             vs = vs + dt * sum(b[i] * kv[i] for i in range(len(b)))
             Q.append(qs)
             V.append(vs)
-        return ca.Function("full_stage", [q, v, tau, h], [qs, vs, ca.horzcat(*Q), ca.horzcat(*V), cost],
+        return _function("full_stage", [q, v, tau, h], [qs, vs, ca.horzcat(*Q), ca.horzcat(*V), cost],
                            ["q", "v", "tau", "h"], ["q_next", "v_next", "Q", "V", "cost"])
 
     def joint_acceleration(self) -> ca.Function:
         """``ddphi(q, v, tau) -> ddphi`` (n,): joint accelerations of the free-floating system."""
         q, v, tau = self._q, self._v, ca.SX.sym("tau", self.sizes.n)
         a = self.sym["aba"](q, v, self.actuation(tau))
-        return ca.Function("ddphi", [q, v, tau], [a[self.sizes.nb:]], ["q", "v", "tau"], ["ddphi"])
+        return _function("ddphi", [q, v, tau], [a[self.sizes.nb:]], ["q", "v", "tau"], ["ddphi"])
 
     # --- momentum-reduced dynamics ----------------------------------------------------------
     def reduced_point(self) -> ca.Function:
@@ -316,7 +322,7 @@ class OcpFunctions:
         Mbb, Mbm = M[:nb, :nb], M[:nb, nb:]
         ab = -ca.solve(Mbb, Mbm @ ddphi + hnl[:nb])
         tau = M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + hnl[nb:]
-        return ca.Function("reduced_point", [phi, w, u], [q, v, dphi, ddphi, tau],
+        return _function("reduced_point", [phi, w, u], [q, v, dphi, ddphi, tau],
                            ["phi", "w", "u"], ["q", "v", "dphi", "ddphi", "tau"])
 
     def reduced_stage(self, substeps: int | None = None) -> ca.Function:
@@ -358,7 +364,7 @@ class OcpFunctions:
             TAU.append(tau)
             L.append(wt.get("energy", 0.0) * ca.sumsqr(tau) + wt.get("acceleration", 0.0) * ca.sumsqr(ddphi))
         cost = dt * sum(wq * lq for wq, lq in zip(quadrature_weights(m), L))
-        return ca.Function("reduced_stage", [phi, w, u, h],
+        return _function("reduced_stage", [phi, w, u, h],
                            [ps, ws, ca.horzcat(*PH), ca.horzcat(*W), ca.horzcat(*TAU), cost],
                            ["phi", "w", "u", "h"], ["phi_next", "w_next", "PHI", "W", "TAU", "cost"])
 
@@ -370,7 +376,7 @@ class OcpFunctions:
         phi, w = ca.SX.sym("phi", n), ca.SX.sym("w", n)
         q = self.phi_to_q()(phi)
         react, _, sing, clear = self.node_constraints(final)(q, ca.vertcat(ca.SX.zeros(self.sizes.nb), w))
-        return ca.Function("reduced_node_final" if final else "reduced_node", [phi, w], [react, sing, clear],
+        return _function("reduced_node_final" if final else "reduced_node", [phi, w], [react, sing, clear],
                            ["phi", "w"], ["reactionless", "singular", "clearance"])
 
     def reduced_terminal(self) -> ca.Function:
@@ -380,7 +386,7 @@ class OcpFunctions:
         phi, w = ca.SX.sym("phi", n), ca.SX.sym("w", n)
         q = self.phi_to_q()(phi)
         v = self.sym["base_velocity"](q, w)
-        return ca.Function("reduced_terminal", [phi, w], list(self.terminal()(q, v)),
+        return _function("reduced_terminal", [phi, w], list(self.terminal()(q, v)),
                            ["phi", "w"], ["position", "velocity", "orientation"])
 
 
