@@ -4,7 +4,8 @@ A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem) -
 
 1. the settings are validated (a user error raises :class:`rlocp.errors.InputError`, one line);
 2. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`);
-3. an initial guess is made (:func:`rlocp.ocp.guess.initial_guess`);
+3. an initial guess is made (:func:`rlocp.ocp.guess.initial_guess`); from the interpolation,
+   by grid continuation (``coarse_N``: solves at N = 25, 50, ... below N, each from the last);
 4. the subclass transcribes the problem into an :class:`rlocp.ocp.solve.Nlp`;
 5. Ipopt solves it (:func:`rlocp.ocp.solve.solve_nlp`);
 6. the solution is decoded into a :class:`rlocp.results.PlanResult` on the grid of the RK4
@@ -22,7 +23,8 @@ import numpy as np
 
 from rlocp.ocp.guess import initial_guess, plan_guess
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.solve import Nlp, normalize_rows, solve_nlp
+from rlocp.ocp.progress import note
+from rlocp.ocp.solve import SUCCESS_STATUSES, Nlp, normalize_rows, solve_nlp
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
@@ -74,8 +76,11 @@ class OcpMethod:
         fns = OcpFunctions(problem, st)
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
+        continuation = []
         if initial_plan is None:
             guess = initial_guess(fns, t)
+            if guess.source == "interpolation" and st.coarse_N is not None and st.N > st.coarse_N:
+                guess, continuation = self._continuation(problem, fns, t, guess)
         else:
             try:
                 guess = plan_guess(fns, t, initial_plan)
@@ -93,6 +98,7 @@ class OcpMethod:
         xh = self._task_velocities(fns, plan["q"], plan["v"])
         stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, warm_start=guess.source,
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
+                     continuation=continuation,
                      min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
                      **nlp.info)
         if out.success:
@@ -107,6 +113,29 @@ class OcpMethod:
         return PlanResult(method=self.name, success=out.success, status=status, message=msg,
                           t=plan["t"], q=plan["q"], v=plan["v"], task_velocities=xh,
                           singularity_index=S, failure_time=None, tau_ff=plan["tau"], stats=stats)
+
+    def _continuation(self, problem, fns: OcpFunctions, t: np.ndarray, guess):
+        """Grid continuation from the interpolation: solve at ``coarse_N``, then at twice that,
+        and so on below N, each from the previous solution; return the guess for N from the last
+        success (or the interpolation if the first coarse solve fails) and a record per solve."""
+        from dataclasses import replace  # noqa: PLC0415
+        st, plan, record = self.settings, None, []
+        grid = st.coarse_N
+        while grid < st.N:
+            note(f"[{self.name}] grid continuation: solving at N = {grid} first")
+            trial = type(self)(replace(st, N=grid, coarse_N=None)).run(problem, initial_plan=plan)
+            record.append({"N": grid, "return_status": trial.stats["return_status"],
+                           "iterations": trial.stats["iterations"], "t_solve": trial.stats["t_solve"]})
+            if not trial.success:
+                break
+            plan, grid = trial, 2 * grid
+        if plan is None:
+            guess.note = f"grid continuation failed at N = {grid}; started from the interpolation"
+            return guess, record
+        out = plan_guess(fns, t, plan)
+        out.source = "grid-continuation"  # from the interpolation through the grids in the record
+        out.note = "grid continuation from N = " + ", ".join(str(r["N"]) for r in record if r["return_status"] in SUCCESS_STATUSES)
+        return out, record
 
     @staticmethod
     def _indices(fns: OcpFunctions, Q: np.ndarray):

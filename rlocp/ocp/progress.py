@@ -38,6 +38,13 @@ def report_progress(sink: Callable[[str], None], every: float = 5.0) -> Iterator
         _SINK.reset(token)
 
 
+def note(line: str) -> None:
+    """Write ``line`` to the sink of :func:`report_progress`, if one is set."""
+    cur = _SINK.get()
+    if cur is not None:
+        cur[0](line)
+
+
 class IterationReporter(ca.Callback):
     """Ipopt ``iteration_callback`` that writes throttled progress lines (module docstring).
 

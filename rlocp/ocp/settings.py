@@ -125,6 +125,12 @@ class OcpSettings:
     :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves the feasible side of
     a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0 on the paper's
     problems) makes a poor guess: Ipopt may then report local infeasibility."""
+    coarse_N: int | None = 25
+    """Grid continuation: when the guess is the interpolation and N > ``coarse_N``, solve first at
+    ``coarse_N``, then at twice that and so on below N, each grid starting from the previous
+    solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
+    it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
+    did not converge in 150 s (docs/ocp.md)."""
     expand: bool = False
     """Expand the MX NLP into one SX graph before solving. It makes each evaluation slightly
     faster but building the Hessian takes far longer (25–45 s at N = 50), so it is off."""
@@ -203,6 +209,9 @@ class OcpSettings:
         for k, v in self.ipopt_options:
             if isinstance(v, float) and math.isnan(v):
                 raise InputError(f"{tag}: Ipopt option {k} is NaN")
+        if self.coarse_N is not None and (isinstance(self.coarse_N, bool) or not isinstance(self.coarse_N, int)
+                                          or self.coarse_N < 2):
+            raise InputError(f"{tag}: coarse_N must be None or an integer of at least 2, got {self.coarse_N!r}")
         if self.warm_start is not None and not isinstance(self.warm_start, str):
             raise InputError(f"{tag}: warm_start must be a method name or None")
 
