@@ -3,8 +3,9 @@
 For each N it prints the solve time, the Ipopt iterations, the time per iteration, the Ipopt
 return status and the share of the time spent in the Hessian of the Lagrangian, for
 
-- ``ocp-reduced`` from its default guess (the interpolation);
-- ``ocp`` warm-started from the ``ocp-reduced`` plan (its default); the reduced solve is shown apart (``+warm s``) and counted in the last ratio;
+- ``ocp-reduced`` from its default guess (the interpolation, through the grid continuation;
+  ``solve s`` and ``iter`` are the last grid's, ``total s`` everything);
+- ``ocp`` warm-started from the ``ocp-reduced`` plan (its default); ``total s`` counts the warm start;
 - ``naive``: casadi.Opti with MX symbols, the bridge's ``aba`` called per RK4 stage of every
   interval (no stage Function, no map, no expand), Ipopt's default options, and a
   linear-interpolation guess (joint angles linear from φ(0) to the IK solution at T, rates constant,
@@ -109,19 +110,24 @@ def naive(problem, N: int, time_limit: float) -> dict:
     t_solve = time.perf_counter() - t0
     st = sol.stats()
     return {"return_status": st["return_status"], "iterations": int(st["iter_count"]), "t_solve": t_solve,
+            "t_total": t_setup + t_solve,
             "t_setup": t_setup, "t_wall_nlp_hess_l": float(st.get("t_wall_nlp_hess_l", 0.0)),
             "objective": float(sol.value(cost))}
 
 
 def run_ocp(problem, method: str, N: int, time_limit: float) -> dict:
-    """Solve with ``ocp-reduced`` or ``ocp`` (the latter warm-started from ``ocp-reduced``)."""
+    """Solve with ``ocp-reduced`` or ``ocp`` (the latter warm-started from ``ocp-reduced``);
+    ``t_total`` is the wall time of everything, the warm start and the grid continuation included."""
     opts = {"max_cpu_time": time_limit}
     red = ReducedOcp(OcpReducedSettings(N=N, ipopt_options=opts))
-    if method == "ocp-reduced":
-        return red.run(problem).stats
+    t0 = time.perf_counter()
     warm = red.run(problem)
+    t_red = time.perf_counter() - t0
+    if method == "ocp-reduced":
+        return dict(warm.stats, t_total=t_red)
+    t0 = time.perf_counter()
     st = FullOcp(OcpSettings(N=N, ipopt_options=opts)).run(problem, initial_plan=warm).stats
-    return dict(st, t_warm_start=warm.stats["t_solve"])
+    return dict(st, t_total=t_red + time.perf_counter() - t0)
 
 
 def main(argv=None) -> int:
@@ -135,7 +141,7 @@ def main(argv=None) -> int:
     problem = load_problem(args.problem)
     rows = []
     print(f"{'method':<12} {'N':>4} {'status':<28} {'iter':>5} {'solve s':>9} {'s/iter':>8} {'hess %':>7} "
-          f"{'objective':>11} {'+warm s':>8}")
+          f"{'objective':>11} {'total s':>8}")
     for N in args.N:
         for m in args.methods:
             st = naive(problem, N, args.time_limit) if m == "naive" else run_ocp(problem, m, N, args.time_limit)
@@ -143,23 +149,20 @@ def main(argv=None) -> int:
             hess = 100 * st.get("t_wall_nlp_hess_l", 0.0) / st["t_solve"] if st["t_solve"] > 0 else 0.0
             row = dict(method=m, N=N, status=st["return_status"], iterations=st["iterations"],
                        t_solve=st["t_solve"], t_per_iteration=st["t_solve"] / it, hessian_share=hess,
-                       objective=st["objective"], t_warm_start=st.get("t_warm_start", 0.0))
+                       objective=st["objective"], t_total=st["t_total"])
             rows.append(row)
             print(f"{m:<12} {N:>4} {row['status']:<28} {row['iterations']:>5} {row['t_solve']:>9.2f} "
                   f"{row['t_per_iteration']:>8.3f} {hess:>6.0f}% {row['objective']:>11.5g} "
-                  f"{row['t_warm_start']:>8.2f}", flush=True)
+                  f"{row['t_total']:>8.2f}", flush=True)
     by = {(r["method"], r["N"]): r for r in rows}
-    print("\nratios naive / method (solve time):")
+    print("\nratios naive / method, total wall time (warm start, continuation and setup included):")
     for N in args.N:
         nv_ = by.get(("naive", N))
         if nv_ is None:
             continue
-        parts = [f"{m}: {nv_['t_solve'] / by[(m, N)]['t_solve']:.1f}x" for m in ("ocp", "ocp-reduced") if (m, N) in by]
-        if ("ocp", N) in by:
-            r = by[("ocp", N)]
-            parts.append(f"ocp with its warm start: {nv_['t_solve'] / (r['t_solve'] + r['t_warm_start']):.1f}x")
-        print(f"  N = {N}: " + ", ".join(parts) + (" (naive hit the time limit: a lower bound)"
-                                                   if nv_["status"] == "Maximum_CpuTime_Exceeded" else ""))
+        parts = [f"{m}: {nv_['t_total'] / by[(m, N)]['t_total']:.1f}x" for m in ("ocp", "ocp-reduced") if (m, N) in by]
+        ok = nv_["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        print(f"  N = {N}: " + ", ".join(parts) + ("" if ok else f" (naive did not converge: {nv_['status']}; a lower bound)"))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
     return 0

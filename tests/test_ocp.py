@@ -1,13 +1,12 @@
 """The reactionless capture OCPs (issue 4): stage Functions against numeric Pinocchio, bad input,
 failed solves, and the acceptance checks in an independent forward simulation.
 
-The solves use N = 50 (fast variants). The refinement study N = 50 → 100 → 200 is marked slow
-and runs only with ``RLOCP_SLOW=1``; bench/bench_ocp.py has the timings.
+The solves use N = 50 (fast variants) except the refinement study N = 50 → 100 → 200;
+bench/bench_ocp.py has the timings.
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import replace
 
 import numpy as np
@@ -23,7 +22,6 @@ from rlocp.results import STATUS_SOLVER_FAILED
 
 from conftest import PROBLEMS
 
-slow = pytest.mark.skipif(not os.environ.get("RLOCP_SLOW"), reason="slow: set RLOCP_SLOW=1")
 
 #: Acceptance tolerances of issue 4.
 POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
@@ -262,7 +260,6 @@ def test_full_stationary_acceptance(stationary):
     _check(stationary, plan, st)
 
 
-@slow
 def test_refinement_shrinks(spinning):
     """Refining N 50 → 100 → 200 changes the optimal cost and terminal state by shrinking amounts."""
     costs, finals, plan = [], [], None

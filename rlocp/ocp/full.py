@@ -71,7 +71,7 @@ class FullOcp(OcpMethod):
         """Build the full-dynamics NLP (MX decision matrices, stage Functions mapped)."""
         t_start = time.perf_counter()
         st, sz = self.settings, fns.sizes
-        nq, nv, nb, n, N, m, P = sz.nq, sz.nv, sz.nb, sz.n, st.N, st.substeps, self.pieces()
+        nv, nb, n, N, m, P = sz.nv, sz.nb, sz.n, st.N, st.substeps, self.pieces()
         T = float(fns.problem.T)
         h = T / N
         Qref, Vg, TAUg = self.guess_states(fns, guess)
