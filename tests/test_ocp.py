@@ -304,3 +304,16 @@ def test_ocp_energy_below_strategy_b_on_intermediate():
     assert m_own["min_target_clearance"] >= 0.0 and m_own["max_base_angular_velocity"] <= OMEGA_TOL, m_own
     for m in (m_red, m_full, m_own):
         assert m["energy"] <= b["energy"], (m["method"], m["energy"], b["energy"])
+
+
+def test_fast_spin_ocp_succeeds_where_task_level_fails_sooner(spinning):
+    """problems/fast_spin.py (0.04 rad/s): task-level meets the singularity sooner than at
+    0.02 rad/s; both OCPs, with their default settings, capture reactionlessly in simulation."""
+    from rlocp.planners import TaskLevelPlanner
+    fast = load_problem(PROBLEMS / "fast_spin.py")
+    t_fail = [TaskLevelPlanner(p.settings_for("task-level")).run(p).failure_time for p in (fast, spinning)]
+    assert t_fail[0] is not None and t_fail[1] is not None and t_fail[0] < t_fail[1], t_fail
+    red = ReducedOcp(OcpReducedSettings()).run(fast)
+    _check(fast, red, OcpReducedSettings())
+    full = FullOcp(OcpSettings()).run(fast, initial_plan=red)
+    _check(fast, full, OcpSettings())

@@ -64,8 +64,11 @@ class OcpSettings:
 
     method: ClassVar[str] = "ocp"
 
-    N: int = 100
-    """Number of shooting intervals on [0, T]."""
+    N: int = 200
+    """Number of shooting intervals on [0, T]. For ``ocp`` 200 (h = 0.6 s at T = 120 s): with two
+    torque pieces per interval (3b) then holds every 0.3 s, and the re-simulated max |ω_base| was
+    1.1e-6 rad/s on problems/spinning.py and 3.6e-6 on problems/fast_spin.py; at N = 100 it was
+    4.6e-6 and 1.5e-5 (docs/ocp.md)."""
     substeps: int = 2
     """RK4 steps per interval of the transcription."""
     output_dt: float = 0.1
@@ -229,6 +232,9 @@ class OcpReducedSettings(OcpSettings):
     projected onto the reaction null space, and is ignored)."""
 
     method: ClassVar[str] = "ocp-reduced"
+
+    N: int = 100
+    """Number of shooting intervals on [0, T]; (3b) holds between the nodes by construction."""
 
     substeps: int = 1
     """RK4 steps per interval; with two or more and ``path_substeps`` the singularity and
