@@ -28,7 +28,7 @@ import numpy as np
 
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.solve import Constraints, Nlp, bounds
+from rlocp.ocp.solve import Constraints, Nlp, bounds, objective_scale
 from rlocp.registry import register
 
 
@@ -118,10 +118,7 @@ class FullOcp(OcpMethod):
             c.add("reactionless_substeps", ca.vec(rs), 0.0, 0.0, Hs * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        perr, verr, ori = term(Q[:, N], V[:, N])
-        c.add("terminal_position", perr, 0.0, 0.0)
-        c.add("terminal_velocity", verr, 0.0, 0.0, sv)
-        c.add("terminal_orientation", ori, 0.0, np.inf)
+        c.add_terminal(term(Q[:, N], V[:, N]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
@@ -132,8 +129,7 @@ class FullOcp(OcpMethod):
             A = fns.joint_acceleration().map(N * P)(starts_q, starts_v, TAU)
             J = J + wts["jerk"] * ca.sumsqr(A[:, 1:] - A[:, :-1]) / (h / P)
         g, lbg, ubg = c.build()
-        J0 = float(ca.Function("J", [x], [J])(x0))
-        scale = 1.0 / J0 if J0 > 0 else 1.0
+        scale, J0 = objective_scale(x, J, x0)
 
         def decode(xs: np.ndarray) -> dict:
             return self._decode(fns, xs, Qref, h, sv, stau)

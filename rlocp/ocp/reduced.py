@@ -21,7 +21,7 @@ import numpy as np
 
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.settings import OcpReducedSettings
-from rlocp.ocp.solve import Constraints, Nlp, bounds
+from rlocp.ocp.solve import Constraints, Nlp, bounds, objective_scale
 from rlocp.registry import register
 
 
@@ -79,17 +79,13 @@ class ReducedOcp(OcpMethod):
             _, ss, cs = node.map(len(cols))(PHS[:, cols], WS[:, cols])
             c.add("singularity_substeps", ca.vec(ss), 0.0, np.inf)
             c.add("clearance_substeps", ca.vec(cs), 0.0, np.inf)
-        perr, verr, ori = term(PHI[:, N], W[:, N])
-        c.add("terminal_position", perr, 0.0, 0.0)
-        c.add("terminal_velocity", verr, 0.0, 0.0, sw)
-        c.add("terminal_orientation", ori, 0.0, np.inf)
+        c.add_terminal(term(PHI[:, N], W[:, N]), sw)
         wts = st.objective_weights()
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
             J = J + wts["jerk"] * ca.sumsqr(U[:, 1:] - U[:, :-1]) / h
         g, lbg, ubg = c.build()
-        J0 = float(ca.Function("J", [x], [J])(x0))
-        scale = 1.0 / J0 if J0 > 0 else 1.0
+        scale, J0 = objective_scale(x, J, x0)
 
         def decode(xs: np.ndarray) -> dict:
             return self._decode(fns, xs, F, h, sw, su)

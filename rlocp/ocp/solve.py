@@ -87,8 +87,23 @@ class Constraints:
         self.ub.append(np.full(n, ub / scale if np.isfinite(ub) else ub))
         self.count[name] = self.count.get(name, 0) + n
 
+    def add_terminal(self, terminal_outputs, velocity_scale: float) -> None:
+        """The terminal blocks from ``OcpFunctions.terminal()`` outputs: position and velocity
+        errors ``= 0`` (the velocity rows divided by ``velocity_scale``), orientation ``≥ 0``."""
+        perr, verr, ori = terminal_outputs
+        self.add("terminal_position", perr, 0.0, 0.0)
+        self.add("terminal_velocity", verr, 0.0, 0.0, velocity_scale)
+        self.add("terminal_orientation", ori, 0.0, np.inf)
+
     def build(self):
         return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
+
+
+def objective_scale(x, J, x0) -> tuple[float, float]:
+    """``(scale, J0)``: the objective's value ``J0`` at the guess ``x0`` and ``1/J0`` (1 if J0 ≤ 0),
+    by which the NLP's objective is multiplied."""
+    J0 = float(ca.Function("J", [x], [J])(x0))
+    return (1.0 / J0 if J0 > 0 else 1.0), J0
 
 
 def bounds(pair, n: int):
