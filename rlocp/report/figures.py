@@ -190,10 +190,10 @@ def plot_base_angular_velocity(runs: Sequence[tuple], path) -> Path:
 
 def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
                      gjm_bound: float | None = None) -> Path:
-    """S (14) of H̃bh^d and the GJM index of each arm against time (paper Figs 6, 16, 17, 22).
+    """S (14) of H̃bh^d (log axis) and the GJM index of each arm against time (paper Figs 6, 16, 17, 22).
 
     The simulated indices are solid, the plan's S dashed; ``s_bound`` and ``gjm_bound`` are drawn
-    as horizontal lines when given (e.g. a planner's singularity threshold).
+    as horizontal lines when given (the OCP's bounds when an OCP is among the runs).
     """
     robot = runs[0][1].robot
     fig, axes = _figure(1, 1 + robot.n_arms, width=4.2, height=3.4, sharex=True)
@@ -209,17 +209,22 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
         for ax in axes[0]:
             _mark_failure(ax, plan)
     if s_bound is not None:
-        axes[0, 0].axhline(s_bound, color="r", lw=1, ls="-.", label=f"bound {s_bound:g}")
+        axes[0, 0].axhline(s_bound, color="r", lw=1, ls="-.", label=f"OCP bound {s_bound:g}")
     if gjm_bound is not None:
         for k in range(robot.n_arms):
-            axes[0, 1 + k].axhline(gjm_bound, color="r", lw=1, ls="-.", label=f"bound {gjm_bound:g}")
+            axes[0, 1 + k].axhline(gjm_bound, color="r", lw=1, ls="-.", label=f"OCP bound {gjm_bound:g}")
     axes[0, 0].set_title(r"$S(\tilde{H}_{bh}^{d})$ (solid: simulated, dashed: plan)", fontsize=9)
     for k in range(robot.n_arms):
         axes[0, 1 + k].set_title(rf"$S(J_{{g{k + 1}}})$, GJM of arm {k + 1}", fontsize=9)
     for ax in axes[0]:
         ax.set_xlabel("t (s)")
         ax.grid(True, lw=0.3)
+    for ax in axes[0, 1:]:
         ax.set_ylim(bottom=0)
+    # S spans decades (59 at the paper's start, 1e4 where a partition is nearly degenerate, 0 at
+    # the singularity): a log axis shows the bound and the approach to zero alike
+    axes[0, 0].set_yscale("log")
+    axes[0, 0].set_ylim(bottom=1e-3)
     axes[0, 0].legend(fontsize=7)
     return _save(fig, path)
 
@@ -286,8 +291,8 @@ def write_figures(out_dir, problem, plan, sim, label: str | None = None) -> list
     label : str, optional
         Legend label; default ``plan.method``.
 
-    The planners' singularity thresholds are on a normalized index, not on S, so no bound is
-    drawn here; call :func:`plot_singularity` with ``s_bound`` for one.
+    The planners' singularity thresholds are on a normalized index, not on S; for an OCP plan
+    the OCP's bounds on S and the GJM indices are drawn.
 
     Returns
     -------
@@ -299,9 +304,21 @@ def write_figures(out_dir, problem, plan, sim, label: str | None = None) -> list
     return [plot_xy_motion(runs, out / FIGURE_FILES[0]), *_time_series_figures(out, runs)]
 
 
+def _ocp_bounds(runs) -> dict:
+    """The OCP's singularity bounds (S and GJM) if an OCP is among ``runs``, for the S figure."""
+    for label, problem, plan, sim in runs:
+        if plan.method in ("ocp", "ocp-reduced"):
+            from rlocp.registry import get_method  # noqa: PLC0415
+            st = problem.settings_for(plan.method) or get_method(plan.method).default_settings(problem)
+            return {"s_bound": st.singularity_threshold if st.singularity_bound else None,
+                    "gjm_bound": st.gjm_threshold if st.gjm_bound else None}
+    return {}
+
+
 def _time_series_figures(out: Path, runs) -> list[Path]:
     plots = (plot_ee_velocities, plot_base_angular_velocity, plot_singularity, plot_joint_torques, plot_momenta)
-    return [plot(runs, out / name) for plot, name in zip(plots, FIGURE_FILES[1:])]
+    return [plot(runs, out / name, **(_ocp_bounds(runs) if plot is plot_singularity else {}))
+            for plot, name in zip(plots, FIGURE_FILES[1:])]
 
 
 def write_comparison_figures(out_dir, runs: Sequence[tuple]) -> list[Path]:

@@ -58,6 +58,26 @@ def load_results(folder: str | Path) -> dict:
     return {"run": run, "methods": methods, "folder": folder}
 
 
+def _share(st: dict) -> str:
+    t = st.get("t_solve") or 0.0
+    return f"{100 * st.get('t_wall_nlp_hess_l', 0.0) / t:.0f} %" if t > 0 else "—"
+
+
+#: Columns of the OCP solver table: header and a formatter of ``solver.json``.
+SOLVER_COLUMNS = (
+    ("Ipopt status", lambda st: str(st.get("return_status"))),
+    ("N", lambda st: str(st.get("N", "—"))),
+    ("iterations", lambda st: str(st.get("iterations"))),
+    ("solve (s)", lambda st: f"{st.get('t_solve', 0.0):.2f}"),
+    ("s / iteration", lambda st: f"{st.get('t_solve', 0.0) / max(st.get('iterations') or 1, 1):.3f}"),
+    ("Hessian share", _share),
+    ("guess (s)", lambda st: f"{st.get('t_guess', 0.0):.2f}"),
+    ("max constraint violation", lambda st: f"{st.get('constraint_violation', float('nan')):.1e}"),
+    ("objective", lambda st: f"{st.get('objective', float('nan')):.6g}"),
+    ("started from", lambda st: str(st.get("warm_start")) + (f" ({st['warm_start_note']})" if st.get("warm_start_note") else "")),
+)
+
+
 def format_value(key: str, value, fmt: str | None) -> str:
     """Format one metrics value for the table (``FAILED`` / ``ok`` for success, ``—`` for None)."""
     if key == "success":
@@ -96,8 +116,16 @@ def render_html(results: dict) -> str:
     comparison = sorted((results["folder"] / "comparison").glob("*.png")) if results.get("folder") else []
     overlay = (f'<h3>All methods overlaid</h3><div class="figs">{"".join(_img(p) for p in comparison)}</div>'
                if comparison else "")
-    solvers = "".join(f"<h3>{e(m['name'])}</h3><pre>{e(json.dumps(m['solver'], indent=2))}</pre>"
-                      for m in methods if m["solver"])
+    ocps = [m for m in methods if m["solver"] and "return_status" in m["solver"]]
+    solver_table = ""
+    if ocps:
+        shead = "".join(f"<th>{e(h)}</th>" for h, _ in SOLVER_COLUMNS)
+        srows = "".join("<tr><th>" + e(m["name"]) + "</th>" + "".join(f"<td>{e(f(m['solver']))}</td>" for _, f in SOLVER_COLUMNS)
+                        + "</tr>" for m in ocps)
+        solver_table = f'<table id="solvers"><tr><th>method</th>{shead}</tr>{srows}</table>'
+    solvers = solver_table + "".join(
+        f"<details><summary>{e(m['name'])}: all statistics</summary><pre>{e(json.dumps(m['solver'], indent=2))}</pre></details>"
+        for m in methods if m["solver"])
     params = e(json.dumps(run.get("problem_parameters", {}), indent=2))
     env = e(json.dumps({k: run.get(k) for k in ("environment", "command", "started", "finished",
                                                  "problem_file", "problem_sha256")}, indent=2))
