@@ -222,5 +222,5 @@ def summary_line(m: dict) -> str:
     coll = "  COLLISION" if m.get("min_target_clearance", 0.0) < 0 else ""
     return (f"{m['method']:<12} {head} {m['status']}{ft}: pos err {m['terminal_position_error']:.2e} m, "
             f"vel err {m['terminal_velocity_error']:.2e} m/s, max|w_b| {m['max_base_angular_velocity']:.1e} rad/s, "
-            f"min S {m['min_singularity_index']:.3g}, clearance {m['min_target_clearance']:+.3f} m, "
+            f"min S {m['min_singularity_index']:.3g}, clearance {m['min_target_clearance']:+.2g} m, "
             f"energy {m['energy']:.3g}, {m['wall_time']:.2f} s{coll}")
