@@ -28,7 +28,7 @@ import numpy as np
 
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.solve import Constraints, Nlp, bounds, objective_scale
+from rlocp.ocp.solve import Constraints, Nlp, assemble, bounds
 from rlocp.registry import register
 
 
@@ -128,16 +128,8 @@ class FullOcp(OcpMethod):
                                     for k in range(N) for j in range(P)])
             A = fns.joint_acceleration().map(N * P)(starts_q, starts_v, TAU)
             J = J + wts["jerk"] * ca.sumsqr(A[:, 1:] - A[:, :-1]) / (h / P)
-        g, lbg, ubg = c.build()
-        scale, J0 = objective_scale(x, J, x0)
-
-        def decode(xs: np.ndarray) -> dict:
-            return self._decode(fns, xs, Qref, h, sv, stau)
-
-        return Nlp(x=x, f=scale * J, g=g, lbx=lbx, ubx=ubx, x0=x0, lbg=lbg, ubg=ubg, decode=decode,
-                   objective_scale=scale, t_setup=time.perf_counter() - t_start,
-                   info={"constraints": c.count, "objective_at_guess": J0, "torque_scale": stau,
-                         "torque_pieces": P})
+        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, xs, Qref, h, sv, stau), t_start,
+                        torque_scale=stau, torque_pieces=P)
 
     def _decode(self, fns, xs, Qref, h, sv, stau) -> dict:
         """Plan arrays from a decision vector, each interval re-integrated in ``m`` RK4 steps,

@@ -21,7 +21,7 @@ import numpy as np
 
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.settings import OcpReducedSettings
-from rlocp.ocp.solve import Constraints, Nlp, bounds, objective_scale
+from rlocp.ocp.solve import Constraints, Nlp, assemble, bounds
 from rlocp.registry import register
 
 
@@ -84,15 +84,7 @@ class ReducedOcp(OcpMethod):
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
             J = J + wts["jerk"] * ca.sumsqr(U[:, 1:] - U[:, :-1]) / h
-        g, lbg, ubg = c.build()
-        scale, J0 = objective_scale(x, J, x0)
-
-        def decode(xs: np.ndarray) -> dict:
-            return self._decode(fns, xs, F, h, sw, su)
-
-        return Nlp(x=x, f=scale * J, g=g, lbx=lbx, ubx=ubx, x0=x0, lbg=lbg, ubg=ubg, decode=decode,
-                   objective_scale=scale, t_setup=time.perf_counter() - t_start,
-                   info={"constraints": c.count, "objective_at_guess": J0})
+        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, xs, F, h, sw, su), t_start)
 
     def _decode(self, fns, xs, F, h, sw, su) -> dict:
         """Plan arrays from a decision vector, each interval re-integrated in

@@ -99,6 +99,17 @@ class Constraints:
         return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
 
 
+def assemble(x, J, constraints: Constraints, lbx, ubx, x0, decode, t_start: float, **info) -> Nlp:
+    """The :class:`Nlp` of decision vector ``x``, objective ``J`` (scaled by its value at ``x0``)
+    and ``constraints``; ``t_start`` (``time.perf_counter()``) dates the setup time, and ``info``
+    joins the constraint counts and the objective at the guess in ``Nlp.info``."""
+    g, lbg, ubg = constraints.build()
+    scale, J0 = objective_scale(x, J, x0)
+    return Nlp(x=x, f=scale * J, g=g, lbx=lbx, ubx=ubx, x0=x0, lbg=lbg, ubg=ubg, decode=decode,
+               objective_scale=scale, t_setup=time.perf_counter() - t_start,
+               info={"constraints": constraints.count, "objective_at_guess": J0, **info})
+
+
 def objective_scale(x, J, x0) -> tuple[float, float]:
     """``(scale, J0)``: the objective's value ``J0`` at the guess ``x0`` and ``1/J0`` (1 if J0 ≤ 0),
     by which the NLP's objective is multiplied."""
