@@ -19,43 +19,16 @@ import statistics
 import time
 from pathlib import Path
 
-import numpy as np
-
-from rlocp.dynamics.numeric import NumericModel
 from rlocp.problem import load_problem
-from rlocp.simulation import SimulationSettings, compute_metrics, plan_from_joint_trajectory, simulate
+from rlocp.simulation import SimulationSettings, compute_metrics, simulate
+from rlocp.simulation.trajectory import null_space_joint_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def reactionless_joint_plan(problem, T: float, K: int = 1201, seed: int = 1):
-    """A reactionless motion: φ̇ = P(φ)·d·b(t), P the projector on null(H̃bm), b a smooth bump.
-
-    The joints move by about 0.3 rad over [0, T] and start and stop at rest.
-    """
-    robot = problem.robot
-    nm = NumericModel(robot, problem.independent)
-    d = np.random.default_rng(seed).normal(size=robot.n_phi)
-    d *= 0.3 / np.linalg.norm(d)
-
-    def rate(phi, t):
-        H = nm.terms(robot.configuration(phi))["H_bm_tilde"]
-        s = t / T
-        return (d - np.linalg.pinv(H) @ (H @ d)) * 30.0 * s * s * (1.0 - s) ** 2 / T
-
-    t = np.linspace(0.0, T, K)
-    phi = np.zeros((K, robot.n_phi))
-    dphi = np.zeros_like(phi)
-    phi[0] = problem.phi0
-    for k in range(K):
-        dphi[k] = rate(phi[k], t[k])
-        if k + 1 < K:  # classical RK4 between the samples
-            h, y = t[k + 1] - t[k], phi[k]
-            k2 = rate(y + 0.5 * h * dphi[k], t[k] + 0.5 * h)
-            k3 = rate(y + 0.5 * h * k2, t[k] + 0.5 * h)
-            k4 = rate(y + h * k3, t[k] + h)
-            phi[k + 1] = y + h / 6.0 * (dphi[k] + 2 * k2 + 2 * k3 + k4)
-    return plan_from_joint_trajectory(problem, t, phi, dphi, method="reactionless-joint")
+    """A reactionless motion of about 0.3 rad from rest to rest (:func:`null_space_joint_plan`)."""
+    return null_space_joint_plan(problem, T, K, seed=seed, method="reactionless-joint")
 
 
 def main() -> None:

@@ -41,11 +41,15 @@ def stationary():
     return load_problem(PROBLEMS / "stationary.py")
 
 
+def _simulated(problem, plan):
+    """Metrics of ``plan`` in the independent forward simulation (the problem's settings)."""
+    from rlocp.simulation import compute_metrics, simulate
+    return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
+
+
 def _check(problem, plan, settings):
     """Simulate ``plan`` independently and check the issue's acceptance bounds; return metrics."""
-    from rlocp.simulation import compute_metrics, simulate
-    sim = simulate(problem, plan)
-    m = compute_metrics(problem, plan, sim, wall_time=0.0)
+    m = _simulated(problem, plan)
     assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
     assert m["terminal_position_error"] <= POS_TOL, m
     assert m["terminal_velocity_error"] <= VEL_TOL, m
@@ -276,10 +280,6 @@ def test_refinement_shrinks(spinning):
 
 
 # --- the OCP against the heuristics: energy in the forward simulation -----------------------------
-
-def _simulated(problem, plan):
-    from rlocp.simulation import compute_metrics, simulate
-    return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
 
 
 def test_ocp_energy_below_strategy_b_on_intermediate():

@@ -28,7 +28,7 @@ from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clea
                                         polyline_ball_clearance)
 from rlocp.simulation.integrators import right_jacobian_inverse
 from rlocp.simulation.metrics import METRIC_KEYS
-from rlocp.simulation.trajectory import JointReference
+from rlocp.simulation.trajectory import JointReference, null_space_joint_plan
 
 from conftest import PROBLEMS
 
@@ -71,32 +71,7 @@ def sinusoid_plan(problem, T: float, K: int, amp: float = 0.3, period: float = 4
 
 def reactionless_plan(problem, T: float, K: int, scale: float = 0.3, seed: int = 1, project: bool = True):
     """φ̇ = P(φ)·d·b(t) with P the projector on null(H̃bm) (or P = I if not ``project``)."""
-    robot = problem.robot
-    nm = NumericModel(robot, problem.independent)
-    d = np.random.default_rng(seed).normal(size=robot.n_phi)
-    d *= scale / np.linalg.norm(d)
-
-    def rate(phi, t):
-        s = t / T
-        bump = 30.0 * s * s * (1.0 - s) ** 2 / T
-        if not project:
-            return d * bump
-        H = nm.terms(robot.configuration(phi))["H_bm_tilde"]
-        return (d - np.linalg.pinv(H) @ (H @ d)) * bump
-
-    t = np.linspace(0.0, T, K)
-    phi = np.zeros((K, robot.n_phi))
-    dphi = np.zeros_like(phi)
-    phi[0] = problem.phi0
-    for k in range(K):
-        dphi[k] = rate(phi[k], t[k])
-        if k + 1 < K:
-            h, y = t[k + 1] - t[k], phi[k]
-            k2 = rate(y + 0.5 * h * dphi[k], t[k] + 0.5 * h)
-            k3 = rate(y + 0.5 * h * k2, t[k] + 0.5 * h)
-            k4 = rate(y + h * k3, t[k] + h)
-            phi[k + 1] = y + h / 6.0 * (dphi[k] + 2 * k2 + 2 * k3 + k4)
-    return plan_from_joint_trajectory(problem, t, phi, dphi, method="reactionless" if project else "free")
+    return null_space_joint_plan(problem, T, K, scale=scale, seed=seed, project=project)
 
 
 def kinetic_energy(model, q, v) -> float:

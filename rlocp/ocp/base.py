@@ -123,7 +123,8 @@ class OcpMethod:
         grid = st.coarse_N
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
-            trial = type(self)(replace(st, N=grid, coarse_N=None)).run(problem, initial_plan=plan)
+            # warm_start=None: the first grid starts from the interpolation, as this run does
+            trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None)).run(problem, initial_plan=plan)
             record.append({"N": grid, "return_status": trial.stats["return_status"],
                            "iterations": trial.stats["iterations"], "t_solve": trial.stats["t_solve"]})
             if not trial.success:

@@ -69,6 +69,8 @@ class IterationReporter(ca.Callback):
         self.lbg, self.ubg = np.asarray(lbg), np.asarray(ubg)
         self.scale, self.sink, self.every = objective_scale, sink, every
         self.iteration, self.t0, self.t_last = 0, time.perf_counter(), -np.inf
+        names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
+        self._f, self._g = names.index("f"), names.index("g")
         self.construct("progress_" + "".join(ch if ch.isalnum() else "_" for ch in label).strip("_"), {})
 
     def get_n_in(self):
@@ -104,9 +106,8 @@ class IterationReporter(ca.Callback):
     def line(self, arg, now: float | None = None) -> str:
         """The progress line for the iterate in ``arg`` (the callback's inputs)."""
         now = time.perf_counter() if now is None else now
-        names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
-        f = float(arg[names.index("f")]) / self.scale
-        g = np.asarray(arg[names.index("g")]).ravel()
+        f = float(arg[self._f]) / self.scale
+        g = np.asarray(arg[self._g]).ravel()
         viol = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
         return (f"[{self.label}] iteration {self.iteration}: objective {f:.4g}, "
                 f"constraint violation {viol:.1e}, {now - self.t0:.0f} s")

@@ -306,12 +306,13 @@ def write_figures(out_dir, problem, plan, sim, label: str | None = None) -> list
 
 def _ocp_bounds(runs) -> dict:
     """The OCP's singularity bounds (S and GJM) if an OCP is among ``runs``, for the S figure."""
+    from rlocp.ocp.settings import OcpReducedSettings, OcpSettings  # noqa: PLC0415
     for label, problem, plan, sim in runs:
-        if plan.method in ("ocp", "ocp-reduced"):
-            from rlocp.registry import get_method  # noqa: PLC0415
-            st = problem.settings_for(plan.method) or get_method(plan.method).default_settings(problem)
-            return {"s_bound": st.singularity_threshold if st.singularity_bound else None,
-                    "gjm_bound": st.gjm_threshold if st.gjm_bound else None}
+        for cls in (OcpSettings, OcpReducedSettings):
+            if plan.method == cls.method:
+                st = cls.for_problem(problem)
+                return {"s_bound": st.singularity_threshold if st.singularity_bound else None,
+                        "gjm_bound": st.gjm_threshold if st.gjm_bound else None}
     return {}
 
 

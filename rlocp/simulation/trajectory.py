@@ -401,3 +401,48 @@ def plan_from_joint_trajectory(problem, t: Sequence[float], phi: np.ndarray, dph
     return PlanResult(method=method, success=True, status=STATUS_SUCCESS,
                       message=f"joint trajectory of {K} samples over {t[-1] - t[0]:.6g} s",
                       t=t, q=Q, v=V, task_velocities=X, singularity_index=S)
+
+
+def null_space_joint_plan(problem, T: float, K: int, scale: float = 0.3, seed: int = 1,
+                          project: bool = True, method: str | None = None) -> PlanResult:
+    """A smooth test motion: φ̇ = P(φ)·d·b(t), P the projector on null(H̃bm), from rest to rest.
+
+    ``d`` is a random direction (``seed``) of norm ``scale`` rad and ``b(t) = 30 s²(1 − s)²/T``
+    with ``s = t/T`` (it integrates to 1), so the joints move by about ``scale`` rad. With
+    ``project`` the motion is reactionless (3b); without it P = I and the base turns. The rates
+    are integrated with classical RK4 between the ``K`` samples on [0, T] and passed to
+    :func:`plan_from_joint_trajectory`. Used by the simulator's tests and benchmark as a
+    reference motion that no planner made.
+
+    Returns
+    -------
+    PlanResult
+        Labelled ``method``, by default ``"reactionless"`` or ``"free"``.
+    """
+    robot = problem.robot
+    nm = NumericModel(robot, problem.independent)
+    d = np.random.default_rng(seed).normal(size=robot.n_phi)
+    d *= scale / np.linalg.norm(d)
+
+    def rate(phi, t):
+        s = t / T
+        bump = 30.0 * s * s * (1.0 - s) ** 2 / T
+        if not project:
+            return d * bump
+        H = nm.terms(robot.configuration(phi))["H_bm_tilde"]
+        return (d - np.linalg.pinv(H) @ (H @ d)) * bump
+
+    t = np.linspace(0.0, T, K)
+    phi = np.zeros((K, robot.n_phi))
+    dphi = np.zeros_like(phi)
+    phi[0] = problem.phi0
+    for k in range(K):
+        dphi[k] = rate(phi[k], t[k])
+        if k + 1 < K:
+            h, y = t[k + 1] - t[k], phi[k]
+            k2 = rate(y + 0.5 * h * dphi[k], t[k] + 0.5 * h)
+            k3 = rate(y + 0.5 * h * k2, t[k] + 0.5 * h)
+            k4 = rate(y + h * k3, t[k] + h)
+            phi[k + 1] = y + h / 6.0 * (dphi[k] + 2 * k2 + 2 * k3 + k4)
+    label = method or ("reactionless" if project else "free")
+    return plan_from_joint_trajectory(problem, t, phi, dphi, method=label)
