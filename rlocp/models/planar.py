@@ -11,6 +11,9 @@ from rlocp.models.target import Target
 #: Table I and model-notes: base 500 kg, 1 m × 1 m, Izz 83.61 kg·m².
 BASE_MASS = 500.0
 BASE_IZZ = 83.61
+#: Table I: the base is a 1 m × 1 m square; its depth along z is not given (1 m here, which only
+#: matters out of the plane, where nothing of the planar system is).
+BASE_SIZE = (1.0, 1.0, 1.0)
 #: Each link: 1 m, 10 kg, CoM at mid-link, Izz 1.05 (Ixx 0.01, Iyy 1.05 from the simulator input).
 LINK_LENGTH = 1.0
 LINK_MASS = 10.0
@@ -66,7 +69,8 @@ def paper_robot(link_lengths=(1.0, 1.0, 1.0), link_mass: float = LINK_MASS,
         ee = f"ee{k}"
         model.addFrame(pin.Frame(ee, parent, placement, pin.FrameType.OP_FRAME))
         arms.append(Arm(name=f"arm{k}", joint_names=tuple(names), ee_frame=ee, link_frames=(*links, ee)))
-    return Robot(model=model, arms=tuple(arms), planar=True, name="paper planar dual-arm")
+    return Robot(model=model, arms=tuple(arms), planar=True, name="paper planar dual-arm",
+                 base_half_extents=tuple(s / 2 for s in BASE_SIZE))
 
 
 def paper_target(spin: float = 0.02, points_at: str = "capture") -> Target:

@@ -31,6 +31,13 @@ class Arm:
         segments used for collision checks.
     link_radius : float
         Capsule radius of every link in m (0 for the planar segments).
+    tip_length : float
+        Length in m at the tip of the last link that is the grasping end: it touches the grapple
+        point at capture, so the OCP's clearance at T and the simulator's clearance metric both
+        leave it out (never more than half the last link).
+    locked_joints : tuple of (str, float)
+        Joints of the source model (URDF) that are not arm joints, with the value each is locked
+        at (rad, m for a prismatic joint); informative, the model no longer has them as joints.
     """
 
     name: str
@@ -38,6 +45,23 @@ class Arm:
     ee_frame: str
     link_frames: tuple[str, ...]
     link_radius: float = 0.0
+    tip_length: float = 0.1
+    locked_joints: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self):
+        for attr in ("joint_names", "link_frames", "locked_joints"):
+            value = getattr(self, attr)
+            if isinstance(value, str):
+                raise InputError(f"{self.name}.{attr} must be a sequence, not one string")
+            object.__setattr__(self, attr, tuple(value))
+        if not self.joint_names:
+            raise InputError(f"{self.name} has no joints")
+        if len(self.link_frames) < 2:
+            raise InputError(f"{self.name}.link_frames needs at least 2 frames (one link), got {len(self.link_frames)}")
+        for attr in ("link_radius", "tip_length"):
+            value = getattr(self, attr)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+                raise InputError(f"{self.name}.{attr} must be a non-negative length in m, got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,16 +81,21 @@ class Robot:
         True for motion in the world x–y plane (one reactionless row), False for space (three).
     name : str
         Label used in reports.
+    base_half_extents : tuple of float, shape (3,), or None
+        Half edge lengths in m of the base's box, centred on and aligned with the base frame
+        ``rlocp_base``; None when the base's shape is unknown (then no clearance check uses it).
     """
 
     model: pin.Model
     arms: tuple[Arm, ...]
     planar: bool
     name: str = "robot"
+    base_half_extents: tuple[float, float, float] | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
         m = self.model
+        m.gravity = pin.Motion.Zero()  # free flight: every layer (numeric, bridge, OCP) sees no gravity
         root = m.joints[1].shortname() if m.njoints > 1 else ""
         want = "JointModelPlanar" if self.planar else "JointModelFreeFlyer"
         if root != want:
@@ -82,6 +111,17 @@ class Robot:
             for fname in (arm.ee_frame, *arm.link_frames):
                 if not m.existFrame(fname):
                     raise InputError(f"robot '{self.name}': frame '{fname}' of {arm.name} is not in the model")
+                if sum(f.name == fname for f in m.frames) > 1:
+                    raise InputError(f"robot '{self.name}': several frames are named '{fname}' ({arm.name}); "
+                                     "frame names must be unique")
+        if self.base_half_extents is not None:
+            try:
+                h = tuple(float(x) for x in self.base_half_extents)
+            except (TypeError, ValueError):
+                raise InputError(f"robot '{self.name}': base_half_extents must be 3 lengths in m") from None
+            if len(h) != 3 or not all(np.isfinite(x) and x > 0 for x in h):
+                raise InputError(f"robot '{self.name}': base_half_extents must be 3 positive lengths in m, got {h}")
+            object.__setattr__(self, "base_half_extents", h)
 
     # --- dimensions -------------------------------------------------------------------
     @property
@@ -136,6 +176,19 @@ class Robot:
         return np.concatenate(self.arm_v_indices)
 
     @cached_property
+    def phi_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint position limits ``(lower, upper)`` of φ in rad, shape (n,) each, from the model
+        (the URDF's ``<limit>``); ±inf where a joint has no finite limit."""
+        lo = np.asarray(self.model.lowerPositionLimit, dtype=float)
+        hi = np.asarray(self.model.upperPositionLimit, dtype=float)
+        iq = [self.model.joints[self.model.getJointId(jn)].idx_q for arm in self.arms for jn in arm.joint_names]
+        lo, hi = lo[iq].copy(), hi[iq].copy()
+        # Pinocchio stores "no limit" as ±max double (or ±1e10 and similar large values)
+        lo[~np.isfinite(lo) | (lo <= -1e9)] = -np.inf
+        hi[~np.isfinite(hi) | (hi >= 1e9)] = np.inf
+        return lo, hi
+
+    @cached_property
     def arm_phi_slices(self) -> tuple[slice, ...]:
         """Slices of each arm's joints inside φ (not inside v)."""
         out, start = [], 0
@@ -160,6 +213,18 @@ class Robot:
         per = ("vE{k}x", "vE{k}y", "wE{k}") if self.planar else (
             "vE{k}x", "vE{k}y", "vE{k}z", "wE{k}x", "wE{k}y", "wE{k}z")
         return tuple(p.format(k=k + 1) for k in range(self.n_arms) for p in per)
+
+    @property
+    def default_independent(self) -> tuple[str, ...]:
+        """The default partition (10): every task velocity except arm 1's angular velocity.
+
+        Planar, two arms: the paper's ``(vE1x, vE1y, vE2x, vE2y, wE2)``, dependent ``wE1``
+        (H̃bh^d is 1×1). Spatial: dependent ``wE1x, wE1y, wE1z`` (H̃bh^d is 3×3). As many
+        dependent velocities as the base has angular ones, so H̃bh^d is square; docs/robots.md
+        explains how to choose another.
+        """
+        k = len(self.base_angular)
+        return tuple(n for i, n in enumerate(self.task_names) if not self.task_dim - k <= i < self.task_dim)
 
     @property
     def base_linear(self) -> tuple[int, ...]:
