@@ -58,7 +58,9 @@ class Problem:
         Capture time, s.
     independent : tuple of str
         Independent task velocities of the problem's coordinate partition (10); S (14) is
-        taken for this partition. Default: the paper's (vE1x, vE1y, vE2x, vE2y, wE2).
+        taken for this partition. Default (None): ``robot.default_independent``, every task
+        velocity except arm 1's angular one (planar: the paper's vE1x, vE1y, vE2x, vE2y, wE2;
+        spatial: dependent wE1x, wE1y, wE1z). Always a tuple after construction.
     name : str
         Label used in reports.
     tolerances : Tolerances
@@ -73,11 +75,19 @@ class Problem:
     target: Target
     phi0: tuple[float, ...]
     T: float
-    independent: tuple[str, ...] = ("vE1x", "vE1y", "vE2x", "vE2y", "wE2")
+    independent: tuple[str, ...] | None = None
     name: str = "problem"
     tolerances: Tolerances = field(default_factory=Tolerances)
     methods: tuple[Any, ...] = ()
     simulation: Any = None
+
+    def __post_init__(self):
+        ind = self.independent
+        if ind is None and isinstance(self.robot, Robot):
+            ind = self.robot.default_independent
+        elif isinstance(ind, (list, tuple)):
+            ind = tuple(ind)
+        object.__setattr__(self, "independent", ind)
 
     def validate(self) -> None:
         """Check every field; raise :class:`InputError` with a one-line message naming it."""
@@ -99,8 +109,12 @@ class Problem:
             raise InputError("problem.phi0 contains NaN or inf")
         self.target.validate(self.robot.planar, self.robot.n_arms)
         self.tolerances.validate()
+        if not (isinstance(self.independent, tuple) and all(isinstance(n, str) for n in self.independent)):
+            raise InputError("problem.independent must be a tuple of task-velocity names, e.g. "
+                             f"{self.robot.default_independent}, got {self.independent!r}")
         from rlocp.dynamics.quantities import layout_of  # noqa: PLC0415
         layout_of(self.robot, self.independent)
+        self.check_start_clearance()
         self.check_reach()
         seen = set()
         for m in self.methods:
@@ -136,6 +150,55 @@ class Problem:
             P = nm.frame_positions(self.q0, arm.link_frames)
             out.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
         return np.array(out)
+
+    def start_clearances(self) -> dict[str, float]:
+        """Clearance of the base and of every arm link from the target at t = 0, m.
+
+        The base is the box ``robot.base_half_extents`` about the base frame (left out when
+        None); link i of an arm is the capsule between its ``link_frames[i]`` and
+        ``link_frames[i + 1]`` at ``q0``, radius ``Arm.link_radius``. The target is the disc
+        (planar, in the x–y plane) or sphere of ``target.radius`` about ``target.center``.
+
+        Returns
+        -------
+        dict of str to float
+            ``"base"`` and ``"arm1 link 1 (frame a → frame b)"``-style keys; a value ≤ 0 means
+            the two intersect (minus the penetration depth).
+        """
+        import pinocchio as pin  # noqa: PLC0415
+
+        from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
+        from rlocp.simulation.collision import capsule_ball_clearance  # noqa: PLC0415
+        robot, dim = self.robot, self.target.dim
+        c = np.zeros(3)
+        c[:dim] = np.asarray(self.target.center, dtype=float)
+        r = float(self.target.radius)
+        model, data = robot.model, robot.model.createData()
+        pin.framesForwardKinematics(model, data, self.q0)
+        out = {}
+        if robot.base_half_extents is not None:
+            M = data.oMf[model.getFrameId(BASE_FRAME)]
+            local = M.rotation.T @ (c - M.translation)
+            h = np.asarray(robot.base_half_extents)
+            closest = np.clip(local, -h, h)  # box–point closest point, exact for an axis-aligned box
+            inside = bool(np.all(np.abs(local) <= h))
+            depth = float(np.min(h - np.abs(local))) if inside else 0.0
+            out["base"] = (-depth if inside else float(np.linalg.norm(local - closest))) - r
+        for arm in robot.arms:
+            P = np.array([data.oMf[model.getFrameId(f)].translation for f in arm.link_frames])[:, :dim]
+            for i in range(len(P) - 1):
+                key = f"{arm.name} link {i + 1} ({arm.link_frames[i]} → {arm.link_frames[i + 1]})"
+                out[key] = float(capsule_ball_clearance(P[i], P[i + 1], c[:dim], r, arm.link_radius))
+        return out
+
+    def check_start_clearance(self) -> None:
+        """Raise :class:`InputError` if the target intersects the base or an arm link at t = 0
+        (see :meth:`start_clearances`)."""
+        for what, clearance in self.start_clearances().items():
+            if clearance <= 0:
+                raise InputError(f"the target (centre {np.round(self.target.center, 4).tolist()} m, radius "
+                                 f"{self.target.radius:g} m) intersects the robot's {what} at t = 0 "
+                                 f"(overlap {-clearance:.3g} m)")
 
     def check_reach(self, points: np.ndarray | None = None, what: str | None = None) -> None:
         """Raise :class:`InputError` if a point lies beyond its arm's reach, measured from the
