@@ -94,6 +94,7 @@ def _assert_unique_frames(robot):
 # --- 1. joints off the chain are locked ----------------------------------------------------------
 def test_off_chain_joints_are_locked_at_their_defaults(gripper_arm):
     robot = dual_arm_from_urdf(gripper_arm, ee_frame="tool")
+    assert robot.name == robot.model.name == "dual gripper_arm"
     arm = robot.arms[0]
     assert arm.joint_names == ("arm1_j1", "arm1_j2", "arm1_j3")
     assert arm.link_frames == ("arm1_j1", "arm1_j2", "arm1_j3", "arm1_tool")

@@ -326,8 +326,8 @@ def dual_arm_from_urdf(urdf: str | Path, ee_frame: str, mounts: Sequence[pin.SE3
     arm_model = extract_arm(urdf_model, ee_frame, arm_joints=arm_joints, locked=locked, mimic=info.mimic,
                             fixed_joints=info.fixed, tcp_offset=tcp_offset, source=source)
 
+    label = name or f"dual {Path(urdf).stem}"
     model = pin.Model()
-    model.name = name or f"dual {Path(urdf).stem}"
     joint = pin.JointModelPlanar() if planar else pin.JointModelFreeFlyer()
     rid = model.addJoint(0, joint, pin.SE3.Identity(), "base")
     model.appendBodyToJoint(rid, _box_inertia(base_mass, size), pin.SE3.Identity())
@@ -347,7 +347,8 @@ def dual_arm_from_urdf(urdf: str | Path, ee_frame: str, mounts: Sequence[pin.SE3
                         link_frames=tuple(prefix + n for n in arm_model.link_frames),
                         link_radius=link_radius, tip_length=tip_length,
                         locked_joints=tuple((prefix + n, v) for n, v in arm_model.locked)))
+    model.name = label  # appendModel returns a model without the name
     if planar:
         check_planar_arms(model, arms)
-    return Robot(model=model, arms=tuple(arms), planar=planar, name=model.name,
+    return Robot(model=model, arms=tuple(arms), planar=planar, name=label,
                  base_half_extents=tuple(s / 2 for s in size))
