@@ -7,7 +7,6 @@ Pinocchio on the unreduced model of the same file; a few load real arms from exa
 
 from __future__ import annotations
 
-import importlib.metadata
 import textwrap
 from pathlib import Path
 
