@@ -182,10 +182,10 @@ def test_pd_torques_conserve_momentum(stationary):
 
 
 def test_free_flyer_conserves_momentum_and_energy(urdf_robot):
-    """Spatial dual UR5 on a free flyer: gravity in the URDF model is ignored, the quaternion stays
+    """Spatial dual UR5 on a free flyer: the robot is built without gravity, the quaternion stays
     unit, and momentum and kinetic energy are conserved with zero torque."""
     robot = urdf_robot
-    assert np.linalg.norm(robot.model.gravity.linear) > 0  # the model itself has gravity
+    assert np.linalg.norm(robot.model.gravity.linear) == 0  # free flight in every layer (issue 9)
     names = robot.task_names
     problem = Problem(robot=robot, target=Target(center=(5.0, 0.0, 0.0), radius=0.5, spin=(0.0, 0.0, 0.0),
                                                  grapple_points=((5.0, 0.5, 0.0), (5.0, -0.5, 0.0))),
