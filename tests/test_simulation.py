@@ -24,8 +24,8 @@ from rlocp.problem import load_problem
 from rlocp.results import PlanResult
 from rlocp.simulation import (STATUS_SIM_FAILED, SimulationSettings, compute_metrics, plan_from_joint_trajectory,
                               simulate)
-from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clearance, point_segment_distance,
-                                        polyline_ball_clearance)
+from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clearance, grasping_mask,
+                                        point_segment_distance, polyline_ball_clearance, tip_cut_fraction)
 from rlocp.simulation.integrators import right_jacobian_inverse
 from rlocp.simulation.metrics import METRIC_KEYS
 from rlocp.simulation.trajectory import JointReference, null_space_joint_plan
@@ -137,6 +137,122 @@ def test_arm_clearance_of_the_paper_robot(stationary):
     mid = 0.5 * (pts[0][1] + pts[0][2])  # the middle of arm 1's second link
     assert arms_target_clearance(pts, [0.0, 0.0], mid, 0.1)[0] == pytest.approx(-0.1)
 
+
+def test_tip_cut_fraction():
+    """The exempt fraction of the last link: tip_length of it, at most half."""
+    assert tip_cut_fraction(1.0, 0.1) == pytest.approx(0.1) and isinstance(tip_cut_fraction(1.0, 0.1), float)
+    assert tip_cut_fraction(0.1, 0.1) == 0.5 and tip_cut_fraction(0.0823, 0.1) == 0.5  # capped at half
+    assert tip_cut_fraction(1.0, 0.0) == 0.0 and tip_cut_fraction(0.0, 0.1) == 0.0
+    np.testing.assert_allclose(tip_cut_fraction(np.array([2.0, 0.1, 0.0]), 0.1), [0.05, 0.5, 0.0])
+
+
+def test_capsule_clearance_with_a_radius_at_a_known_distance():
+    """Capsules of radius 0.05: the sphere's centre is 0.5 m from the first link (its nearest point
+    inside the link) and farther from the second, so the clearance is 0.5 − R − r exactly."""
+    P = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    c, R, r = np.array([0.5, 0.4, 0.3]), 0.2, 0.05
+    assert polyline_ball_clearance(P, c, R, r).tolist() == pytest.approx([0.5 - R - r, math.hypot(0.5, 0.3) - R - r],
+                                                                       abs=1e-15)
+    assert arms_target_clearance([P], [r], c, R)[0] == pytest.approx(0.25, abs=1e-15)
+    assert arms_target_clearance([P], [0.3], c, R)[0] == pytest.approx(0.0, abs=1e-15)  # touching
+    assert arms_target_clearance([P], [0.4], c, R)[0] == pytest.approx(-0.1, abs=1e-15)  # overlapping
+    # one call scores every sample of every arm: shape (K, n_arms)
+    got = arms_target_clearance([np.stack([P, P + [0.0, 0.0, 1.0]]), np.stack([P, P])], [r, 0.0], c, R)
+    assert got.shape == (2, 2)
+    np.testing.assert_allclose(got, [[0.25, 0.3], [math.hypot(0.4, 0.7) - R - r, 0.3]], atol=1e-15)
+
+
+@pytest.mark.parametrize("last,depth,tip_length,r,expected", [
+    (1.0, 0.05, 0.1, 0.0, 0.05),     # the tip inside by less than tip_length: clear by the difference
+    (1.0, 0.15, 0.1, 0.0, -0.05),    # inside beyond it: the link's body cuts the sphere
+    (1.0, 0.05, 0.02, 0.0, -0.03),   # a shorter grasping end exempts less
+    (1.0, 0.05, 0.0, 0.0, -0.05),    # no grasping end: the whole link counts
+    (1.0, 0.02, 0.1, 0.05, 0.03),    # a capsule: its round end reaches r beyond the cut point
+    (0.1, 0.08, 0.1, 0.0, -0.03),    # a 0.1 m last link: only its half (0.05 m) is exempt
+])
+def test_tip_exemption_uses_tip_length(last, depth, tip_length, r, expected):
+    """The last link [0, last] along x points at the centre of a sphere of radius 0.3 with its tip
+    ``depth`` m inside: only the last min(tip_length, last/2) m of it are exempt."""
+    P = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [last, 0.0, 0.0]])
+    R = 0.3
+    c = np.array([last + R - depth, 0.0, 0.0])
+    assert arms_target_clearance([P], [r], c, R)[0] == pytest.approx(-depth - r, abs=1e-12)
+    got = arms_target_clearance([P], [r], c, R, tip_lengths=[tip_length])[0]
+    assert got == pytest.approx(expected, abs=1e-12)
+    assert bool(got < 0) == (depth + r > min(tip_length, 0.5 * last))
+    # where the arm is not grasping, its grasping end counts like the rest of the link
+    both = arms_target_clearance([np.stack([P, P])], [r], c, R, tip_lengths=[tip_length], grasping=[[True], [False]])
+    assert both[:, 0] == pytest.approx([expected, -depth - r], abs=1e-12)
+
+
+def _tip_into_disc_problem(stationary, depth: float, tip_length: float, grasping: bool = True,
+                           position_tolerance: float = 1e-3):
+    """Arm 1 of the paper robot at its start, its last link pointing at the centre of a disc of
+    radius 0.3 m with the EE ``depth`` m inside; arm 1's grapple point on its EE (grasping) or 0.5 m
+    away from it, arm 2's on its EE."""
+    robot = stationary.robot
+    arms = (dataclasses.replace(robot.arms[0], tip_length=tip_length), robot.arms[1])
+    robot = dataclasses.replace(robot, arms=arms)
+    nm = NumericModel(robot)
+    A, E = nm.frame_positions(stationary.q0, robot.arms[0].link_frames)[-2:, :2]
+    u = (E - A) / np.linalg.norm(E - A)
+    R = 0.3
+    centre = E + (R - depth) * u
+    ee2 = nm.frame_positions(stationary.q0, [robot.arms[1].ee_frame])[0, :2]
+    g1 = E if grasping else E + 0.5 * np.array([-u[1], u[0]])
+    target = Target(center=tuple(centre), radius=R, spin=0.0, grapple_points=(tuple(g1), tuple(ee2)))
+    return dataclasses.replace(stationary, robot=robot, target=target, T=1.0,
+                               tolerances=dataclasses.replace(stationary.tolerances, position=position_tolerance))
+
+
+@pytest.mark.parametrize("depth,tip_length,grasping,tolerance,expected", [
+    (0.05, 0.1, True, 1e-3, 0.05),   # capture contact, 0.05 m deep: the grasping end is exempt
+    (0.15, 0.1, True, 1e-3, -0.05),  # deeper than the grasping end: a collision
+    (0.05, 0.02, True, 1e-3, -0.03),  # Arm.tip_length sets the exemption ...
+    (0.05, 0.1, True, 0.2, 0.05),    # ... and problem.tolerances do not
+    (0.05, 0.1, False, 1e-3, -0.05),  # the EE is not at its grapple point: the whole link counts
+])
+def test_simulated_clearance_exempts_the_grasping_end_by_tip_length(stationary, depth, tip_length, grasping,
+                                                                    tolerance, expected):
+    problem = _tip_into_disc_problem(stationary, depth, tip_length, grasping, tolerance)
+    sim = simulate(problem, hold_plan(problem, 1.0))
+    assert sim.success
+    np.testing.assert_allclose(sim.target_clearance_per_arm[:, 0], expected, atol=1e-12)
+    m = compute_metrics(problem, hold_plan(problem, 1.0), sim, 0.0)
+    assert m["collision"] is (expected < 0)
+
+
+def test_grasping_mask():
+    ee = np.array([[[0.0, 0.0], [1.0, 0.0]]])
+    g = np.array([[[0.05, 0.0], [1.0, 0.2]]])
+    assert grasping_mask(ee, g, [0.1, 0.1]).tolist() == [[True, False]]
+    assert grasping_mask(ee, g, [0.01, 0.3]).tolist() == [[False, True]]
+
+
+def test_simulated_clearance_of_ur5_capsules(urdf_robot):
+    """Dual UR5 held still, capsules of radius 0.05 m: a sphere 0.4 m from the middle of arm 1's
+    upper arm, square to it, has clearance 0.4 − R − 0.05 exactly, in the simulator and the metric."""
+    robot = urdf_robot
+    phi0 = np.array([0.0, -1.0, 1.5, -1.5, -1.57, 0.0, 0.0, -1.0, -1.5, -1.5, 1.57, 0.0])
+    nm = NumericModel(robot)
+    P = nm.frame_positions(robot.configuration(phi0), robot.arms[0].link_frames)
+    a, b = P[1], P[2]  # shoulder lift → elbow
+    d = (b - a) / np.linalg.norm(b - a)
+    away = 0.5 * (a + b) - np.mean(P[3:], axis=0)  # from the forearm and wrist to the upper arm
+    n = away - (away @ d) * d
+    n /= np.linalg.norm(n)
+    R = 0.2
+    centre = 0.5 * (a + b) + 0.4 * n
+    problem = Problem(robot=robot, target=Target(center=tuple(centre), radius=R, spin=(0.0, 0.0, 0.0),
+                                                 grapple_points=(tuple(centre + [0, 0, R]), tuple(centre - [0, 0, R]))),
+                      phi0=tuple(phi0), T=1.0)
+    per_link = polyline_ball_clearance(P, centre, R, robot.arms[0].link_radius)
+    assert int(np.argmin(per_link)) == 1 and np.sort(per_link)[1] > 0.18  # the upper arm is the nearest link
+    sim = simulate(problem, hold_plan(problem, 1.0))
+    assert robot.arms[0].link_radius == 0.05
+    np.testing.assert_allclose(sim.target_clearance_per_arm[:, 0], 0.4 - R - 0.05, atol=1e-12)
+    m = compute_metrics(problem, hold_plan(problem, 1.0), sim, 0.0)
+    assert m["min_target_clearance_per_arm"][0] == pytest.approx(0.15, abs=1e-12)
 
 # --- conservation laws ------------------------------------------------------------------------------
 def test_zero_torque_conserves_momentum_and_energy(stationary):

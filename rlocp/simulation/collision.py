@@ -6,6 +6,12 @@ segment, the planar model's links). The target is a disc (planar) or a sphere (s
 ``Target.radius`` about its fixed centre. The *clearance* of a link is its distance to the target's
 surface: positive outside, zero touching, negative inside (its depth of penetration, with sign).
 
+The grasping end of each arm, the last ``Arm.tip_length`` m of its last link (never more than half
+of it, :func:`tip_cut_fraction`), touches the grapple point at capture, so it can be left out of
+the clearance (``arms_target_clearance(..., tip_lengths, grasping)``); the rest of the last link
+and every other link always count in full. The simulator leaves it out while the arm is grasping
+(:func:`grasping_mask`).
+
 All functions are vectorized over leading axes, so one call scores every link at every sample.
 They work in any dimension (2 for the disc, 3 for the sphere).
 """
@@ -110,24 +116,62 @@ def polyline_ball_clearance(points: np.ndarray, center: np.ndarray, radius: floa
                                   radius, link_radius)
 
 
-def shorten_tip(points: np.ndarray, allowance: float) -> np.ndarray:
-    """Move the last point of a polyline back along its last segment by ``allowance`` m.
+def tip_cut_fraction(length, tip_length: float):
+    """Fraction of the last link, at its tip, that is the exempt grasping end.
 
-    The grasping tip is meant to touch the target at capture, so its own contact is not a
-    collision: the last link is checked only up to ``allowance`` from the tip (never shorter than
-    half its length).
+    The grasping end is the last ``tip_length`` m of an arm's last link (:attr:`Arm.tip_length`),
+    capped at half the link so that the link's body is always checked. The checked body of a
+    last link [A, B] is ``[A, A + (1 − f)(B − A)]`` with ``f`` this fraction. The simulator's
+    clearance metric and the OCP's clearance constraint both cut the link here.
+
+    Parameters
+    ----------
+    length : float or ndarray, shape (...)
+        Length of the last link in m, ≥ 0.
+    tip_length : float
+        Grasping length at the tip in m, ≥ 0.
+
+    Returns
+    -------
+    float or ndarray, shape (...)
+        ``min(tip_length, 0.5·length) / length``, dimensionless in [0, 0.5]; 0 for a link of
+        length 0. A float for a scalar ``length``.
+    """
+    L = np.asarray(length, dtype=float)
+    cut = np.minimum(float(tip_length), 0.5 * L)
+    f = np.divide(cut, L, out=np.zeros(L.shape), where=L > 0)
+    return float(f) if f.ndim == 0 else f
+
+
+def shorten_tip(points: np.ndarray, tip_length: float) -> np.ndarray:
+    """Move the last point of a polyline back along its last segment by its grasping end.
+
+    The grasping end (the last ``tip_length`` m, at most half the last segment: see
+    :func:`tip_cut_fraction`) touches the grapple point at capture, so its contact with the
+    target is not a collision.
+
+    Parameters
+    ----------
+    points : ndarray, shape (..., n_points, dim)
+        Frame positions along an arm in m (n_points ≥ 2).
+    tip_length : float
+        Grasping length at the tip in m, ≥ 0.
+
+    Returns
+    -------
+    ndarray, shape (..., n_points, dim)
+        A copy with ``points[..., -1, :]`` at the cut point ``A + (1 − f)(B − A)`` of the last
+        segment [A, B].
     """
     P = np.array(points, dtype=float, copy=True)
     seg = P[..., -1, :] - P[..., -2, :]
-    length = np.linalg.norm(seg, axis=-1, keepdims=True)
-    cut = np.minimum(allowance, 0.5 * length)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        P[..., -1, :] -= np.where(length > 0, seg * cut / length, 0.0)
+    f = tip_cut_fraction(np.linalg.norm(seg, axis=-1), tip_length)
+    P[..., -1, :] -= np.asarray(f)[..., None] * seg
     return P
 
 
 def arms_target_clearance(arm_points, link_radii, center: np.ndarray, radius: float,
-                          grasp_allowance: float = 0.0) -> np.ndarray:
+                          tip_lengths=None, grasping=None) -> np.ndarray:
     """Minimum clearance of each arm from the target.
 
     Parameters
@@ -135,22 +179,58 @@ def arms_target_clearance(arm_points, link_radii, center: np.ndarray, radius: fl
     arm_points : sequence of ndarray, shape (..., n_points_k, dim)
         Frame positions along each arm (``Arm.link_frames``) in m.
     link_radii : sequence of float
-        Capsule radius of each arm's links in m.
+        Capsule radius of each arm's links in m (``Arm.link_radius``).
     center : ndarray, shape (dim,)
         Target centre in m.
     radius : float
         Target radius in m.
-    grasp_allowance : float
-        Length in m at the tip of each arm's last link that is exempt (see :func:`shorten_tip`);
-        the link's capsule radius is added to it.
+    tip_lengths : sequence of float, optional
+        Grasping length of each arm in m (``Arm.tip_length``): that end of the last link is
+        exempt (:func:`shorten_tip`). None: every link is checked to its end.
+    grasping : array_like of bool, shape (..., n_arms), optional
+        Where the grasping ends are exempt (True) or checked like the rest of the link (False),
+        per sample and arm; broadcast against the leading axes of ``arm_points``. None: exempt
+        at every sample. Ignored without ``tip_lengths``.
 
     Returns
     -------
     ndarray, shape (..., n_arms)
-        For each arm, the minimum over its links of the clearance in m.
+        For each arm, the minimum over its links (capsules of radius ``link_radii[k]``, the last
+        one without its grasping end where it is exempt) of the clearance in m.
     """
-    per_arm = [polyline_ball_clearance(shorten_tip(P, grasp_allowance + r) if grasp_allowance > 0 else P,
-                                       center, radius, r).min(axis=-1)
-               for P, r in zip(arm_points, link_radii)]
+    tips = [0.0] * len(link_radii) if tip_lengths is None else [float(x) for x in tip_lengths]
+    if not (len(arm_points) == len(link_radii) == len(tips)):
+        raise ValueError(f"{len(arm_points)} arms, {len(link_radii)} link radii and {len(tips)} tip lengths")
+    per_arm = []
+    for k, (P, r, tip) in enumerate(zip(arm_points, link_radii, tips)):
+        full = polyline_ball_clearance(P, center, radius, r).min(axis=-1)
+        if tip > 0:
+            cut = polyline_ball_clearance(shorten_tip(P, tip), center, radius, r).min(axis=-1)
+            full = cut if grasping is None else np.where(np.asarray(grasping, dtype=bool)[..., k], cut, full)
+        per_arm.append(full)
     return np.stack(per_arm, axis=-1)
 
+
+def grasping_mask(ee_positions: np.ndarray, grapple_positions: np.ndarray, tip_lengths) -> np.ndarray:
+    """Where each arm is grasping: its end-effector within ``tip_length`` of its grapple point.
+
+    This is when the simulator's clearance metric leaves the grasping end out. Before that, a
+    grasping end that cuts the target (an end-effector crossing the object on its way, as in the
+    paper's strategy A) is a collision.
+
+    Parameters
+    ----------
+    ee_positions : ndarray, shape (..., n_arms, dim)
+        End-effector positions in m.
+    grapple_positions : ndarray, shape (..., n_arms, dim)
+        The arms' grapple points at the same times in m.
+    tip_lengths : sequence of float, shape (n_arms,)
+        Grasping length of each arm in m (``Arm.tip_length``).
+
+    Returns
+    -------
+    ndarray of bool, shape (..., n_arms)
+        ``‖p_E,k − g_k‖ ≤ tip_length_k``.
+    """
+    d = np.linalg.norm(np.asarray(ee_positions, dtype=float) - np.asarray(grapple_positions, dtype=float), axis=-1)
+    return d <= np.asarray(tip_lengths, dtype=float)

@@ -4,7 +4,8 @@ plan built from joint samples.
 - :class:`JointReference` turns a plan's samples into φ_d(t), φ̇_d(t) for the PD law (13).
 - :func:`sample_outputs` computes, from the simulated states, everything a :class:`SimResult`
   reports: base pose and twist, end-effector poses and velocities, torques, momentum, the paper's
-  indices and the target clearance.
+  indices and the target clearance (the grasping ends exempt while grasping:
+  :func:`~rlocp.simulation.collision.grasping_mask`).
 - :func:`plan_from_joint_trajectory` makes a :class:`~rlocp.results.PlanResult` from arm joint
   samples alone (the base follows from zero momentum), to simulate a joint motion that no planner
   produced (tests, benchmarks, hand-made motions).
@@ -22,7 +23,7 @@ from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, base_twist, floating_base_terms, layout_of
 from rlocp.models.robot import BASE_FRAME
 from rlocp.results import STATUS_SUCCESS, PlanResult
-from rlocp.simulation.collision import arms_target_clearance
+from rlocp.simulation.collision import arms_target_clearance, grasping_mask
 
 
 class JointReference:
@@ -333,9 +334,11 @@ def sample_outputs(problem, plant, t: np.ndarray, Q: np.ndarray, V: np.ndarray) 
     idx = batch_indices(robot, layout, M, J, R) if K else {"S": np.zeros(0), "gjm_index": np.zeros((0, robot.n_arms))}
     phi_ref, dphi_ref = plant.ref.eval_many(t)
     tau = plant.kp * (phi_ref - Q[:, nqb:]) + plant.kd * (dphi_ref - V[:, nb:]) + plant.feedforward(t)
+    tips = [arm.tip_length for arm in robot.arms]
+    goals = np.array([target.grapple_positions(float(tk), float(problem.T)) for tk in t]).reshape(K, robot.n_arms, dim)
     per_arm = (arms_target_clearance(links, [arm.link_radius for arm in robot.arms],
-                                     np.asarray(target.center, dtype=float), target.radius,
-                                     grasp_allowance=problem.tolerances.position)
+                                     np.asarray(target.center, dtype=float), target.radius, tip_lengths=tips,
+                                     grasping=grasping_mask(ee_p, goals, tips))
                if K else np.zeros((0, robot.n_arms)))
     return dict(base_pose=base_pose, base_twist=base_tw, ee_positions=ee_p, ee_velocities=ee_v, tau=tau,
                 momentum=momentum, singularity_index=idx["S"], gjm_index=idx["gjm_index"],
