@@ -220,6 +220,8 @@ def summary_line(m: dict) -> str:
     head = "ok     " if m["success"] else "FAILED "
     ft = f" at t = {m['failure_time']:.2f} s" if m.get("failure_time") is not None else ""
     coll = "  COLLISION" if m.get("min_target_clearance", 0.0) < 0 else ""
+    if not m.get("joint_limits_ok", True):
+        coll += f"  JOINT LIMIT (+{m['max_joint_limit_violation'] or float('inf'):.2g} rad)"
     return (f"{m['method']:<12} {head} {m['status']}{ft}: pos err {m['terminal_position_error']:.2e} m, "
             f"vel err {m['terminal_velocity_error']:.2e} m/s, max|w_b| {m['max_base_angular_velocity']:.1e} rad/s, "
             f"min S {m['min_singularity_index']:.3g}, clearance {m['min_target_clearance']:+.2g} m, "

@@ -27,7 +27,7 @@ from rlocp.simulation import (STATUS_SIM_FAILED, SimulationSettings, compute_met
 from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clearance, grasping_mask,
                                         point_segment_distance, polyline_ball_clearance, tip_cut_fraction)
 from rlocp.simulation.integrators import right_jacobian_inverse
-from rlocp.simulation.metrics import METRIC_KEYS
+from rlocp.simulation.metrics import JOINT_LIMIT_TOLERANCE, METRIC_KEYS, STATUS_JOINT_LIMIT, joint_limit_violation
 from rlocp.simulation.trajectory import JointReference, null_space_joint_plan
 
 from conftest import PROBLEMS
@@ -489,6 +489,7 @@ def test_metrics_keys_and_values(stationary, tmp_path):
     assert m["min_singularity_index"] == pytest.approx(np.min(sim.singularity_index))
     assert m["min_target_clearance"] == pytest.approx(np.min(sim.target_clearance))
     assert m["collision"] is (m["min_target_clearance"] < 0)
+    assert m["max_joint_limit_violation"] == 0.0 and m["joint_limits_ok"] is True  # unbounded joints
     assert m["wall_time"] == 1.25 and m["failure_time"] is None and m["method"] == "sinusoid"
     # the sinusoid ends far from the grapple points: not a success, and the reason says so
     assert m["success"] is False and m["status"] == "missed" and "position error" in m["message"]
@@ -532,6 +533,106 @@ def test_collision_is_reported_but_does_not_fail(stationary):
     assert m["collision"] is True and m["min_target_clearance_per_arm"][0] < 0
     assert m["success"] is True and "collision" in m["message"]
 
+
+# --- joint limits ------------------------------------------------------------------------------------------
+UR5_PHI0 = (0.0, -1.0, 2.9, -1.5, -1.57, 0.0, 0.0, -1.0, -2.0, -1.5, 1.57, 0.0)
+
+
+def elbow_problem_and_plan(robot, end: float):
+    """Dual UR5: arm 1's elbow (limits ±π) driven from 2.9 rad to ``end`` rad over 2 s
+    (a cosine ramp), then held to 4 s; every other joint held."""
+    problem = Problem(robot=robot, target=Target(center=(5.0, 0.0, 0.0), radius=0.5, spin=(0.0, 0.0, 0.0),
+                                                 grapple_points=((5.0, 0.5, 0.0), (5.0, -0.5, 0.0))),
+                      phi0=UR5_PHI0, T=4.0)
+    t = np.linspace(0.0, 4.0, 81)
+    s = np.clip(t / 2.0, 0.0, 1.0)
+    phi = np.tile(UR5_PHI0, (t.size, 1))
+    dphi = np.zeros_like(phi)
+    phi[:, 2] += (end - UR5_PHI0[2]) * 0.5 * (1.0 - np.cos(np.pi * s))
+    dphi[:, 2] = (end - UR5_PHI0[2]) * 0.5 * np.pi / 2.0 * np.sin(np.pi * s) * (t < 2.0)
+    return problem, plan_from_joint_trajectory(problem, t, phi, dphi, method="elbow")
+
+
+def captured_where_it_ended(problem, sim):
+    """The problem with the grapple points where the simulated EEs ended (a still target), so that
+    only the joint limits can fail the capture."""
+    ends = tuple(map(tuple, sim.ee_positions[-1]))
+    return dataclasses.replace(problem, target=dataclasses.replace(problem.target, grapple_points=ends))
+
+
+def test_joint_limit_violation_is_the_excess_beyond_the_limits(urdf_robot, stationary):
+    lo, hi = urdf_robot.phi_limits
+    phi = np.zeros((3, urdf_robot.n_phi))
+    phi[1, 2], phi[2, 2], phi[2, 8] = hi[2] + 0.25, lo[2] - 0.5, hi[8] - 0.1
+    got = joint_limit_violation(urdf_robot, phi)
+    assert got.shape == phi.shape and np.all(got >= 0)
+    assert got[1, 2] == pytest.approx(0.25) and got[2, 2] == pytest.approx(0.5)
+    assert np.count_nonzero(got) == 2
+    # the paper's joints are unbounded: never a violation
+    assert np.all(np.isinf(stationary.robot.phi_limits[1]))
+    assert np.all(joint_limit_violation(stationary.robot, np.full((1, 6), 1e6)) == 0)
+
+
+def test_a_joint_driven_past_its_limit_fails_the_capture(urdf_robot):
+    """The UR5 elbow driven to 3.3 rad, past its π limit: max_joint_limit_violation is how far the
+    simulated angle went past π, joint_limits_ok is false and the capture is a failure with
+    status "joint-limit", although the EEs end exactly on the grapple points. Driven to 3.1 rad
+    the same motion is a success."""
+    out = {}
+    for end in (3.1, 3.3):
+        problem, plan = elbow_problem_and_plan(urdf_robot, end)
+        sim = simulate(problem, plan)
+        assert sim.success, sim.message
+        problem = captured_where_it_ended(problem, sim)
+        out[end] = (sim, compute_metrics(problem, plan, sim, 0.0))
+    sim, m = out[3.1]
+    assert m["success"] is True and m["status"] == "success"
+    assert m["joint_limits_ok"] is True and m["max_joint_limit_violation"] == 0.0
+    sim, m = out[3.3]
+    peak = float(np.max(sim.q[:, urdf_robot.nqb + 2]))
+    print(f"\nUR5 elbow driven to 3.3 rad: simulated peak {peak:.4f} rad, {peak - math.pi:.4f} rad past π; "
+          f"message: {m['message']}")
+    assert m["max_joint_limit_violation"] == pytest.approx(peak - math.pi, abs=1e-12) and peak - math.pi > 0.1
+    assert m["joint_limits_ok"] is False and m["success"] is False and m["status"] == STATUS_JOINT_LIMIT
+    assert m["terminal_position_error"] < 1e-12  # only the limit fails it
+    assert "arm1_elbow_joint" in m["message"] and "upper limit" in m["message"]
+    json.loads(json.dumps(m, allow_nan=False))
+
+
+def test_joint_limit_tolerance_and_precedence(urdf_robot):
+    """An excursion of half the tolerance is within the limits, twice it is not; a failed plan keeps
+    its own status and the message adds the limit; a missed capture beyond a limit says both."""
+    problem, plan = elbow_problem_and_plan(urdf_robot, 3.1)
+    sim = simulate(problem, plan)
+    still = captured_where_it_ended(problem, sim)
+    j = urdf_robot.nqb + 2
+    for excess, ok in ((0.5 * JOINT_LIMIT_TOLERANCE, True), (2.0 * JOINT_LIMIT_TOLERANCE, False)):
+        q = sim.q.copy()
+        q[10, j] = math.pi + excess
+        m = compute_metrics(still, plan, dataclasses.replace(sim, q=q), 0.0)
+        assert m["joint_limits_ok"] is ok and m["success"] is ok
+        assert m["max_joint_limit_violation"] == pytest.approx(excess, rel=1e-6)
+    beyond = dataclasses.replace(sim, q=q)
+    failed = dataclasses.replace(plan, success=False, status="singular", message="S below 1 at t = 1 s")
+    m = compute_metrics(still, failed, beyond, 0.0)
+    assert m["status"] == "singular" and m["message"].startswith("S below 1") and "joint limit" in m["message"]
+    m = compute_metrics(problem, plan, beyond, 0.0)  # the original grapple points, 5 m away
+    assert m["status"] == STATUS_JOINT_LIMIT and "also missed the grapple points" in m["message"]
+
+
+def test_joint_limits_in_the_summary_line_and_the_report(urdf_robot):
+    from rlocp.report.html import COLUMNS, render_html, render_markdown  # noqa: PLC0415
+    from rlocp.runner import summary_line  # noqa: PLC0415
+    problem, plan = elbow_problem_and_plan(urdf_robot, 3.3)
+    sim = simulate(problem, plan)
+    m = compute_metrics(problem, plan, sim, 0.0)
+    assert "JOINT LIMIT" in summary_line(m) and "FAILED" in summary_line(m)
+    assert "max_joint_limit_violation" in [k for k, _, _ in COLUMNS]
+    results = {"run": {"problem": "elbow"}, "methods": [{"name": "elbow", "metrics": m, "solver": None,
+                                                          "figures": [], "animation": None}]}
+    html = render_html(results)
+    assert "⚠ joint limit" in html and "beyond joint limits (rad)" in html
+    assert f"{m['max_joint_limit_violation']:.2e}" in render_markdown(results)
 
 # --- bad input and robustness --------------------------------------------------------------------------
 @pytest.mark.parametrize("field,value", [("kp", -1.0), ("kd", float("nan")), ("rtol", 0.0), ("dt", -0.1),

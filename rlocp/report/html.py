@@ -27,6 +27,7 @@ COLUMNS = (
     ("min_singularity_index", "min S", "{:.4g}"),
     ("max_joint_torque", "max |τ| (N·m)", "{:.3g}"),
     ("min_target_clearance", "min clearance (m)", "{:+.4f}"),
+    ("max_joint_limit_violation", "beyond joint limits (rad)", "{:.2e}"),
     ("energy", "energy ∫‖τ‖² dt", "{:.4g}"),
     ("wall_time", "time (s)", "{:.2f}"),
 )
@@ -104,6 +105,8 @@ def render_html(results: dict) -> str:
         cls = "ok" if met["success"] else "fail"
         cells = "".join(f"<td>{e(format_value(k, met.get(k), f))}</td>" for k, _, f in COLUMNS)
         flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
+        if met.get("joint_limits_ok") is False:
+            flag += " ⚠ joint limit"
         rows.append(f'<tr class="{cls}"><th>{e(m["name"])}{flag}</th>{cells}</tr>')
     head = "".join(f"<th>{e(h)}</th>" for _, h, _ in COLUMNS)
     reasons = "".join(f"<li><b>{e(m['name'])}</b>: {e(m['metrics']['message'])}</li>" for m in methods)

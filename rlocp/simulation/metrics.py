@@ -4,8 +4,9 @@ The scores are computed from the *simulated* trajectory (the plant under PD (13)
 plan, against the moving grapple points of ``problem.target``. docs/metrics.md lists every key with
 its unit. Success means: the method did not fail, the simulation reached its end, and at the end
 both end-effectors are within ``problem.tolerances`` of the grapple points at the capture time T,
-in position and in velocity. A collision with the target is reported on its own (``collision``)
-and does not change ``success``.
+in position and in velocity, and no simulated joint angle left its limits (``Robot.phi_limits``) by
+more than :data:`JOINT_LIMIT_TOLERANCE`. A collision with the target is reported on its own
+(``collision``) and does not change ``success``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,12 @@ import numpy as np
 
 from rlocp.results import STATUS_MISSED, STATUS_SUCCESS
 
+#: Status of a capture whose simulated joint angles left their limits (``Robot.phi_limits``).
+STATUS_JOINT_LIMIT = "joint-limit"
+#: Largest excursion beyond a joint limit that still counts as within it, rad (rounding and
+#: the integrator's tolerance, far below any joint's backlash).
+JOINT_LIMIT_TOLERANCE = 1e-6
+
 #: Keys that :func:`compute_metrics` always returns (docs/metrics.md documents them).
 METRIC_KEYS = (
     "method", "success", "status", "message", "failure_time", "final_time", "T",
@@ -23,7 +30,8 @@ METRIC_KEYS = (
     "terminal_velocity_errors", "max_base_angular_velocity", "base_attitude_drift",
     "final_base_attitude_drift", "max_linear_momentum_change", "max_angular_momentum_change",
     "min_singularity_index", "min_plan_singularity_index", "max_joint_torque", "min_target_clearance",
-    "min_target_clearance_per_arm", "collision", "max_tracking_error", "energy", "wall_time",
+    "min_target_clearance_per_arm", "collision", "max_joint_limit_violation", "joint_limits_ok",
+    "max_tracking_error", "energy", "wall_time",
     "simulation_status", "simulation_message",
 )
 
@@ -85,6 +93,39 @@ def terminal_errors(problem, sim) -> tuple[np.ndarray, np.ndarray]:
     return pos, vel
 
 
+def joint_limit_violation(robot, phi: np.ndarray) -> np.ndarray:
+    """How far each joint angle is beyond its limits, rad, ≥ 0.
+
+    Parameters
+    ----------
+    robot : Robot
+        Supplies ``phi_limits`` (lower, upper), shape (n,) each, ±inf where unbounded.
+    phi : ndarray, shape (K, n)
+        Joint angles in rad.
+
+    Returns
+    -------
+    ndarray, shape (K, n)
+        ``max(lower − φ, φ − upper, 0)``: 0 inside the limits and for an unbounded joint.
+    """
+    lo, hi = robot.phi_limits
+    phi = np.asarray(phi, dtype=float).reshape(-1, robot.n_phi)
+    with np.errstate(invalid="ignore"):
+        out = np.maximum(np.maximum(lo - phi, phi - hi), 0.0)
+    return np.where(np.isnan(out), 0.0, out)
+
+
+def _joint_limit_message(robot, sim, excess: np.ndarray) -> str:
+    """``"arm1_elbow_joint 0.12 rad beyond its upper limit (3.14 rad) at t = 3.1 s"`` for the worst joint."""
+    k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    lo, hi = robot.phi_limits
+    phi = float(sim.q[k, robot.nqb + j])
+    side, bound = ("upper", hi[j]) if phi > hi[j] else ("lower", lo[j])
+    names = [jn for arm in robot.arms for jn in arm.joint_names]
+    return (f"{names[j]} {excess[k, j]:.3g} rad beyond its {side} limit ({bound:.4g} rad) "
+            f"at t = {float(sim.t[k]):.2f} s")
+
+
 def compute_metrics(problem, plan, sim, wall_time: float) -> dict:
     """Score a plan by its forward simulation.
 
@@ -126,21 +167,33 @@ def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
     per_arm = [_min(sim.target_clearance_per_arm[:, k]) for k in range(robot.n_arms)] if len(sim.t) else \
         [None] * robot.n_arms
     collision = clearance is not None and clearance < 0.0
+    excess = joint_limit_violation(robot, sim.q[:, robot.nqb:]) if len(sim.t) else np.zeros((0, n))
+    worst = float(excess.max()) if excess.size else 0.0
+    limit_excess = _num(worst) if excess.size else None
+    limits_ok = worst <= JOINT_LIMIT_TOLERANCE
+    limit_note = "" if limits_ok else _joint_limit_message(robot, sim, excess)
     reached = (pos_err is not None and vel_err is not None
                and pos_err <= tol.position and vel_err <= tol.velocity)
-    success = bool(plan.success and sim.success and reached)
+    missed = (f"missed the grapple points: position error {pos_err:.3g} m (tolerance {tol.position:g}), "
+              f"velocity error {vel_err:.3g} m/s (tolerance {tol.velocity:g})"
+              if pos_err is not None and vel_err is not None else
+              "missed the grapple points: " + ("no simulated sample" if not len(sim.t) else "no finite end state"))
+    success = bool(plan.success and sim.success and limits_ok and reached)
     if not plan.success:
         status, message = plan.status, plan.message
     elif not sim.success:
         status, message = sim.status, f"simulation failed: {sim.message}"
+    elif not limits_ok:
+        status, message = STATUS_JOINT_LIMIT, "beyond a joint limit: " + limit_note
+        if not reached:
+            message += "; also " + missed
     elif not reached:
-        status = STATUS_MISSED
-        message = (f"missed the grapple points: position error {pos_err:.3g} m (tolerance {tol.position:g}), "
-                   f"velocity error {vel_err:.3g} m/s (tolerance {tol.velocity:g})"
-                   if pos_err is not None else "missed the grapple points: no simulated sample")
+        status, message = STATUS_MISSED, missed
     else:
         status = STATUS_SUCCESS
         message = (f"captured within {pos_err:.2g} m and {vel_err:.2g} m/s of the grapple points")
+    if not limits_ok and status != STATUS_JOINT_LIMIT:
+        message += "; beyond a joint limit: " + limit_note
     if collision:
         hits = [f"{robot.arms[k].name} ({c:+.3f} m)" for k, c in enumerate(per_arm) if c is not None and c < 0]
         message += "; collision with the target: " + ", ".join(hits)
@@ -168,6 +221,8 @@ def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
         "min_target_clearance": clearance,
         "min_target_clearance_per_arm": per_arm,
         "collision": bool(collision),
+        "max_joint_limit_violation": limit_excess,
+        "joint_limits_ok": bool(limits_ok),
         "max_tracking_error": _max(tracking),
         "energy": _num(energy),
         "wall_time": float(wall_time),
