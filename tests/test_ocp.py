@@ -131,7 +131,8 @@ def test_clearance_function_matches_simulator_geometry(spinning):
     for i in (0, 4):
         d += [point_segment_distance(c, nm_P[i + j], nm_P[i + j + 1]) for j in range(2)]
         a, b = nm_P[i + 2], nm_P[i + 3]
-        bm = a + (1 - st.tip_exempt / np.linalg.norm(b - a)) * (b - a)
+        tip = spinning.robot.arms[0].tip_length
+        bm = a + (1 - tip / np.linalg.norm(b - a)) * (b - a)
         d += [point_segment_distance(c, a, bm), point_segment_distance(c, bm, b)]
     np.testing.assert_allclose(np.asarray(clear).ravel(), np.square(d) - r ** 2, atol=1e-12)
 

@@ -1,22 +1,22 @@
-"""Transcription ``ocp``: multiple shooting on the full free-floating dynamics.
+"""Transcription ``ocp``: multiple shooting on the full free-floating dynamics, inverse form.
 
-The state is ``x = (q, v)`` of the whole system, base included. The base stays on its manifold:
-each node's configuration is ``q_k = retract(q̄_k, δq_k)`` with a fixed reference ``q̄_k`` (the
-initial guess) and a tangent decision ``δq_k`` (nv,), and continuity is written with the
+The state is ``x = (q, v)`` of the whole system, base included, so the base attitude is free and
+follows the dynamics. Each node's configuration is ``q_k = retract(q̄_k, δq_k)`` with a fixed
+reference ``q̄_k`` (the initial guess) and a tangent decision ``δq_k`` (nv,); continuity uses the
 chart's ``error`` (:mod:`rlocp.dynamics.chart`: Pinocchio's integrate/difference conventions,
-without their small-angle branch, whose second derivatives are wrong). The controls are the joint
-torques, piecewise constant: one piece per RK4 step with ``reactionless_substeps`` (the
-default), else one per interval; the base is unactuated (``[0; τ]``). Each interval is one call
-of the SX Function :meth:`rlocp.ocp.stages.OcpFunctions.full_stage` (the bridge's ``aba`` inside
-RK4 with ``substeps`` steps), mapped over the grid.
+without their small-angle branch). Each interval has ``substeps`` pieces with a constant
+generalized acceleration ``a = (a_b, φ̈)`` (nv,) each, integrated exactly in the tangent space
+(``q⁺ = retract(q, dt·v + dt²/2·a)``, ``v⁺ = v + dt·a``). The dynamics are Pinocchio's RNEA at
+each piece's midpoint: its base rows equal zero (the base is unactuated, no gravity) and its
+joint rows are the joint torques. No forward dynamics (ABA) and no mass-matrix inverse is
+differentiated: on the dual UR5 the Hessian of one ABA/RK4 interval took 288 s to build and 113
+ms to evaluate (docs/ocp.md), which made the spatial OCP unusable.
 
-Constraints: the initial state; H̃bm(q)·φ̇ = 0 (3b) at every node and at every torque-piece
-boundary; terminal EE positions and velocities equal to the moving grapple points' at T; torque
-and joint-rate bounds; singularity lower bounds; link–target clearance; optionally
-(``hold_attitude``) the base attitude at every node, as bounds on the attitude part of δq.
+Constraints: the initial state; H̃bm(q)·φ̇ = 0 (3b) at every node and piece boundary; terminal
+EE positions and velocities equal to the moving grapple points' at T; torque, joint-rate and
+joint-limit bounds; singularity lower bounds and link–target clearance at the nodes.
 
-Decision vector: ``[vec(δQ), vec(V)/s_v, vec(TAU)/s_τ]`` with ``s_v = 1/T`` and ``s_τ`` the largest
-guess torque.
+Decision vector: ``[vec(δQ), vec(V)/s_v, vec(A)/s_a]`` with ``s_v = 1/T`` and ``s_a = 1/T²``.
 """
 
 from __future__ import annotations
@@ -27,9 +27,44 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp.base import OcpMethod
+from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.solve import Constraints, Nlp, assemble, bounds
 from rlocp.registry import register
+
+
+def full_interval(fns, pieces: int) -> ca.Function:
+    """One interval of the inverse-dynamics transcription.
+
+    ``F(q, v, A, h) -> (q_next, v_next, QB, VB, BASE, TAU, cost)``: ``A`` (nv, pieces) holds each
+    piece's generalized acceleration; ``QB`` (nq, pieces − 1), ``VB`` (nv, pieces − 1) the states
+    at the boundaries between pieces; ``BASE`` (nb, pieces) the base rows of RNEA at the
+    midpoints (``= 0``), ``TAU`` (n, pieces) the joint torques there (N·m), and ``cost`` the
+    weighted running cost by the midpoint rule.
+    """
+    sz = fns.sizes
+    nq, nv, nb = sz.nq, sz.nv, sz.nb
+    q, v, A, h = ca.SX.sym("q", nq), ca.SX.sym("v", nv), ca.SX.sym("A", nv, pieces), ca.SX.sym("h")
+    retract, rnea = fns.chart.retract, fns.sym["rnea"]
+    wts = fns.settings.objective_weights()
+    dt = h / pieces
+    QB, VB, BASE, TAU, cost = [], [], [], [], 0
+    qs, vs = q, v
+    for j in range(pieces):
+        a = A[:, j]
+        if j:
+            QB.append(qs)
+            VB.append(vs)
+        r = rnea(retract(qs, 0.5 * dt * vs + 0.125 * dt ** 2 * a), vs + 0.5 * dt * a, a)
+        BASE.append(r[:nb])
+        TAU.append(r[nb:])
+        cost = cost + dt * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(a[nb:]))
+        qs, vs = retract(qs, dt * vs + 0.5 * dt ** 2 * a), vs + dt * a
+    empty_q, empty_v = ca.SX(nq, 0), ca.SX(nv, 0)
+    return ca.Function("full_interval", [q, v, A, h],
+                       [qs, vs, ca.horzcat(*QB) if QB else empty_q, ca.horzcat(*VB) if VB else empty_v,
+                        ca.horzcat(*BASE), ca.horzcat(*TAU), cost],
+                       ["q", "v", "A", "h"], ["q_next", "v_next", "QB", "VB", "BASE", "TAU", "cost"], {"cse": True})
 
 
 @register("ocp")
@@ -41,7 +76,7 @@ class FullOcp(OcpMethod):
 
     @staticmethod
     def guess_states(fns, guess):
-        """Full states and torques of a joint-motion guess at the nodes.
+        """Full states of a joint-motion guess at the nodes.
 
         Returns
         -------
@@ -49,108 +84,110 @@ class FullOcp(OcpMethod):
             Configurations with the base from the fixed CoM and its start attitude.
         V : ndarray, shape (nv, N + 1)
             Velocities with the base from zero momentum.
-        TAU : ndarray, shape (n, N)
-            The guess's interval-mean torques if it has them (an OCP plan), else the mean of the
-            inverse-dynamics torques at the interval's ends (accelerations from finite
-            differences), N·m.
         """
         N = guess.phi.shape[0] - 1
         h = float(guess.t[1] - guess.t[0])
         ug = np.diff(guess.dphi, axis=0) / h
         ug = np.vstack([ug, ug[-1:]])
-        q, v, _, _, tau = fns.reduced_point().map(N + 1)(guess.phi.T, guess.dphi.T, ug.T)
-        tau = np.asarray(tau)
-        tau = 0.5 * (tau[:, :-1] + tau[:, 1:]) if guess.tau is None else guess.tau.T
-        return np.asarray(q), np.asarray(v), tau
-
-    def pieces(self) -> int:
-        """Torque pieces per interval: one per RK4 step with ``reactionless_substeps``, else one."""
-        return self.settings.substeps if self.settings.reactionless_substeps else 1
+        q, v, _, _, _ = fns.reduced_point().map(N + 1)(guess.phi.T, guess.dphi.T, ug.T)
+        return np.asarray(q), np.asarray(v)
 
     def transcribe(self, fns, guess) -> Nlp:
         """Build the full-dynamics NLP (MX decision matrices, stage Functions mapped)."""
         t_start = time.perf_counter()
         st, sz = self.settings, fns.sizes
-        nv, nb, n, N, m, P = sz.nv, sz.nb, sz.n, st.N, st.substeps, self.pieces()
+        nv, nb, n, N, P = sz.nv, sz.nb, sz.n, st.N, st.substeps
         T = float(fns.problem.T)
         h = T / N
-        Qref, Vg, TAUg = self.guess_states(fns, guess)
+        Qref, Vg = self.guess_states(fns, guess)
         Qref[:, 0] = fns.q0  # the initial state is exactly the reference: δq_0 = 0
-        TAUg = np.repeat(TAUg, P, axis=1)
-        sv = 1.0 / T
-        stau = max(float(np.abs(TAUg).max()), 1e-8)
-        Hs = float(np.linalg.norm(np.asarray(fns.sym["H_bm_tilde"](fns.q0))))
+        sv, sa = 1.0 / T, 1.0 / T ** 2
+        kin = KinematicReduced(fns)
+        Hs = float(np.linalg.norm(np.asarray(kin.reaction_map(fns.q0))))
 
         retract, error = fns.chart.retract, fns.chart.error
-        F = fns.full_stage(pieces=P)
+        F = full_interval(fns, P)
         path, path_final = fns.node_constraints(False), fns.node_constraints(True)
         term = fns.terminal()
+        react_fn = ca.Function("react", [fns._q, fns._v], [kin.reaction(fns._q, fns._v[nb:])])
 
-        DQ, Vs, Ts = ca.MX.sym("dq", nv, N + 1), ca.MX.sym("v", nv, N + 1), ca.MX.sym("tau", n, N * P)
-        V, TAU = sv * Vs, stau * Ts
-        x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(Ts))
+        DQ, Vs, As = ca.MX.sym("dq", nv, N + 1), ca.MX.sym("v", nv, N + 1), ca.MX.sym("a", nv, N * P)
+        V, A = sv * Vs, sa * As
+        x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As))
         Q = retract.map(N + 1)(ca.DM(Qref), DQ)
 
+        # guess of the accelerations: finite differences of the node velocities, per piece
+        Ag = np.repeat(np.diff(Vg, axis=1) / h, P, axis=1)
+        _, _, _, _, _, TAUg, _ = F.map(N)(Qref[:, :N], Vg[:, :N], Ag, h)
+        stau = max(float(np.abs(np.asarray(TAUg)).max()), 1e-8)
+
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
-        tlo, thi = bounds(st.torque_bounds, n)
+        plo, phi_hi = fns.robot.phi_limits
+        nqb = fns.robot.nqb
         lb_dq, ub_dq = np.full((nv, N + 1), -np.inf), np.full((nv, N + 1), np.inf)
+        lb_dq[nb:, :] = plo[:, None] - Qref[nqb:, :]
+        ub_dq[nb:, :] = phi_hi[:, None] - Qref[nqb:, :]
         lb_dq[:, 0] = ub_dq[:, 0] = 0.0
-        if st.hold_attitude:  # see OcpSettings.hold_attitude: nearly repeats (3b)
+        if st.hold_attitude:  # see OcpSettings.hold_attitude
             ang = list(fns.robot.base_angular)
             lb_dq[ang, 1:] = ub_dq[ang, 1:] = 0.0
         lb_v, ub_v = np.full((nv, N + 1), -np.inf), np.full((nv, N + 1), np.inf)
         lb_v[nb:, :], ub_v[nb:, :] = (dlo / sv)[:, None], (dhi / sv)[:, None]
         lb_v[:, 0] = ub_v[:, 0] = 0.0
-        lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), np.tile(tlo / stau, N * P)])
-        ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), np.tile(thi / stau, N * P)])
-        x0 = np.concatenate([np.zeros(nv * (N + 1)), (Vg / sv).ravel("F"), (TAUg / stau).ravel("F")])
+        free = np.full(nv * N * P, np.inf)
+        lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])
+        ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), free])
+        x0 = np.concatenate([np.zeros(nv * (N + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
 
         c = Constraints()
-        qn, vn, QS, VS, cost = F.map(N)(Q[:, :N], V[:, :N], TAU, h)  # (n, P) pieces per call
+        qn, vn, QB, VB, BASE, TAU, cost = F.map(N)(Q[:, :N], V[:, :N], A, h)
         c.add("continuity", ca.vec(error.map(N)(Q[:, 1:], qn)), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
-        react, _, sing, clear = path.map(N - 1)(Q[:, 1:N], V[:, 1:N])
-        rf, _, sf, cf = path_final(Q[:, N], V[:, N])
-        c.add("reactionless", ca.vertcat(ca.vec(react), rf), 0.0, 0.0, Hs * sv)
-        if P > 1:  # (3b) where each torque piece ends inside an interval
-            cols = [k * m + (j + 1) * (m // P) - 1 for k in range(N) for j in range(P - 1)]
-            rs = fns.reactionless_constraint().map(len(cols))(QS[:, cols], VS[:, cols])
-            c.add("reactionless_substeps", ca.vec(rs), 0.0, 0.0, Hs * sv)
+        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, stau)
+        tlo, thi = st.torque_bounds
+        if tlo is not None or thi is not None:
+            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+        _, _, sing, clear = path.map(N - 1)(Q[:, 1:N], V[:, 1:N])
+        _, _, sf, cf = path_final(Q[:, N], V[:, N])
+        react = react_fn.map(N)(Q[:, 1:], V[:, 1:])
+        if P > 1:
+            react = ca.horzcat(react, react_fn.map(N * (P - 1))(QB, VB))
+        c.add("reactionless", ca.vec(react), 0.0, 0.0, Hs * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
         c.add_terminal(term(Q[:, N], V[:, N]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
-            starts_q = ca.horzcat(*[Q[:, k] if j == 0 else QS[:, k * m + j * (m // P) - 1]
-                                    for k in range(N) for j in range(P)])
-            starts_v = ca.horzcat(*[V[:, k] if j == 0 else VS[:, k * m + j * (m // P) - 1]
-                                    for k in range(N) for j in range(P)])
-            A = fns.joint_acceleration().map(N * P)(starts_q, starts_v, TAU)
-            J = J + wts["jerk"] * ca.sumsqr(A[:, 1:] - A[:, :-1]) / (h / P)
-        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, xs, Qref, h, sv, stau), t_start,
-                        torque_scale=stau, torque_pieces=P)
+            J = J + wts["jerk"] * ca.sumsqr(A[nb:, 1:] - A[nb:, :-1]) / (h / P)
+        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, F, xs, Qref, h, sv, sa), t_start,
+                        torque_scale=stau, pieces=P)
 
-    def _decode(self, fns, xs, Qref, h, sv, stau) -> dict:
-        """Plan arrays from a decision vector, each interval re-integrated in ``m`` RK4 steps,
-        ``m`` the smallest multiple of the torque pieces with ``h/m ≤ output_dt`` (K = N·m + 1
-        samples); the torque at a sample is that of the piece it starts."""
-        sz, N, P = fns.sizes, self.settings.N, self.pieces()
-        nv, n = sz.nv, sz.n
+    def _decode(self, fns, F, xs, Qref, h, sv, sa) -> dict:
+        """Plan arrays from a decision vector: each piece sampled every ``h/m`` s along its
+        constant acceleration from the piece's start state, ``m`` the smallest multiple of the
+        pieces with ``h/m ≤ output_dt`` (K = N·m + 1 samples); the torque at a sample is that of
+        the piece it starts (RNEA at the piece's midpoint)."""
+        sz, N, P = fns.sizes, self.settings.N, self.settings.substeps
+        nv = sz.nv
         m = P * max(1, int(np.ceil(h / (P * self.settings.output_dt) - 1e-9)))
         DQ = xs[:nv * (N + 1)].reshape(N + 1, nv).T
         V = sv * xs[nv * (N + 1):2 * nv * (N + 1)].reshape(N + 1, nv).T
-        TAU = stau * xs[2 * nv * (N + 1):].reshape(N * P, n).T
+        A = sa * xs[2 * nv * (N + 1):].reshape(N * P, nv).T
         Q = np.asarray(fns.chart.retract.map(N + 1)(Qref, DQ))
-        Fo = fns.full_stage(substeps=m, pieces=P)
-        _, _, QS, VS, _ = (np.asarray(a) for a in Fo.map(N)(Q[:, :N], V[:, :N], TAU, h))
-        K = N * m + 1
-        q, v, tau = np.zeros((K, sz.nq)), np.zeros((K, nv)), np.zeros((K, n))
-        for k in range(N + 1):
-            q[k * m], v[k * m] = Q[:, k], V[:, k]
+        _, _, QB, VB, _, TAU, _ = (np.asarray(a) for a in F.map(N)(Q[:, :N], V[:, :N], A, h))
+        # piece start states: the node, then the boundaries inside the interval
+        Qp = np.zeros((sz.nq, N * P))
+        Vp = np.zeros((nv, N * P))
         for k in range(N):
-            for j in range(1, m):
-                q[k * m + j], v[k * m + j] = QS[:, k * m + j - 1], VS[:, k * m + j - 1]
-        piece = np.minimum(np.arange(K) * P // m, N * P - 1)
-        tau[:] = TAU[:, piece].T
-        return {"t": np.linspace(0.0, N * h, K), "q": q, "v": v, "tau": tau}
+            Qp[:, k * P], Vp[:, k * P] = Q[:, k], V[:, k]
+            for j in range(1, P):
+                Qp[:, k * P + j], Vp[:, k * P + j] = QB[:, k * (P - 1) + j - 1], VB[:, k * (P - 1) + j - 1]
+        K, r = N * m + 1, m // P
+        piece = np.minimum(np.arange(K) // r, N * P - 1)
+        s = ((np.arange(K) - piece * r) * (h / m))[None, :]
+        dq = s * Vp[:, piece] + 0.5 * s ** 2 * A[:, piece]
+        q = np.asarray(fns.chart.retract.map(K)(Qp[:, piece], dq)).T
+        v = (Vp[:, piece] + s * A[:, piece]).T
+        q[-1], v[-1] = Q[:, N], V[:, N]
+        return {"t": np.linspace(0.0, N * h, K), "q": q, "v": v, "tau": TAU[:, piece].T}

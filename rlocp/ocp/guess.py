@@ -46,7 +46,11 @@ class Guess:
 def terminal_joint_angles(fns) -> np.ndarray:
     """Joint angles that put each EE on its grapple point at T, nearest to φ(0) (least squares).
 
-    The base is placed by the fixed CoM with its start attitude (as in the reduced model).
+    The base is placed by the fixed CoM with its start attitude (as in the reduced model). The
+    OCP's final-node singularity and clearance bounds are constraints of this IK, so the guess
+    does not end infeasible. For a spatial robot the IK also turns each EE's approach axis
+    towards the inward grapple normal (a penalty of weight 10 per arm on 1 − cos of the angle):
+    without it a 6-joint wrist ended inside the target.
 
     Parameters
     ----------
@@ -57,16 +61,23 @@ def terminal_joint_angles(fns) -> np.ndarray:
     ndarray, shape (n,)
         rad. If the IK does not converge, its last iterate (the OCP then decides).
     """
-    n = fns.sizes.n
+    n, d = fns.sizes.n, fns.sizes.dim
     phi = ca.SX.sym("phi", n)
     q = fns.phi_to_q()(phi)
-    p, _, _ = fns.ee_state()(q, ca.SX.zeros(fns.sizes.nv))
+    p, _, ax = fns.ee_state()(q, ca.SX.zeros(fns.sizes.nv))
     phi0 = np.asarray(fns.problem.phi0, dtype=float)
+    _, _, sing, clear = fns.node_constraints(final=True)(q, ca.SX.zeros(fns.sizes.nv))
+    f = ca.sumsqr(phi - phi0)
+    if not fns.robot.planar:
+        f = f + 10.0 * sum(1.0 + ca.dot(ax[i * d:(i + 1) * d], ca.DM(fns.goal_n[i])) for i in range(fns.sizes.n_arms))
     res = p - ca.DM(fns.goal_p.ravel())
-    nlp = {"x": phi, "f": ca.sumsqr(phi - phi0), "g": res}
-    solver = ca.nlpsol("ik", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0,
-                                            "ipopt.sb": "yes", "ipopt.max_iter": 200})
-    sol = solver(x0=phi0, lbg=0, ubg=0)
+    g = ca.vertcat(res, sing, clear)
+    lbg = np.concatenate([np.zeros(res.numel()), np.zeros(sing.numel() + clear.numel())])
+    ubg = np.concatenate([np.zeros(res.numel()), np.full(sing.numel() + clear.numel(), np.inf)])
+    lo, hi = fns.robot.phi_limits
+    solver = ca.nlpsol("ik", "ipopt", {"x": phi, "f": f, "g": g},
+                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300})
+    sol = solver(x0=np.clip(phi0, lo, hi), lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
     return np.asarray(sol["x"]).ravel()
 
 

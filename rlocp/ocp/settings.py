@@ -84,28 +84,30 @@ class OcpSettings:
     """Joint rate bounds φ̇, rad/s, for every joint."""
     singularity_bound: bool = True
     """Impose S(H̃bh^d) ≥ ``singularity_threshold`` (14) for the problem's partition at every node."""
-    singularity_threshold: float = 1.0
-    """Lower bound on S of H̃bh^d (kg·m²·s-ish units of H̃bh; the paper's start pose has S ≈ 59)."""
+    singularity_threshold: float | None = None
+    """Lower bound on S of H̃bh^d, in S's own units (which depend on the robot: 59 at the paper's
+    start pose, 0.016 on the dual UR5). None (the default): ``bound_fraction`` × S at the start
+    pose, so the default fits any robot."""
     gjm_bound: bool = True
     """Impose sqrt(det(Jg_i Jg_iᵀ)) ≥ ``gjm_threshold`` for each arm's GJM at every node."""
-    gjm_threshold: float = 0.05
-    """Lower bound on each arm's GJM index (planar: |det Jg_i|, m²; 0.65 at the paper's start)."""
+    gjm_threshold: float | None = None
+    """Lower bound on each arm's GJM index (planar: |det Jg_i|, m²; 0.65 at the paper's start).
+    None (the default): ``bound_fraction`` × that arm's index at the start pose."""
+    bound_fraction: float = 0.01
+    """Scale-free default of both singularity bounds: this fraction of the start pose's index
+    (on the paper's problems S ≥ 0.59 and GJM ≥ 0.0065; docs/ocp.md)."""
     clearance: bool = True
     """Impose a minimum distance between every arm link segment and the target disc at every node."""
     clearance_margin: float = 0.02
     """Minimum clearance between a link segment and the target's surface, m."""
-    tip_exempt: float = 0.1
-    """At the final node, the last ``tip_exempt`` m of each arm's last link (the grasping tip,
-    which touches the grapple point) are not checked, m."""
     orientation_tolerance: float | None = None
     """If set, at T each EE's approach axis must be within this angle of the inward grapple
     normal, rad; None leaves the orientation free."""
-    approach_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    """EE-frame axis that must point into the target for ``orientation_tolerance``."""
-    path_substeps: bool = True
-    """Reduced transcription: impose the singularity and clearance bounds at the substep states
-    too (between the nodes the indices otherwise dip below their bounds: S = 0.83 for a bound of
-    1 at N = 50 on problems/stationary.py)."""
+    approach_axis: tuple[float, float, float] | None = None
+    """EE-frame axis that must point into the target for ``orientation_tolerance`` (and that the
+    spatial initial guess turns towards the inward normal). None (the default) follows the tool:
+    the direction of each arm's last link, from its last joint origin to the EE, in the EE frame
+    at the start pose (x for the paper's model, z for a UR ``tool0``)."""
     normalize_rows: bool = False
     """Scale up constraint rows whose gradient norm at the guess is below 1 (Ipopt only scales
     down); tried for the full transcription's attitude rows, it did not make Ipopt converge."""
@@ -196,19 +198,23 @@ class OcpSettings:
                 raise InputError(f"{tag}: {name} has lower bound {lo} > upper bound {hi}")
             if lo is not None and hi is not None and not (lo <= 0 <= hi):
                 raise InputError(f"{tag}: {name} must contain 0 (the start is at rest), got ({lo}, {hi})")
-        _finite(self.singularity_threshold, f"{tag}: singularity_threshold", positive=True)
-        _finite(self.gjm_threshold, f"{tag}: gjm_threshold", positive=True)
+        for name in ("singularity_threshold", "gjm_threshold"):
+            if getattr(self, name) is not None:
+                _finite(getattr(self, name), f"{tag}: {name}", positive=True)
+        _finite(self.bound_fraction, f"{tag}: bound_fraction", positive=True)
+        if self.bound_fraction >= 1.0:
+            raise InputError(f"{tag}: bound_fraction must be below 1 (the start pose must be feasible), "
+                             f"got {self.bound_fraction}")
         _finite(self.clearance_margin, f"{tag}: clearance_margin", nonneg=True)
-        _finite(self.tip_exempt, f"{tag}: tip_exempt", nonneg=True)
         _finite(self.output_dt, f"{tag}: output_dt", positive=True)
         if self.orientation_tolerance is not None:
             _finite(self.orientation_tolerance, f"{tag}: orientation_tolerance", nonneg=True)
             if self.orientation_tolerance >= math.pi:
                 raise InputError(f"{tag}: orientation_tolerance must be below π rad")
         ax = self.approach_axis
-        if len(ax) != 3 or not all(isinstance(a, (int, float)) and math.isfinite(a) for a in ax) \
-                or math.hypot(*ax) == 0:
-            raise InputError(f"{tag}: approach_axis must be a non-zero 3-vector")
+        if ax is not None and (len(ax) != 3 or not all(isinstance(a, (int, float)) and math.isfinite(a) for a in ax)
+                               or math.hypot(*ax) == 0):
+            raise InputError(f"{tag}: approach_axis must be None or a non-zero 3-vector")
         for k, v in self.ipopt_options:
             if isinstance(v, float) and math.isnan(v):
                 raise InputError(f"{tag}: Ipopt option {k} is NaN")
@@ -236,9 +242,8 @@ class OcpReducedSettings(OcpSettings):
     N: int = 100
     """Number of shooting intervals on [0, T]; (3b) holds between the nodes by construction."""
 
-    substeps: int = 1
-    """RK4 steps per interval; with two or more and ``path_substeps`` the singularity and
-    clearance bounds also hold at the substep states (slower, and at N = 50 on
-    problems/spinning.py it did not converge in 1000 iterations)."""
+    substeps: int = 2
+    """Gauss–Legendre points per interval at which (3b), the unactuated base rows of RNEA and the
+    torque bounds are imposed and the energy is integrated (:mod:`rlocp.ocp.reduced`)."""
     warm_start: str | None = None
     """As for ``ocp``; the default is the interpolation (see the note there on heuristic plans)."""

@@ -76,7 +76,7 @@ class Constraints:
     """Accumulates scaled constraint blocks with their bounds."""
 
     def __init__(self):
-        self.g, self.lb, self.ub, self.count = [], [], [], {}
+        self.g, self.lb, self.ub, self.count, self.blocks = [], [], [], {}, []
 
     def add(self, name: str, expr, lb: float, ub: float, scale: float = 1.0):
         n = expr.numel()
@@ -86,6 +86,7 @@ class Constraints:
         self.lb.append(np.full(n, lb / scale if np.isfinite(lb) else lb))
         self.ub.append(np.full(n, ub / scale if np.isfinite(ub) else ub))
         self.count[name] = self.count.get(name, 0) + n
+        self.blocks.append((name, n))
 
     def add_terminal(self, terminal_outputs, velocity_scale: float) -> None:
         """The terminal blocks from ``OcpFunctions.terminal()`` outputs: position and velocity
@@ -107,7 +108,8 @@ def assemble(x, J, constraints: Constraints, lbx, ubx, x0, decode, t_start: floa
     scale, J0 = objective_scale(x, J, x0)
     return Nlp(x=x, f=scale * J, g=g, lbx=lbx, ubx=ubx, x0=x0, lbg=lbg, ubg=ubg, decode=decode,
                objective_scale=scale, t_setup=time.perf_counter() - t_start,
-               info={"constraints": constraints.count, "objective_at_guess": J0, **info})
+               info={"constraints": constraints.count, "constraint_blocks": constraints.blocks,
+                     "objective_at_guess": J0, **info})
 
 
 def objective_scale(x, J, x0) -> tuple[float, float]:

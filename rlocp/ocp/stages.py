@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.dynamics.chart import RootChart
+from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import SymbolicModel
 
 #: The classical RK4 Butcher tableau, as data: (A, b, c).
@@ -34,6 +35,68 @@ def _segment_margin(A, B, c, rmin: float):
     s = ca.fmin(ca.fmax(ca.dot(c - A, D) / ca.fmax(ca.dot(D, D), 1e-12), 0.0), 1.0)
     e = A + s * D - c
     return ca.dot(e, e) - rmin ** 2
+
+
+def resolve_bounds(settings, start_S: float, start_gjm: np.ndarray) -> tuple[float, np.ndarray]:
+    """The singularity bounds actually imposed: the settings' thresholds, or ``bound_fraction``
+    of the start pose's S and of each arm's GJM index.
+
+    Returns
+    -------
+    S_threshold : float
+    gjm_thresholds : ndarray, shape (n_arms,)
+    """
+    f = settings.bound_fraction
+    s_thr = settings.singularity_threshold if settings.singularity_threshold is not None else f * start_S
+    g = settings.gjm_threshold
+    g_thr = np.full(len(start_gjm), g, dtype=float) if g is not None else f * np.asarray(start_gjm, dtype=float)
+    return float(s_thr), g_thr
+
+
+def approach_axes(sym, robot, q0, axis) -> list[np.ndarray]:
+    """Each arm's approach axis in its EE frame, unit, shape (3,): ``axis`` if given, else the
+    direction of the arm's last non-zero link segment (towards the EE) at ``q0``."""
+    if axis is not None:
+        a = np.asarray(axis, dtype=float)
+        return [a / np.linalg.norm(a)] * robot.n_arms
+    out = []
+    for arm in robot.arms:
+        P = [np.asarray(sym[f"placement_{f}"](q0)[0]).ravel() for f in arm.link_frames]
+        _, R = sym[f"placement_{arm.ee_frame}"](q0)
+        d = next((P[-1] - P[j] for j in range(len(P) - 2, -1, -1) if np.linalg.norm(P[-1] - P[j]) > 1e-9), None)
+        if d is None:
+            raise InputError(f"{arm.name}: its links have zero length, so the approach axis cannot follow "
+                             "the tool; set approach_axis")
+        a = np.asarray(R).T @ (d / np.linalg.norm(d))
+        out.append(a / np.linalg.norm(a))
+    return out
+
+
+def check_start(problem, settings, fns) -> None:
+    """Raise :class:`InputError` in one line if the start pose already violates a bound of the OCP:
+    a joint limit, the singularity bounds, or a zero index (a singular start)."""
+    tag = f"{settings.method}"
+    phi0 = np.asarray(problem.phi0, dtype=float)
+    lo, hi = problem.robot.phi_limits
+    bad = np.flatnonzero((phi0 < lo - 1e-12) | (phi0 > hi + 1e-12))
+    if bad.size:
+        j = int(bad[0])
+        raise InputError(f"{tag}: the start pose has joint {j + 1} at {phi0[j]:.4g} rad, outside its limits "
+                         f"[{lo[j]:.4g}, {hi[j]:.4g}] rad")
+    if settings.singularity_bound:
+        if not fns.start_S > 0:
+            raise InputError(f"{tag}: the start pose is singular for the partition {list(problem.independent)} "
+                             f"(S = {fns.start_S:.3g}); choose another start pose or partition")
+        if fns.start_S < fns.singularity_threshold:
+            raise InputError(f"{tag}: the start pose has S = {fns.start_S:.4g}, below singularity_threshold "
+                             f"{fns.singularity_threshold:.4g}")
+    if settings.gjm_bound:
+        for i, (g, thr) in enumerate(zip(fns.start_gjm, fns.gjm_thresholds)):
+            if not g > 0:
+                raise InputError(f"{tag}: arm {i + 1} is singular at the start pose (GJM index {g:.3g})")
+            if g < thr:
+                raise InputError(f"{tag}: arm {i + 1}'s GJM index at the start pose is {g:.4g}, below "
+                                 f"gjm_threshold {thr:.4g}")
 
 
 def _sign(x: float) -> float:
@@ -111,6 +174,11 @@ class OcpFunctions:
         for i, s in enumerate(robot.arm_phi_slices):
             b = jg[i * k:(i + 1) * k, s]
             self.sign_gjm.append(_sign(np.linalg.det(b)) if b.shape[0] == b.shape[1] else 1.0)
+        self.start_S = float(np.asarray(self.sym["S"](self.q0)).ravel()[0])
+        self.start_gjm = np.asarray(self.sym["gjm_index"](self.q0)).ravel()
+        self.singularity_threshold, self.gjm_thresholds = resolve_bounds(settings, self.start_S, self.start_gjm)
+        self.approach_axes = approach_axes(self.sym, robot, self.q0, settings.approach_axis)
+        check_start(problem, settings, self)
         P = [np.asarray(self.sym[f"placement_{f}"](self.q0)[0]).ravel() for a in robot.arms for f in a.link_frames]
         self._link_len = []
         i = 0
@@ -140,8 +208,8 @@ class OcpFunctions:
         velocities (n_arms·dim,) in m/s and approach axes (n_arms·dim,) in world axes."""
         q, v, d = self._q, self._v, self.sizes.dim
         ps, vs, axs = [], [], []
-        ax = ca.DM(np.asarray(self.settings.approach_axis, float) / np.linalg.norm(self.settings.approach_axis))
-        for f in self.robot.ee_frames:
+        for f, ax in zip(self.robot.ee_frames, self.approach_axes):
+            ax = ca.DM(ax)
             p, R = self.sym[f"placement_{f}"](q)
             J = self.sym[f"jacobian_{f}"](q)
             ps.append(p[:d])
@@ -160,23 +228,29 @@ class OcpFunctions:
 
     # --- node constraints ----------------------------------------------------------------
     def _clearance(self, q, final: bool):
-        """Squared-distance margins of every link segment to the target disc, (n_segments,)."""
+        """Squared-distance margins of every link capsule to the target ball, (n_segments + n_arms,)
+        or (n_segments,) at the final node.
+
+        A link of capsule radius r keeps ``r + R + clearance_margin`` between its segment and the
+        centre. The grasping tip of each arm's last link (its last ``Arm.tip_length`` m, at most
+        half the link, as in the simulator's metric) keeps only ``r + R`` and is not checked at
+        the final node, where it touches the grapple point.
+        """
+        from rlocp.simulation.collision import tip_cut_fraction  # noqa: PLC0415
         d = self.sizes.dim
         c = ca.DM(self.center)
-        rmin = self.radius + self.settings.clearance_margin
         out = []
         for a, lengths in zip(self.robot.arms, self._link_len):
+            touch = self.radius + a.link_radius
+            rmin = touch + self.settings.clearance_margin
             pts = [self.sym[f"placement_{f}"](q)[0][:d] for f in a.link_frames]
             for j in range(len(pts) - 1):
                 A, B = pts[j], pts[j + 1]
                 if j == len(pts) - 2 and lengths[j] > 0:
-                    # the grasping link: its tip (last tip_exempt m) must approach the grapple
-                    # point, so the margin does not apply to it (only r), and at the final node
-                    # it is not checked; the rest of the link keeps the margin except at T
-                    Bm = A + (1.0 - min(self.settings.tip_exempt / lengths[j], 1.0)) * (B - A)
-                    out.append(_segment_margin(A, Bm, c, self.radius if final else rmin))
+                    Bm = A + (1.0 - tip_cut_fraction(lengths[j], a.tip_length)) * (B - A)
+                    out.append(_segment_margin(A, Bm, c, touch if final else rmin))
                     if not final:
-                        out.append(_segment_margin(Bm, B, c, self.radius))
+                        out.append(_segment_margin(Bm, B, c, touch))
                 else:
                     out.append(_segment_margin(A, B, c, rmin))
         return ca.vertcat(*out)
@@ -201,13 +275,13 @@ class OcpFunctions:
         att = self.chart.error(ca.DM(self.q0), q)[list(self.robot.base_angular)]
         sing = []
         if st.singularity_bound:
-            sing.append(_barrier_measure(self.sym["H_bh_d"](q), self.sign_S, st.singularity_threshold))
+            sing.append(_barrier_measure(self.sym["H_bh_d"](q), self.sign_S, self.singularity_threshold))
         if st.gjm_bound:
             jg = self.sym["Jg"](q)
             k = self.robot.task_dim
             for i, s in enumerate(self.robot.arm_phi_slices):
                 blk = jg[i * k:(i + 1) * k, s.start:s.stop]
-                sing.append(_barrier_measure(blk, self.sign_gjm[i], st.gjm_threshold))
+                sing.append(_barrier_measure(blk, self.sign_gjm[i], float(self.gjm_thresholds[i])))
         clear = self._clearance(q, final) if st.clearance else ca.SX(0, 1)
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
         return _function("path_final" if final else "path", [q, v], [react, att, sing, clear],
@@ -324,81 +398,3 @@ class OcpFunctions:
         tau = M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + hnl[nb:]
         return _function("reduced_point", [phi, w, u], [q, v, dphi, ddphi, tau],
                            ["phi", "w", "u"], ["q", "v", "dphi", "ddphi", "tau"])
-
-    def reduced_stage(self, substeps: int | None = None) -> ca.Function:
-        """One interval of the reduced model: RK4 on (φ, w) with ``substeps`` steps, ``u`` constant.
-
-        ``F(phi, w, u, h) -> (phi_next, w_next, PHI, W, TAU, cost)``: ``PHI``, ``W`` (n, substeps)
-        are the states at the substep ends, ``TAU`` (n, substeps + 1) the inverse-dynamics torques
-        at the substep boundaries (start included), and ``cost`` the running cost (energy and
-        acceleration terms, weighted) integrated over the interval from those samples (composite
-        Simpson rule for an even number of substeps, else the trapezoid rule).
-        """
-        n = self.sizes.n
-        phi, w, u, h = ca.SX.sym("phi", n), ca.SX.sym("w", n), ca.SX.sym("u", n), ca.SX.sym("h")
-        pt = self.reduced_point()
-        wt = self.settings.objective_weights()
-        q_of_phi = self.phi_to_q()
-
-        def rate(ph, ww):
-            Hm = self.sym["H_bm_tilde"](q_of_phi(ph))
-            return ww - Hm.T @ ca.solve(Hm @ Hm.T, Hm @ ww)
-
-        A, b, _ = RK4
-        m = self.settings.substeps if substeps is None else substeps
-        dt = h / m
-        ps, ws, PH, W = phi, w, [], []
-        for _ in range(m):
-            kp = []
-            for i in range(len(b)):
-                pi = ps + dt * sum((A[i][l] * kp[l] for l in range(i)), ca.SX.zeros(n))
-                wi = ws + dt * c_sum(A[i], i) * u
-                kp.append(rate(pi, wi))
-            ps = ps + dt * sum(b[i] * kp[i] for i in range(len(b)))
-            ws = ws + dt * u
-            PH.append(ps)
-            W.append(ws)
-        TAU, L = [], []
-        for ph, ww in zip([phi] + PH, [w] + W):
-            _, _, _, ddphi, tau = pt(ph, ww, u)
-            TAU.append(tau)
-            L.append(wt.get("energy", 0.0) * ca.sumsqr(tau) + wt.get("acceleration", 0.0) * ca.sumsqr(ddphi))
-        cost = dt * sum(wq * lq for wq, lq in zip(quadrature_weights(m), L))
-        return _function("reduced_stage", [phi, w, u, h],
-                           [ps, ws, ca.horzcat(*PH), ca.horzcat(*W), ca.horzcat(*TAU), cost],
-                           ["phi", "w", "u", "h"], ["phi_next", "w_next", "PHI", "W", "TAU", "cost"])
-
-    def reduced_node(self, final: bool = False) -> ca.Function:
-        """``node(phi, w) -> (reactionless, singular, clearance)``: the node constraints of
-        :meth:`node_constraints` on the reduced model's configuration (the attitude is held by
-        construction and has no constraint)."""
-        n = self.sizes.n
-        phi, w = ca.SX.sym("phi", n), ca.SX.sym("w", n)
-        q = self.phi_to_q()(phi)
-        react, _, sing, clear = self.node_constraints(final)(q, ca.vertcat(ca.SX.zeros(self.sizes.nb), w))
-        return _function("reduced_node_final" if final else "reduced_node", [phi, w], [react, sing, clear],
-                           ["phi", "w"], ["reactionless", "singular", "clearance"])
-
-    def reduced_terminal(self) -> ca.Function:
-        """``terminal(phi, w) -> (position, velocity, orientation)`` of :meth:`terminal` on the
-        reduced model (at a node H̃bm·w = 0, so φ̇ = w there)."""
-        n = self.sizes.n
-        phi, w = ca.SX.sym("phi", n), ca.SX.sym("w", n)
-        q = self.phi_to_q()(phi)
-        v = self.sym["base_velocity"](q, w)
-        return _function("reduced_terminal", [phi, w], list(self.terminal()(q, v)),
-                           ["phi", "w"], ["position", "velocity", "orientation"])
-
-
-def c_sum(row, i: int) -> float:
-    """Sum of the first ``i`` entries of a Butcher row (the stage's time fraction)."""
-    return float(sum(row[:i]))
-
-
-def quadrature_weights(m: int) -> tuple[float, ...]:
-    """Weights (times the step) of the composite Simpson rule on m + 1 equidistant points for an
-    even m, else of the trapezoid rule."""
-    if m % 2 == 0:
-        wq = [1.0] + [4.0 if j % 2 else 2.0 for j in range(1, m)] + [1.0]
-        return tuple(x / 3.0 for x in wq)
-    return tuple([0.5] + [1.0] * (m - 1) + [0.5])
