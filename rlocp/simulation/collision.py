@@ -121,8 +121,9 @@ def tip_cut_fraction(length, tip_length: float):
 
     The grasping end is the last ``tip_length`` m of an arm's last link (:attr:`Arm.tip_length`),
     capped at half the link so that the link's body is always checked. The checked body of a
-    last link [A, B] is ``[A, A + (1 − f)(B − A)]`` with ``f`` this fraction. The simulator's
-    clearance metric and the OCP's clearance constraint both cut the link here.
+    last link [A, B] is ``[A, A + (1 − f)(B − A)]`` with ``f`` this fraction. This is the one
+    definition of the cut point, for the simulator's clearance metric and the OCP's clearance
+    constraint alike (docs/metrics.md).
 
     Parameters
     ----------
