@@ -234,7 +234,8 @@ class OcpFunctions:
         A link of capsule radius r keeps ``r + R + clearance_margin`` between its segment and the
         centre. The grasping tip of each arm's last link (its last ``Arm.tip_length`` m, at most
         half the link, as in the simulator's metric) keeps only ``r + R`` and is not checked at
-        the final node, where it touches the grapple point.
+        the final node, where it touches the grapple point; before T it keeps ``r + R`` plus half
+        the margin.
         """
         from rlocp.simulation.collision import tip_cut_fraction  # noqa: PLC0415
         d = self.sizes.dim
@@ -249,8 +250,8 @@ class OcpFunctions:
                 if j == len(pts) - 2 and lengths[j] > 0:
                     Bm = A + (1.0 - tip_cut_fraction(lengths[j], a.tip_length)) * (B - A)
                     out.append(_segment_margin(A, Bm, c, touch if final else rmin))
-                    if not final:
-                        out.append(_segment_margin(Bm, B, c, touch))
+                    if not final:  # half the margin: between the nodes the tip dipped 3e-5 m without it
+                        out.append(_segment_margin(Bm, B, c, touch + 0.5 * self.settings.clearance_margin))
                 else:
                     out.append(_segment_margin(A, B, c, rmin))
         return ca.vertcat(*out)
