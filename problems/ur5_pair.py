@@ -39,5 +39,5 @@ problem = Problem(
                   grapple_points=((1.1, 0.2, 0.25), (1.1, -0.2, 0.25)), points_at="capture"),
     phi0=(1.9502, 4.8419, 0.9529, 0.4884, -1.1914, 0.0, 1.1914, -1.7003, -0.9529, 2.6532, 1.1914, 0.0),
     T=60.0,
-    methods=(OcpReducedSettings(N=50), OcpSettings(N=50)),
+    methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
 )

@@ -37,5 +37,5 @@ problem = Problem(
                   grapple_points=((1.1, 0.2, 0.25), (1.1, -0.2, 0.25)), points_at="capture"),
     phi0=(1.7852, 1.2946, 2.4677, 2.0627, 3.1416, -1.693, 0.0, 1.1873, -1.906, 0.1651, 1.494, 0.4395, 1.7431, 0.0),
     T=60.0,
-    methods=(OcpReducedSettings(N=50), OcpSettings(N=50)),
+    methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
 )

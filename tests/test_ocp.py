@@ -57,8 +57,9 @@ def _check(problem, plan, settings):
     assert m["min_target_clearance"] >= 0.0, m
     # the bounds hold at the nodes; between them S dips by the discretization error (docs/ocp.md)
     node = slice(None, None, max(1, (len(plan.t) - 1) // settings.N))
-    assert plan.singularity_index[node][1:].min() >= settings.singularity_threshold * (1 - 1e-6)
-    assert m["min_singularity_index"] >= 0.75 * settings.singularity_threshold, m
+    thr = plan.stats["singularity_threshold"]
+    assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
+    assert m["min_singularity_index"] >= 0.75 * thr, m
     return m
 
 

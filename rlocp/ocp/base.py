@@ -100,6 +100,8 @@ class OcpMethod:
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
                      continuation=continuation,
                      min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
+                     singularity_threshold=fns.singularity_threshold if st.singularity_bound else None,
+                     gjm_thresholds=[float(g) for g in fns.gjm_thresholds] if st.gjm_bound else None,
                      **nlp.info)
         if out.success:
             status, msg = STATUS_SUCCESS, (f"Ipopt: {out.return_status} in {out.stats['iterations']} iterations, "

@@ -305,14 +305,14 @@ def write_figures(out_dir, problem, plan, sim, label: str | None = None) -> list
 
 
 def _ocp_bounds(runs) -> dict:
-    """The OCP's singularity bounds (S and GJM) if an OCP is among ``runs``, for the S figure."""
-    from rlocp.ocp.settings import OcpReducedSettings, OcpSettings  # noqa: PLC0415
+    """The singularity bounds (S and the smallest GJM bound) that an OCP among ``runs`` imposed,
+    from its solver statistics, for the S figure."""
     for label, problem, plan, sim in runs:
-        for cls in (OcpSettings, OcpReducedSettings):
-            if plan.method == cls.method:
-                st = cls.for_problem(problem)
-                return {"s_bound": st.singularity_threshold if st.singularity_bound else None,
-                        "gjm_bound": st.gjm_threshold if st.gjm_bound else None}
+        stats = plan.stats or {}
+        if "singularity_threshold" in stats:
+            g = stats.get("gjm_thresholds")
+            return {"s_bound": stats["singularity_threshold"],
+                    "gjm_bound": min(g) if g else None}
     return {}
 
 

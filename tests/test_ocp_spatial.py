@@ -1,0 +1,150 @@
+"""The OCPs on spatial URDF robots (issue 9): the shipped dual UR5 and dual xArm7 problems solved
+by both transcriptions at a small N and checked in the independent forward simulation; momentum
+along a spatial ``ocp`` plan; the clearance with a capsule radius; scale-free bounds and bad
+start poses. bench/ and docs/ocp.md have the full-N runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rlocp.errors import InputError
+from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
+from rlocp.ocp.stages import OcpFunctions
+from rlocp.problem import load_problem
+from rlocp.simulation.collision import capsule_ball_clearance
+
+from conftest import PROBLEMS
+
+POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
+#: Small grids for CI (the problems' defaults are N = 50; docs/ocp.md has those runs).
+N_CI = 25
+
+
+def _metrics(problem, plan):
+    from rlocp.simulation import compute_metrics, simulate
+    return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
+
+
+def _accept(problem, plan, N):
+    """The issue's acceptance figures in the forward simulation, and the bounds at the nodes."""
+    assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
+    m = _metrics(problem, plan)
+    assert m["terminal_position_error"] <= POS_TOL, m
+    assert m["terminal_velocity_error"] <= VEL_TOL, m
+    assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
+    assert m["min_target_clearance"] >= 0.0, m
+    assert m["joint_limits_ok"], m
+    node = slice(None, None, (len(plan.t) - 1) // N)
+    thr = plan.stats["singularity_threshold"]
+    assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
+    return m
+
+
+@pytest.fixture(scope="module", params=["ur5_pair", "xarm7_pair"])
+def spatial(request):
+    """(problem, reduced plan, full plan) at N = N_CI, the full one warm-started from the reduced."""
+    p = load_problem(PROBLEMS / f"{request.param}.py")
+    red = ReducedOcp(replace(p.settings_for("ocp-reduced"), N=N_CI)).run(p)
+    full = FullOcp(replace(p.settings_for("ocp"), N=N_CI)).run(p, initial_plan=red)
+    return p, red, full
+
+
+def test_spatial_reduced_ocp_captures(spatial):
+    p, red, _ = spatial
+    _accept(p, red, N_CI)
+
+
+def test_spatial_full_ocp_captures(spatial):
+    p, _, full = spatial
+    _accept(p, full, N_CI)
+
+
+def test_spatial_iterations_stay_close_to_planar(spatial):
+    """Warm-started iteration counts of the same order as on the planar problems (14–20)."""
+    _, red, full = spatial
+    assert full.stats["iterations"] <= 40, full.message
+    assert red.stats["iterations"] <= 100, red.message
+
+
+def test_momentum_stays_zero_along_a_spatial_ocp_plan(spatial):
+    """The total momentum of the full plan's own states stays at its start value (zero), to the
+    transcription's O(h²) accuracy: below 1 % of the momentum the arms alone carry."""
+    p, _, full = spatial
+    model = p.robot.model
+    data = model.createData()
+    nb = p.robot.nb
+    h, arms = [], []
+    for q, v in zip(full.q, full.v):
+        Ag = pin.computeCentroidalMap(model, data, q)
+        h.append(Ag @ v)
+        arms.append(Ag[:, nb:] @ v[nb:])
+    h, arms = np.abs(np.array(h)), np.abs(np.array(arms))
+    for rows in ((0, 1, 2), (3, 4, 5)):
+        scale = arms[:, rows].max()
+        assert scale > 0
+        assert h[:, rows].max() <= 1e-2 * scale, (h[:, rows].max(), scale)
+
+
+def test_clearance_counts_the_capsule_radius():
+    """The OCP's smooth clearance equals the simulator's capsule–sphere clearance (radius 0.05 m)
+    at random poses, link by link (no margin; the grasping tip as its own segment)."""
+    p = load_problem(PROBLEMS / "ur5_pair.py")
+    assert all(a.link_radius > 0 for a in p.robot.arms)
+    fns = OcpFunctions(p, OcpSettings(clearance_margin=0.0))
+    from rlocp.simulation.collision import tip_cut_fraction
+    rng = np.random.default_rng(3)
+    c, R = np.asarray(p.target.center), p.target.radius
+    for _ in range(5):
+        q = p.robot.configuration(np.asarray(p.phi0) + rng.normal(scale=0.3, size=p.robot.n_phi))
+        _, _, _, clear = fns.node_constraints(final=True)(q, np.zeros(p.robot.nv))
+        clear = np.asarray(clear).ravel()
+        want = []
+        for arm in p.robot.arms:
+            P = [np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel() for f in arm.link_frames]
+            for j in range(len(P) - 1):
+                a, b = P[j], P[j + 1]
+                if j == len(P) - 2:
+                    b = a + (1 - tip_cut_fraction(np.linalg.norm(b - a), arm.tip_length)) * (b - a)
+                want.append(capsule_ball_clearance(a, b, c, R, arm.link_radius))
+        r = p.robot.arms[0].link_radius
+        got = np.sqrt(clear + (R + r) ** 2) - R - r
+        np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_bounds_are_scale_free():
+    """Default bounds are 1 % of the start pose's indices, on the planar and the spatial model."""
+    for name in ("spinning", "ur5_pair"):
+        p = load_problem(PROBLEMS / f"{name}.py")
+        fns = OcpFunctions(p, OcpReducedSettings())
+        assert fns.singularity_threshold == pytest.approx(0.01 * fns.start_S)
+        np.testing.assert_allclose(fns.gjm_thresholds, 0.01 * fns.start_gjm)
+
+
+def test_start_pose_violating_a_bound_is_one_line():
+    p = load_problem(PROBLEMS / "ur5_pair.py")
+    fns = OcpFunctions(p, OcpReducedSettings())
+    with pytest.raises(InputError, match="below singularity_threshold") as exc:
+        ReducedOcp(OcpReducedSettings(N=5, singularity_threshold=10 * fns.start_S)).run(p)
+    assert "\n" not in str(exc.value)
+    with pytest.raises(InputError, match="below gjm_threshold"):
+        ReducedOcp(OcpReducedSettings(N=5, gjm_threshold=1.0)).run(p)
+    lo, hi = p.robot.phi_limits
+    phi = np.asarray(p.phi0).copy()
+    phi[1] = hi[1] + 0.1
+    with pytest.raises(InputError, match="outside its limits"):
+        ReducedOcp(OcpReducedSettings(N=5)).run(replace(p, phi0=tuple(phi)))
+
+
+def test_default_approach_axis_follows_the_tool():
+    """UR5's tool0 (and its TCP offset) approaches along its z axis; the paper's EE along x."""
+    p = load_problem(PROBLEMS / "ur5_pair.py")
+    for ax in OcpFunctions(p, OcpReducedSettings()).approach_axes:
+        np.testing.assert_allclose(ax, [0.0, 0.0, 1.0], atol=1e-9)
+    p = load_problem(PROBLEMS / "spinning.py")
+    for ax in OcpFunctions(p, OcpReducedSettings()).approach_axes:
+        np.testing.assert_allclose(ax, [1.0, 0.0, 0.0], atol=1e-9)
