@@ -5,7 +5,8 @@ follows the dynamics. Each node's configuration is ``q_k = retract(q̄_k, δq_k)
 reference ``q̄_k`` (the initial guess) and a tangent decision ``δq_k`` (nv,); continuity uses the
 chart's ``error`` (:mod:`rlocp.dynamics.chart`: Pinocchio's integrate/difference conventions,
 without their small-angle branch). Each interval has ``substeps`` pieces with a constant
-generalized acceleration ``a = (a_b, φ̈)`` (nv,) each, integrated exactly in the tangent space
+generalized acceleration ``a = (a_b, φ̈)`` (nv,) each and its own shooting interval, integrated
+exactly in the tangent space
 (``q⁺ = retract(q, dt·v + dt²/2·a)``, ``v⁺ = v + dt·a``). The dynamics are Pinocchio's RNEA at
 each piece's midpoint: its base rows equal zero (the base is unactuated, no gravity) and its
 joint rows are the joint torques. No forward dynamics (ABA) and no mass-matrix inverse is
@@ -75,119 +76,116 @@ class FullOcp(OcpMethod):
     settings_class = OcpSettings
 
     @staticmethod
-    def guess_states(fns, guess):
-        """Full states of a joint-motion guess at the nodes.
+    def guess_states(fns, guess, t):
+        """Full states of a joint-motion guess, linearly interpolated to the times ``t``.
 
         Returns
         -------
-        Qref : ndarray, shape (nq, N + 1)
+        Qref : ndarray, shape (nq, len(t))
             Configurations with the base from the fixed CoM and its start attitude.
-        V : ndarray, shape (nv, N + 1)
+        V : ndarray, shape (nv, len(t))
             Velocities with the base from zero momentum.
         """
-        N = guess.phi.shape[0] - 1
-        h = float(guess.t[1] - guess.t[0])
-        ug = np.diff(guess.dphi, axis=0) / h
-        ug = np.vstack([ug, ug[-1:]])
-        q, v, _, _, _ = fns.reduced_point().map(N + 1)(guess.phi.T, guess.dphi.T, ug.T)
+        n = guess.phi.shape[1]
+        phi = np.column_stack([np.interp(t, guess.t, guess.phi[:, j]) for j in range(n)])
+        dphi = np.column_stack([np.interp(t, guess.t, guess.dphi[:, j]) for j in range(n)])
+        q, v, _, _, _ = fns.reduced_point().map(len(t))(phi.T, dphi.T, np.zeros((n, len(t))))
         return np.asarray(q), np.asarray(v)
 
     def transcribe(self, fns, guess) -> Nlp:
-        """Build the full-dynamics NLP (MX decision matrices, stage Functions mapped)."""
+        """Build the full-dynamics NLP (MX decision matrices, stage Functions mapped).
+
+        Every piece is its own shooting interval (states at every piece boundary), so each
+        mapped Function holds one RNEA; the singularity and clearance bounds apply at every
+        ``substeps``-th boundary, the nodes.
+        """
         t_start = time.perf_counter()
         st, sz = self.settings, fns.sizes
         nv, nb, n, N, P = sz.nv, sz.nb, sz.n, st.N, st.substeps
+        M = N * P
         T = float(fns.problem.T)
-        h = T / N
-        Qref, Vg = self.guess_states(fns, guess)
+        hp = T / M
+        Qref, Vg = self.guess_states(fns, guess, np.linspace(0.0, T, M + 1))
         Qref[:, 0] = fns.q0  # the initial state is exactly the reference: δq_0 = 0
+        Vg[:, 0] = 0.0
         sv, sa = 1.0 / T, 1.0 / T ** 2
         kin = KinematicReduced(fns)
         Hs = float(np.linalg.norm(np.asarray(kin.reaction_map(fns.q0))))
 
         retract, error = fns.chart.retract, fns.chart.error
-        F = full_interval(fns, P)
+        F = full_interval(fns, 1)
         path, path_final = fns.node_constraints(False), fns.node_constraints(True)
         term = fns.terminal()
         react_fn = ca.Function("react", [fns._q, fns._v], [kin.reaction(fns._q, fns._v[nb:])])
 
-        DQ, Vs, As = ca.MX.sym("dq", nv, N + 1), ca.MX.sym("v", nv, N + 1), ca.MX.sym("a", nv, N * P)
+        DQ, Vs, As = ca.MX.sym("dq", nv, M + 1), ca.MX.sym("v", nv, M + 1), ca.MX.sym("a", nv, M)
         V, A = sv * Vs, sa * As
         x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As))
-        Q = retract.map(N + 1)(ca.DM(Qref), DQ)
+        Q = retract.map(M + 1)(ca.DM(Qref), DQ)
 
-        # guess of the accelerations: finite differences of the node velocities, per piece
-        Ag = np.repeat(np.diff(Vg, axis=1) / h, P, axis=1)
-        _, _, _, _, _, TAUg, _ = F.map(N)(Qref[:, :N], Vg[:, :N], Ag, h)
+        Ag = np.diff(Vg, axis=1) / hp  # finite-difference accelerations of the guess
+        _, _, _, _, _, TAUg, _ = F.map(M)(Qref[:, :M], Vg[:, :M], Ag, hp)
         stau = max(float(np.abs(np.asarray(TAUg)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
         plo, phi_hi = fns.robot.phi_limits
         nqb = fns.robot.nqb
-        lb_dq, ub_dq = np.full((nv, N + 1), -np.inf), np.full((nv, N + 1), np.inf)
+        lb_dq, ub_dq = np.full((nv, M + 1), -np.inf), np.full((nv, M + 1), np.inf)
         lb_dq[nb:, :] = plo[:, None] - Qref[nqb:, :]
         ub_dq[nb:, :] = phi_hi[:, None] - Qref[nqb:, :]
         lb_dq[:, 0] = ub_dq[:, 0] = 0.0
         if st.hold_attitude:  # see OcpSettings.hold_attitude
             ang = list(fns.robot.base_angular)
             lb_dq[ang, 1:] = ub_dq[ang, 1:] = 0.0
-        lb_v, ub_v = np.full((nv, N + 1), -np.inf), np.full((nv, N + 1), np.inf)
+        lb_v, ub_v = np.full((nv, M + 1), -np.inf), np.full((nv, M + 1), np.inf)
         lb_v[nb:, :], ub_v[nb:, :] = (dlo / sv)[:, None], (dhi / sv)[:, None]
         lb_v[:, 0] = ub_v[:, 0] = 0.0
-        free = np.full(nv * N * P, np.inf)
+        free = np.full(nv * M, np.inf)
         lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])
         ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), free])
-        x0 = np.concatenate([np.zeros(nv * (N + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
+        x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
 
         c = Constraints()
-        qn, vn, QB, VB, BASE, TAU, cost = F.map(N)(Q[:, :N], V[:, :N], A, h)
-        c.add("continuity", ca.vec(error.map(N)(Q[:, 1:], qn)), 0.0, 0.0)
+        qn, vn, _, _, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
+        c.add("continuity", ca.vec(error.map(M)(Q[:, 1:], qn)), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
         c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, stau)
         tlo, thi = st.torque_bounds
         if tlo is not None or thi is not None:
             c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
-        _, _, sing, clear = path.map(N - 1)(Q[:, 1:N], V[:, 1:N])
-        _, _, sf, cf = path_final(Q[:, N], V[:, N])
-        react = react_fn.map(N)(Q[:, 1:], V[:, 1:])
-        if P > 1:
-            react = ca.horzcat(react, react_fn.map(N * (P - 1))(QB, VB))
+        nodes = list(range(P, M, P))
+        _, _, sing, clear = path.map(N - 1)(Q[:, nodes], V[:, nodes])
+        _, _, sf, cf = path_final(Q[:, M], V[:, M])
+        react = react_fn.map(M)(Q[:, 1:], V[:, 1:])
         c.add("reactionless", ca.vec(react), 0.0, 0.0, Hs * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_terminal(term(Q[:, N], V[:, N]), sv)
+        c.add_terminal(term(Q[:, M], V[:, M]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
-            J = J + wts["jerk"] * ca.sumsqr(A[nb:, 1:] - A[nb:, :-1]) / (h / P)
-        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, F, xs, Qref, h, sv, sa), t_start,
+            J = J + wts["jerk"] * ca.sumsqr(A[nb:, 1:] - A[nb:, :-1]) / hp
+        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, F, xs, Qref, hp, sv, sa), t_start,
                         torque_scale=stau, pieces=P)
 
-    def _decode(self, fns, F, xs, Qref, h, sv, sa) -> dict:
-        """Plan arrays from a decision vector: each piece sampled every ``h/m`` s along its
-        constant acceleration from the piece's start state, ``m`` the smallest multiple of the
-        pieces with ``h/m ≤ output_dt`` (K = N·m + 1 samples); the torque at a sample is that of
-        the piece it starts (RNEA at the piece's midpoint)."""
-        sz, N, P = fns.sizes, self.settings.N, self.settings.substeps
+    def _decode(self, fns, F, xs, Qref, hp, sv, sa) -> dict:
+        """Plan arrays from a decision vector: each piece sampled every ``hp/r`` s along its
+        constant acceleration from its start state, ``r`` the smallest count with ``hp/r ≤
+        output_dt`` (K = N·substeps·r + 1 samples); the torque at a sample is that of the piece
+        it starts (RNEA at the piece's midpoint)."""
+        sz, M = fns.sizes, self.settings.N * self.settings.substeps
         nv = sz.nv
-        m = P * max(1, int(np.ceil(h / (P * self.settings.output_dt) - 1e-9)))
-        DQ = xs[:nv * (N + 1)].reshape(N + 1, nv).T
-        V = sv * xs[nv * (N + 1):2 * nv * (N + 1)].reshape(N + 1, nv).T
-        A = sa * xs[2 * nv * (N + 1):].reshape(N * P, nv).T
-        Q = np.asarray(fns.chart.retract.map(N + 1)(Qref, DQ))
-        _, _, QB, VB, _, TAU, _ = (np.asarray(a) for a in F.map(N)(Q[:, :N], V[:, :N], A, h))
-        # piece start states: the node, then the boundaries inside the interval
-        Qp = np.zeros((sz.nq, N * P))
-        Vp = np.zeros((nv, N * P))
-        for k in range(N):
-            Qp[:, k * P], Vp[:, k * P] = Q[:, k], V[:, k]
-            for j in range(1, P):
-                Qp[:, k * P + j], Vp[:, k * P + j] = QB[:, k * (P - 1) + j - 1], VB[:, k * (P - 1) + j - 1]
-        K, r = N * m + 1, m // P
-        piece = np.minimum(np.arange(K) // r, N * P - 1)
-        s = ((np.arange(K) - piece * r) * (h / m))[None, :]
-        dq = s * Vp[:, piece] + 0.5 * s ** 2 * A[:, piece]
-        q = np.asarray(fns.chart.retract.map(K)(Qp[:, piece], dq)).T
-        v = (Vp[:, piece] + s * A[:, piece]).T
-        q[-1], v[-1] = Q[:, N], V[:, N]
-        return {"t": np.linspace(0.0, N * h, K), "q": q, "v": v, "tau": TAU[:, piece].T}
+        r = max(1, int(np.ceil(hp / self.settings.output_dt - 1e-9)))
+        DQ = xs[:nv * (M + 1)].reshape(M + 1, nv).T
+        V = sv * xs[nv * (M + 1):2 * nv * (M + 1)].reshape(M + 1, nv).T
+        A = sa * xs[2 * nv * (M + 1):].reshape(M, nv).T
+        Q = np.asarray(fns.chart.retract.map(M + 1)(Qref, DQ))
+        TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp)[5])
+        K = M * r + 1
+        piece = np.minimum(np.arange(K) // r, M - 1)
+        s = ((np.arange(K) - piece * r) * (hp / r))[None, :]
+        dq = s * V[:, piece] + 0.5 * s ** 2 * A[:, piece]
+        q = np.asarray(fns.chart.retract.map(K)(Q[:, piece], dq)).T
+        v = (V[:, piece] + s * A[:, piece]).T
+        q[-1], v[-1] = Q[:, M], V[:, M]
+        return {"t": np.linspace(0.0, M * hp, K), "q": q, "v": v, "tau": TAU[:, piece].T}

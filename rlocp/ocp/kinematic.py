@@ -52,6 +52,12 @@ class KinematicReduced:
         Ag = self.fns.sym["centroidal_map"](q)
         return Ag[self.ang_rows, self.nb:] @ dphi
 
+    def reaction_function(self) -> ca.Function:
+        """``reactionless(phi, dphi) -> A_g,ω,φ(q(φ))·φ̇`` (na,), kg·m²/s: (3b) alone."""
+        phi, dphi = ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n)
+        return ca.Function("kin_reactionless", [phi, dphi], [self.reaction(self.q_of_phi(phi), dphi)],
+                           ["phi", "dphi"], ["reactionless"], {"cse": True})
+
     def velocity(self, q, dphi):
         """Generalized velocity (nv,) with ω_b = 0 and zero linear momentum."""
         Ag = self.fns.sym["centroidal_map"](q)

@@ -136,9 +136,11 @@ class OcpSettings:
     solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
     it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
     did not converge in 150 s (docs/ocp.md)."""
-    expand: bool = False
-    """Expand the MX NLP into one SX graph before solving. It makes each evaluation slightly
-    faster but building the Hessian takes far longer (25–45 s at N = 50), so it is off."""
+    expand: bool = True
+    """Expand the MX NLP into one SX graph before solving (Ipopt then gets SX derivatives). On
+    the inverse-dynamics transcriptions this is cheap to build and about 1.5× faster per
+    iteration; and the MX form did not converge where the SX form did (problems/spinning.py
+    reduced at N = 25: 1000 iterations against 185; docs/ocp.md)."""
 
     def __post_init__(self):
         if not isinstance(self.objective, str):
