@@ -64,13 +64,12 @@ class OcpSettings:
 
     method: ClassVar[str] = "ocp"
 
-    N: int = 200
-    """Number of shooting intervals on [0, T]. For ``ocp`` 200 (h = 0.6 s at T = 120 s): with two
-    torque pieces per interval (3b) then holds every 0.3 s, and the re-simulated max |ω_base| was
-    1.1e-6 rad/s on problems/spinning.py and 3.6e-6 on problems/fast_spin.py; at N = 100 it was
-    4.6e-6 and 1.5e-5 (docs/ocp.md)."""
+    N: int = 100
+    """Number of shooting intervals (nodes carry the singularity and clearance bounds) on [0, T].
+    For ``ocp`` 100 with 2 pieces: (3b) every 0.6 s at T = 120 s (docs/ocp.md)."""
     substeps: int = 2
-    """RK4 steps per interval of the transcription."""
+    """Pieces per interval, each its own shooting interval with a constant acceleration; (3b)
+    holds at every piece boundary and RNEA (torques, unactuated base) at every piece midpoint."""
     output_dt: float = 0.1
     """Largest sample step of the returned plan, s: each interval is re-integrated with its
     optimal control in ``ceil(h/output_dt)`` RK4 steps, so the simulator's interpolation of the
@@ -116,10 +115,6 @@ class OcpSettings:
     Off by default: with (3b) at the nodes it is a nearly repeated constraint (each interval's
     torques move the base's angle and rate through one scalar to first order), the constraint
     Jacobian's smallest singular values fall to 1e-6 and Ipopt stalls (docs/ocp.md)."""
-    reactionless_substeps: bool = True
-    """Full transcription: one torque per RK4 step (``substeps`` pieces per interval) and (3b) at
-    every piece boundary, not only at the nodes. Between the points where (3b) holds the base
-    still turns slightly; halving that spacing cut max |ω_base| by about 6 (docs/ocp.md)."""
     ipopt_options: tuple = ()
     """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
     warm_start: str | None = "ocp-reduced"
@@ -236,16 +231,15 @@ class OcpSettings:
 @dataclass(frozen=True)
 class OcpReducedSettings(OcpSettings):
     """Settings of the momentum-reduced transcription ``ocp-reduced`` (same fields as
-    :class:`OcpSettings`; ``reactionless_substeps`` is not needed there, since the joint rates are
-    projected onto the reaction null space, and is ignored)."""
+    :class:`OcpSettings`, other defaults)."""
 
     method: ClassVar[str] = "ocp-reduced"
 
-    N: int = 100
-    """Number of shooting intervals on [0, T]; (3b) holds between the nodes by construction."""
+    N: int = 50
+    """Number of shooting intervals on [0, T] (the nodes of the singularity and clearance bounds)."""
 
-    substeps: int = 2
-    """Gauss–Legendre points per interval at which (3b), the unactuated base rows of RNEA and the
-    torque bounds are imposed and the energy is integrated (:mod:`rlocp.ocp.reduced`)."""
+    substeps: int = 4
+    """Pieces per interval (:mod:`rlocp.ocp.reduced`): (3b) every T/(N·substeps), 0.6 s at
+    T = 120 s; with 2 the re-simulated max |ω_base| reached 3.7e-5 rad/s on problems/spinning.py."""
     warm_start: str | None = None
     """As for ``ocp``; the default is the interpolation (see the note there on heuristic plans)."""
