@@ -82,40 +82,44 @@ def test_reduced_point_is_free_floating_inverse_dynamics(spinning):
     np.testing.assert_allclose(pin.centerOfMass(model, data, q), pin.centerOfMass(model, data, spinning.q0), atol=1e-12)
 
 
-def test_full_stage_converges_to_numeric_pinocchio(spinning):
-    """One interval of the full stage Function (RK4 in the chart's coordinates, torque pieces)
-    against a fine RK4 reference on numeric ``pinocchio.aba`` and ``pinocchio.integrate``: the
-    error shrinks at fourth order when the steps are halved, and the energy is exact for the
-    piecewise-constant torque."""
-    model, data = spinning.robot.model, spinning.robot.model.createData()
+@pytest.mark.parametrize("name", ["spinning", "ur5_pair"])
+def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
+    """One piece of the inverse-dynamics interval: its base rows and torques are numeric
+    ``pinocchio.rnea`` at the midpoint state, and with the base rows at zero the torques give the
+    acceleration back through numeric ``pinocchio.aba`` (an unactuated base); its end state is
+    ``pinocchio.integrate`` of the constant-acceleration motion to second order in the step (the
+    chart's retraction is first-order equal to it)."""
+    from rlocp.ocp.full import full_interval
+    p = load_problem(PROBLEMS / f"{name}.py")
+    model, data = p.robot.model, p.robot.model.createData()
+    nb, nv = p.robot.nb, p.robot.nv
     rng = np.random.default_rng(2)
-    q, v = spinning.q0.copy(), np.concatenate([[0.01, -0.02, 0.03], rng.normal(scale=0.05, size=6)])
-    tau, h = rng.normal(scale=0.05, size=(6, 2)), 2.0
-
-    def reference(steps=512):
-        qq, vv = q.copy(), v.copy()
-        dt = h / steps
-        for i in range(steps):
-            u = np.concatenate([np.zeros(3), tau[:, 2 * i // steps]])
-            f = lambda a, b: (b, pin.aba(model, data, a, b, u))
-            k1 = f(qq, vv)
-            k2 = f(pin.integrate(model, qq, dt / 2 * k1[0]), vv + dt / 2 * k1[1])
-            k3 = f(pin.integrate(model, qq, dt / 2 * k2[0]), vv + dt / 2 * k2[1])
-            k4 = f(pin.integrate(model, qq, dt * k3[0]), vv + dt * k3[1])
-            qq = pin.integrate(model, qq, dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]))
-            vv = vv + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        return qq, vv
-
-    q_ref, v_ref = reference()
-    fns = OcpFunctions(spinning, OcpSettings())
-    errs = []
-    for m in (2, 4, 8):
-        qn, vn, _, _, cost = (np.asarray(a) for a in fns.full_stage(substeps=m, pieces=2)(q, v, tau, h))
-        dq = pin.difference(model, q_ref, qn.ravel())
-        errs.append(max(np.abs(dq).max(), np.abs(vn.ravel() - v_ref).max()))
-        np.testing.assert_allclose(cost.item(), h / 2 * np.square(tau).sum(), rtol=1e-12)
-    assert errs[-1] < 1e-9, errs
-    assert errs[0] / errs[1] > 10 and errs[1] / errs[2] > 10, errs
+    q = pin.integrate(model, p.q0, rng.normal(scale=0.1, size=nv))
+    v = rng.normal(scale=0.05, size=nv)
+    ddphi, h = rng.normal(scale=0.01, size=nv - nb), 0.5
+    fns = OcpFunctions(p, OcpSettings())
+    F = full_interval(fns, 1)
+    retract = lambda qq, d: np.asarray(fns.chart.retract(qq, d)).ravel()  # noqa: E731
+    ab = np.zeros(nb)
+    for _ in range(20):  # base acceleration with zero base rows, by fixed-point on the midpoint
+        a = np.concatenate([ab, ddphi])
+        qm = retract(q, 0.5 * h * v + 0.125 * h ** 2 * a)
+        M = pin.crba(model, data, qm)
+        M = np.triu(M) + np.triu(M, 1).T
+        hb = pin.rnea(model, data, qm, v + 0.5 * h * a, np.concatenate([np.zeros(nb), ddphi]))
+        ab = -np.linalg.solve(M[:nb, :nb], hb[:nb])
+    a = np.concatenate([ab, ddphi])
+    qn, vn, _, _, base, tau, _ = (np.asarray(x).ravel() for x in F(q, v, a, h))
+    qm = retract(q, 0.5 * h * v + 0.125 * h ** 2 * a)
+    ref = pin.rnea(model, data, qm, v + 0.5 * h * a, a)
+    np.testing.assert_allclose(np.concatenate([base, tau]), ref, atol=1e-9)
+    assert np.abs(base).max() < 1e-9
+    np.testing.assert_allclose(pin.aba(model, data, qm, v + 0.5 * h * a, np.concatenate([np.zeros(nb), tau])), a,
+                               atol=1e-8)
+    step = h * v + 0.5 * h ** 2 * a
+    gap = np.abs(pin.difference(model, pin.integrate(model, q, step), qn)).max()
+    assert gap <= np.dot(step, step), (gap, np.dot(step, step))
+    np.testing.assert_allclose(vn, v + h * a, atol=1e-12)
 
 
 def test_clearance_function_matches_simulator_geometry(spinning):

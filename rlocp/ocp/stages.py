@@ -322,52 +322,6 @@ class OcpFunctions:
         """Generalized force ``[0_base; τ]``: the base is unactuated."""
         return ca.vertcat(ca.SX.zeros(self.sizes.nb), tau)
 
-    def full_stage(self, substeps: int | None = None, pieces: int | None = None) -> ca.Function:
-        """One shooting interval of the full dynamics, RK4 with ``substeps`` steps.
-
-        ``F(q, v, tau, h) -> (q_next, v_next, Q, V, cost)``. The torque is piecewise constant:
-        ``tau`` (n, pieces) holds one torque per piece, each piece covering ``substeps/pieces``
-        RK4 steps of the interval of length ``h`` (s). ``Q`` (nq, substeps) and ``V`` (nv,
-        substeps) are the states at the ends of the steps; ``cost`` is ∫ of the running cost
-        (energy and acceleration terms, weighted) over the interval.
-
-        RK4 runs on the configuration coordinates with :attr:`chart` (``rate``, and the rotation
-        part normalized at every stage), which has exact derivatives; Pinocchio's ``integrate``
-        does not near a zero rotation (:mod:`rlocp.dynamics.chart`).
-        """
-        nq, nv, n = self.sizes.nq, self.sizes.nv, self.sizes.n
-        m = self.settings.substeps if substeps is None else substeps
-        pieces = self.settings.substeps if pieces is None else pieces
-        if m % pieces:
-            raise ValueError(f"{m} RK4 steps cannot be split into {pieces} torque pieces")
-        q, v = ca.SX.sym("q", nq), ca.SX.sym("v", nv)
-        tau, h = ca.SX.sym("tau", n, pieces), ca.SX.sym("h")
-        w = self.settings.objective_weights()
-        aba, rate, unit = self.sym["aba"], self.chart.rate, self.chart.normalize
-        A, b, _ = RK4
-        dt = h / m
-        qs, vs, Q, V, cost = q, v, [], [], 0
-        for j in range(m):
-            tj = tau[:, j * pieces // m]
-            kq, kv = [], []
-            for i in range(len(b)):
-                dq = sum((A[i][l] * kq[l] for l in range(i)), ca.SX.zeros(nq))
-                dv = sum((A[i][l] * kv[l] for l in range(i)), ca.SX.zeros(nv))
-                qi = unit(qs + dt * dq) if i else qs
-                vi = vs + dt * dv
-                kq.append(rate(qi, vi))
-                kv.append(aba(qi, vi, self.actuation(tj)))
-            if w.get("acceleration", 0.0):
-                nb = self.sizes.nb
-                cost = cost + w["acceleration"] * dt * sum(b[i] * ca.sumsqr(kv[i][nb:]) for i in range(len(b)))
-            cost = cost + w.get("energy", 0.0) * dt * ca.sumsqr(tj)
-            qs = unit(qs + dt * sum(b[i] * kq[i] for i in range(len(b))))
-            vs = vs + dt * sum(b[i] * kv[i] for i in range(len(b)))
-            Q.append(qs)
-            V.append(vs)
-        return _function("full_stage", [q, v, tau, h], [qs, vs, ca.horzcat(*Q), ca.horzcat(*V), cost],
-                           ["q", "v", "tau", "h"], ["q_next", "v_next", "Q", "V", "cost"])
-
     def joint_acceleration(self) -> ca.Function:
         """``ddphi(q, v, tau) -> ddphi`` (n,): joint accelerations of the free-floating system."""
         q, v, tau = self._q, self._v, ca.SX.sym("tau", self.sizes.n)
