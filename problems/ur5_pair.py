@@ -9,23 +9,12 @@ normal, pointing at it, on the same branch of every singularity measure as the c
 (S = 0.038, GJM indices 0.040).
 """
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 
 from rlocp import Problem, Target, dual_arm_from_urdf
+from rlocp.models.urdf import example_robot_urdf
 from rlocp.ocp import OcpReducedSettings, OcpSettings
-
-
-def _urdf(relative: str) -> Path:
-    """A URDF shipped by example-robot-data (installed with ``pip install ".[test]"``)."""
-    from importlib.metadata import PackageNotFoundError, distribution  # noqa: PLC0415
-    try:
-        dist = distribution("example-robot-data")
-    except PackageNotFoundError:
-        raise RuntimeError("this problem needs example-robot-data: pip install example-robot-data") from None
-    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/" + relative))
 
 
 _MOUNTS = tuple(pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([0.5, y, 0.0])) for y in (0.4, -0.4))
@@ -33,7 +22,7 @@ _SPIN_AXIS = np.array([0.3, 0.4, 0.866]) / np.linalg.norm([0.3, 0.4, 0.866])
 
 problem = Problem(
     name="ur5_pair",
-    robot=dual_arm_from_urdf(_urdf("ur_description/urdf/ur5_robot.urdf"), "tool0", mounts=_MOUNTS,
+    robot=dual_arm_from_urdf(example_robot_urdf("ur_description/urdf/ur5_robot.urdf"), "tool0", mounts=_MOUNTS,
                              tcp_offset=(0.0, 0.0, 0.15), name="dual UR5"),
     target=Target(center=(1.1, 0.0, 0.25), radius=0.2, spin=tuple(0.02 * _SPIN_AXIS),
                   grapple_points=((1.1, 0.2, 0.25), (1.1, -0.2, 0.25)), points_at="capture"),

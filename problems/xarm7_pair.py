@@ -7,23 +7,12 @@ the start pose is a pre-grasp with each tool about 0.3 m out along the grapple n
 same branch of every singularity measure as the capture pose (S = 0.050, GJM indices 0.037, 0.072).
 """
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 
 from rlocp import Problem, Target, dual_arm_from_urdf
+from rlocp.models.urdf import example_robot_urdf
 from rlocp.ocp import OcpReducedSettings, OcpSettings
-
-
-def _urdf(relative: str) -> Path:
-    """A URDF shipped by example-robot-data (installed with ``pip install ".[test]"``)."""
-    from importlib.metadata import PackageNotFoundError, distribution  # noqa: PLC0415
-    try:
-        dist = distribution("example-robot-data")
-    except PackageNotFoundError:
-        raise RuntimeError("this problem needs example-robot-data: pip install example-robot-data") from None
-    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/" + relative))
 
 
 _MOUNTS = tuple(pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([0.5, y, 0.0])) for y in (0.4, -0.4))
@@ -31,11 +20,11 @@ _SPIN_AXIS = np.array([0.3, 0.4, 0.866]) / np.linalg.norm([0.3, 0.4, 0.866])
 
 problem = Problem(
     name="xarm7_pair",
-    robot=dual_arm_from_urdf(_urdf("xarm_description/urdf/xarm7.urdf"), "link_eef", mounts=_MOUNTS,
+    robot=dual_arm_from_urdf(example_robot_urdf("xarm_description/urdf/xarm7.urdf"), "link_eef", mounts=_MOUNTS,
                              tcp_offset=(0.0, 0.0, 0.2), name="dual xArm7"),
     target=Target(center=(1.1, 0.0, 0.25), radius=0.2, spin=tuple(0.02 * _SPIN_AXIS),
                   grapple_points=((1.1, 0.2, 0.25), (1.1, -0.2, 0.25)), points_at="capture"),
-    phi0=(1.7852, 1.2946, 2.4677, 2.0627, 3.1416, -1.693, 0.0, 1.1873, -1.906, 0.1651, 1.494, 0.4395, 1.7431, 0.0),
+    phi0=(1.7852, 1.2946, 2.4677, 2.0627, 3.1416, -1.69, 0.0, 1.1873, -1.906, 0.1651, 1.494, 0.4395, 1.7431, 0.0),
     T=60.0,
     methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
 )

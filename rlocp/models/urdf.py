@@ -352,3 +352,27 @@ def dual_arm_from_urdf(urdf: str | Path, ee_frame: str, mounts: Sequence[pin.SE3
         check_planar_arms(model, arms)
     return Robot(model=model, arms=tuple(arms), planar=planar, name=label,
                  base_half_extents=tuple(s / 2 for s in size))
+
+
+def example_robot_urdf(relative: str) -> Path:
+    """Path of a URDF that example-robot-data ships (a runtime dependency of rlocp).
+
+    Parameters
+    ----------
+    relative : str
+        Path below its ``robots/`` folder, e.g. ``"ur_description/urdf/ur5_robot.urdf"``.
+
+    Raises
+    ------
+    InputError
+        If example-robot-data is not installed or has no such file.
+    """
+    from importlib.metadata import PackageNotFoundError, distribution  # noqa: PLC0415
+    try:
+        dist = distribution("example-robot-data")
+    except PackageNotFoundError:
+        raise InputError("example-robot-data is not installed: pip install example-robot-data") from None
+    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/" + relative))
+    if not path.is_file():
+        raise InputError(f"example-robot-data has no {relative}")
+    return path
