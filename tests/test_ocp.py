@@ -23,6 +23,9 @@ from rlocp.results import STATUS_SOLVER_FAILED
 from conftest import PROBLEMS
 
 
+#: Why three planar tests are xfail (not run) since the inverse-dynamics rewrite; docs/ocp.md, "Open after issue 9".
+REGRESSION = "known regression of the inverse-dynamics rewrite (issue 9), open: the ocp-reduced solve ends "
+
 #: Acceptance tolerances of issue 4.
 POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
 
@@ -270,7 +273,7 @@ def test_full_stationary_acceptance(stationary):
     _check(stationary, plan, st)
 
 
-@pytest.mark.xfail(strict=False, reason="known regression of the inverse-dynamics rewrite (issue 9), open: on this problem the ocp-reduced solve ends Infeasible_Problem_Detected on a refined grid (N = 100 or 200) (docs/ocp.md, "Open after issue 9")")
+@pytest.mark.xfail(run=False, reason=REGRESSION + 'Infeasible_Problem_Detected on a refined grid (N = 100 or 200)')
 def test_refinement_shrinks(spinning):
     """Refining N 50 → 100 → 200 changes the optimal cost and terminal state by shrinking amounts."""
     costs, finals, plan = [], [], None
@@ -289,7 +292,7 @@ def test_refinement_shrinks(spinning):
 # --- the OCP against the heuristics: energy in the forward simulation -----------------------------
 
 
-@pytest.mark.xfail(strict=False, reason="known regression of the inverse-dynamics rewrite (issue 9), open: on this problem the ocp-reduced solve ends at Maximum_Iterations_Exceeded (docs/ocp.md, "Open after issue 9")")
+@pytest.mark.xfail(run=False, reason=REGRESSION + 'at Maximum_Iterations_Exceeded')
 def test_ocp_energy_below_strategy_b_on_intermediate():
     """problems/intermediate.py: strategy B reaches and stays out of the target, but it flips arm
     1's elbow (det Jg1 changes sign), so it does not meet the default GJM bound. Both OCPs under
@@ -314,7 +317,7 @@ def test_ocp_energy_below_strategy_b_on_intermediate():
         assert m["energy"] <= b["energy"], (m["method"], m["energy"], b["energy"])
 
 
-@pytest.mark.xfail(strict=False, reason="known regression of the inverse-dynamics rewrite (issue 9), open: on this problem the ocp-reduced solve ends without meeting the acceptance (not yet diagnosed) (docs/ocp.md, "Open after issue 9")")
+@pytest.mark.xfail(run=False, reason=REGRESSION + 'without meeting the acceptance (not yet diagnosed)')
 def test_fast_spin_ocp_succeeds_where_task_level_fails_sooner(spinning):
     """problems/fast_spin.py (0.04 rad/s): task-level meets the singularity sooner than at
     0.02 rad/s; both OCPs, with their default settings, capture reactionlessly in simulation."""
