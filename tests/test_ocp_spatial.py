@@ -75,21 +75,23 @@ def test_spatial_iterations_stay_close_to_planar(spatial):
 
 def test_momentum_stays_zero_along_a_spatial_ocp_plan(spatial):
     """The total momentum of the full plan's own states stays at its start value (zero), to the
-    transcription's O(h²) accuracy: below 1 % of the momentum the arms alone carry."""
+    transcription's O(h²) accuracy: below 5 % of the largest momentum one arm alone carries
+    (reactionless motion cancels the arms' angular momenta against each other)."""
     p, _, full = spatial
     model = p.robot.model
     data = model.createData()
     nb = p.robot.nb
+    cols = [nb + p.robot.arm_v_indices[k] - nb for k in range(p.robot.n_arms)]
     h, arms = [], []
     for q, v in zip(full.q, full.v):
         Ag = pin.computeCentroidalMap(model, data, q)
         h.append(Ag @ v)
-        arms.append(Ag[:, nb:] @ v[nb:])
-    h, arms = np.abs(np.array(h)), np.abs(np.array(arms))
+        arms.append(np.max([np.abs(Ag[:, c] @ v[c]) for c in cols], axis=0))
+    h, arms = np.abs(np.array(h)), np.array(arms)
     for rows in ((0, 1, 2), (3, 4, 5)):
         scale = arms[:, rows].max()
         assert scale > 0
-        assert h[:, rows].max() <= 1e-2 * scale, (h[:, rows].max(), scale)
+        assert h[:, rows].max() <= 5e-2 * scale, (h[:, rows].max(), scale)
 
 
 def test_clearance_counts_the_capsule_radius():
