@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.metadata
 import os
 import subprocess
 import sys
@@ -19,13 +18,20 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 
 
+def example_urdf(relative: str) -> Path:
+    """Path of a URDF of example-robot-data (real URDFs that nobody here wrote), below its
+    ``robots/`` folder; the test is skipped if it is not installed."""
+    from rlocp.errors import InputError
+    from rlocp.models.urdf import example_robot_urdf
+    try:
+        return example_robot_urdf(relative)
+    except InputError as exc:
+        pytest.skip(str(exc))
+
+
 def ur5_urdf() -> Path:
-    """Path of example-robot-data's UR5 URDF (a real URDF that nobody here wrote)."""
-    dist = importlib.metadata.distribution("example-robot-data")
-    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"))
-    if not path.is_file():
-        pytest.skip("example-robot-data's ur5_robot.urdf is not installed")
-    return path
+    """Path of example-robot-data's UR5 URDF."""
+    return example_urdf("ur_description/urdf/ur5_robot.urdf")
 
 
 @pytest.fixture(scope="session")

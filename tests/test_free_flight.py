@@ -15,7 +15,6 @@ Run with ``-s`` to see the measured figures.
 
 from __future__ import annotations
 
-import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ from rlocp.models import dual_arm_from_urdf
 from rlocp.simulation.simulator import SimulationSettings, _FreeFloatingPlant
 from rlocp.simulation.trajectory import JointReference
 
-from conftest import random_configurations
+from conftest import example_urdf, random_configurations
 
 N_STATES = 20
 REL_TOL = 1e-9
@@ -36,11 +35,7 @@ REL_TOL = 1e-9
 
 def xarm7_urdf() -> Path:
     """example-robot-data's xArm7 URDF."""
-    dist = importlib.metadata.distribution("example-robot-data")
-    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/xarm_description/urdf/xarm7.urdf"))
-    if not path.is_file():
-        pytest.skip("example-robot-data's xarm7.urdf is not installed")
-    return path
+    return example_urdf("xarm_description/urdf/xarm7.urdf")
 
 
 @pytest.fixture(scope="module")

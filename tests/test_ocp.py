@@ -86,6 +86,20 @@ def test_reduced_point_is_free_floating_inverse_dynamics(spinning):
 
 
 @pytest.mark.parametrize("name", ["spinning", "ur5_pair"])
+def test_reaction_map_is_the_schur_form_of_3b(name):
+    """(3b) from the centroidal map's angular rows equals the paper's Schur complement H̃bm
+    (numeric Pinocchio) at random configurations, planar and spatial."""
+    from rlocp.dynamics.numeric import NumericModel
+    p = load_problem(PROBLEMS / f"{name}.py")
+    fns, nm = OcpFunctions(p, OcpReducedSettings()), NumericModel(p.robot)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = pin.integrate(p.robot.model, p.q0, rng.normal(scale=0.3, size=p.robot.nv))
+        H = nm.terms(q)["H_bm_tilde"]
+        np.testing.assert_allclose(np.asarray(fns.reaction_map(q)), H, atol=1e-12 * max(1.0, np.abs(H).max()))
+
+
+@pytest.mark.parametrize("name", ["spinning", "ur5_pair"])
 def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
     """One piece of the inverse-dynamics interval: its base rows and torques are numeric
     ``pinocchio.rnea`` at the midpoint state, and with the base rows at zero the torques give the
@@ -101,7 +115,7 @@ def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
     v = rng.normal(scale=0.05, size=nv)
     ddphi, h = rng.normal(scale=0.01, size=nv - nb), 0.5
     fns = OcpFunctions(p, OcpSettings())
-    F = full_interval(fns, 1)
+    F = full_interval(fns)
     retract = lambda qq, d: np.asarray(fns.chart.retract(qq, d)).ravel()  # noqa: E731
     ab = np.zeros(nb)
     for _ in range(20):  # base acceleration with zero base rows, by fixed-point on the midpoint
@@ -112,7 +126,7 @@ def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
         hb = pin.rnea(model, data, qm, v + 0.5 * h * a, np.concatenate([np.zeros(nb), ddphi]))
         ab = -np.linalg.solve(M[:nb, :nb], hb[:nb])
     a = np.concatenate([ab, ddphi])
-    qn, vn, _, _, base, tau, _ = (np.asarray(x).ravel() for x in F(q, v, a, h))
+    qn, vn, base, tau, _ = (np.asarray(x).ravel() for x in F(q, v, a, h))
     qm = retract(q, 0.5 * h * v + 0.125 * h ** 2 * a)
     ref = pin.rnea(model, data, qm, v + 0.5 * h * a, a)
     np.testing.assert_allclose(np.concatenate([base, tau]), ref, atol=1e-9)

@@ -28,44 +28,30 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp.base import OcpMethod
-from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.solve import Constraints, Nlp, assemble, bounds
 from rlocp.registry import register
 
 
-def full_interval(fns, pieces: int) -> ca.Function:
-    """One interval of the inverse-dynamics transcription.
+def full_interval(fns) -> ca.Function:
+    """One shooting piece of the inverse-dynamics transcription, with a constant generalized
+    acceleration.
 
-    ``F(q, v, A, h) -> (q_next, v_next, QB, VB, BASE, TAU, cost)``: ``A`` (nv, pieces) holds each
-    piece's generalized acceleration; ``QB`` (nq, pieces − 1), ``VB`` (nv, pieces − 1) the states
-    at the boundaries between pieces; ``BASE`` (nb, pieces) the base rows of RNEA at the
-    midpoints (``= 0``), ``TAU`` (n, pieces) the joint torques there (N·m), and ``cost`` the
-    weighted running cost by the midpoint rule.
+    ``F(q, v, a, h) -> (q_next, v_next, base, tau, cost)``: ``a`` (nv,) is the piece's
+    acceleration; ``q_next = retract(q, h·v + h²/2·a)``, ``v_next = v + h·a``; ``base`` (nb,)
+    the base rows of RNEA at the midpoint (``= 0``), ``tau`` (n,) its joint rows (N·m), and
+    ``cost`` the weighted running cost by the midpoint rule.
     """
     sz = fns.sizes
-    nq, nv, nb = sz.nq, sz.nv, sz.nb
-    q, v, A, h = ca.SX.sym("q", nq), ca.SX.sym("v", nv), ca.SX.sym("A", nv, pieces), ca.SX.sym("h")
-    retract, rnea = fns.chart.retract, fns.sym["rnea"]
+    nb = sz.nb
+    q, v, a, h = ca.SX.sym("q", sz.nq), ca.SX.sym("v", sz.nv), ca.SX.sym("a", sz.nv), ca.SX.sym("h")
+    retract = fns.chart.retract
     wts = fns.settings.objective_weights()
-    dt = h / pieces
-    QB, VB, BASE, TAU, cost = [], [], [], [], 0
-    qs, vs = q, v
-    for j in range(pieces):
-        a = A[:, j]
-        if j:
-            QB.append(qs)
-            VB.append(vs)
-        r = rnea(retract(qs, 0.5 * dt * vs + 0.125 * dt ** 2 * a), vs + 0.5 * dt * a, a)
-        BASE.append(r[:nb])
-        TAU.append(r[nb:])
-        cost = cost + dt * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(a[nb:]))
-        qs, vs = retract(qs, dt * vs + 0.5 * dt ** 2 * a), vs + dt * a
-    empty_q, empty_v = ca.SX(nq, 0), ca.SX(nv, 0)
-    return ca.Function("full_interval", [q, v, A, h],
-                       [qs, vs, ca.horzcat(*QB) if QB else empty_q, ca.horzcat(*VB) if VB else empty_v,
-                        ca.horzcat(*BASE), ca.horzcat(*TAU), cost],
-                       ["q", "v", "A", "h"], ["q_next", "v_next", "QB", "VB", "BASE", "TAU", "cost"], {"cse": True})
+    r = fns.sym["rnea"](retract(q, 0.5 * h * v + 0.125 * h ** 2 * a), v + 0.5 * h * a, a)
+    cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(a[nb:]))
+    return ca.Function("full_interval", [q, v, a, h],
+                       [retract(q, h * v + 0.5 * h ** 2 * a), v + h * a, r[:nb], r[nb:], cost],
+                       ["q", "v", "a", "h"], ["q_next", "v_next", "base", "tau", "cost"], {"cse": True})
 
 
 @register("ocp")
@@ -109,14 +95,13 @@ class FullOcp(OcpMethod):
         Qref[:, 0] = fns.q0  # the initial state is exactly the reference: δq_0 = 0
         Vg[:, 0] = 0.0
         sv, sa = 1.0 / T, 1.0 / T ** 2
-        kin = KinematicReduced(fns)
-        Hs = float(np.linalg.norm(np.asarray(kin.reaction_map(fns.q0))))
+        Hs = float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))
 
         retract, error = fns.chart.retract, fns.chart.error
-        F = full_interval(fns, 1)
+        F = full_interval(fns)
         path, path_final = fns.node_constraints(False), fns.node_constraints(True)
         term = fns.terminal()
-        react_fn = ca.Function("react", [fns._q, fns._v], [kin.reaction(fns._q, fns._v[nb:])])
+        react_fn = fns.reactionless_constraint()
 
         DQ, Vs, As = ca.MX.sym("dq", nv, M + 1), ca.MX.sym("v", nv, M + 1), ca.MX.sym("a", nv, M)
         V, A = sv * Vs, sa * As
@@ -124,7 +109,7 @@ class FullOcp(OcpMethod):
         Q = retract.map(M + 1)(ca.DM(Qref), DQ)
 
         Ag = np.diff(Vg, axis=1) / hp  # finite-difference accelerations of the guess
-        _, _, _, _, _, TAUg, _ = F.map(M)(Qref[:, :M], Vg[:, :M], Ag, hp)
+        _, _, _, TAUg, _ = F.map(M)(Qref[:, :M], Vg[:, :M], Ag, hp)
         stau = max(float(np.abs(np.asarray(TAUg)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
@@ -146,7 +131,7 @@ class FullOcp(OcpMethod):
         x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
 
         c = Constraints()
-        qn, vn, _, _, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
+        qn, vn, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
         c.add("continuity", ca.vec(error.map(M)(Q[:, 1:], qn)), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
         c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, stau)
@@ -180,7 +165,7 @@ class FullOcp(OcpMethod):
         V = sv * xs[nv * (M + 1):2 * nv * (M + 1)].reshape(M + 1, nv).T
         A = sa * xs[2 * nv * (M + 1):].reshape(M, nv).T
         Q = np.asarray(fns.chart.retract.map(M + 1)(Qref, DQ))
-        TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp)[5])
+        TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp)[3])
         K = M * r + 1
         piece = np.minimum(np.arange(K) // r, M - 1)
         s = ((np.arange(K) - piece * r) * (hp / r))[None, :]

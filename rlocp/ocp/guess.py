@@ -86,7 +86,7 @@ def _project(fns, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
     q_of_phi = fns.phi_to_q()
     out = np.empty_like(dphi)
     for k in range(phi.shape[0]):
-        H = np.atleast_2d(np.asarray(fns.sym["H_bm_tilde"](q_of_phi(phi[k]))))
+        H = np.atleast_2d(np.asarray(fns.reaction_map(q_of_phi(phi[k]))))
         out[k] = dphi[k] - H.T @ np.linalg.solve(H @ H.T, H @ dphi[k])
     return out
 

@@ -16,6 +16,8 @@ Conventions as in :mod:`rlocp.ocp.stages`.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import casadi as ca
 import numpy as np
 
@@ -32,8 +34,7 @@ class KinematicReduced:
         self.fns = fns
         robot, sz = fns.robot, fns.sizes
         self.n, self.nb, self.nv = sz.n, sz.nb, sz.nv
-        # rows of the centroidal map (linear xyz, angular xyz) and base columns of v
-        self.ang_rows = [5] if robot.planar else [3, 4, 5]
+        # linear rows of the centroidal map and base linear columns of v
         self.lin_rows = [0, 1] if robot.planar else [0, 1, 2]
         self.lin_cols = list(range(len(robot.base_linear)))
         Ag0 = np.asarray(fns.sym["centroidal_map"](fns.q0))
@@ -42,18 +43,12 @@ class KinematicReduced:
         self.A_lin_inv = np.linalg.inv(Ag0[np.ix_(self.lin_rows, self.lin_cols)])
         self.q_of_phi = fns.phi_to_q()
 
-    def reaction_map(self, q):
-        """H̃bm (na, n) as the centroidal map's angular rows on the joint columns (numeric or SX)."""
-        Ag = self.fns.sym["centroidal_map"](q)
-        return Ag[self.ang_rows, self.nb:]
-
     def reaction(self, q, dphi):
-        """(3b) residual ``A_g,ω,φ(q)·φ̇``, (na,), kg·m²/s."""
-        Ag = self.fns.sym["centroidal_map"](q)
-        return Ag[self.ang_rows, self.nb:] @ dphi
+        """(3b) residual ``H̃bm(q)·φ̇`` (na,), kg·m²/s (:meth:`OcpFunctions.reaction_map`)."""
+        return self.fns.reaction_map(q) @ dphi
 
     def reaction_function(self) -> ca.Function:
-        """``reactionless(phi, dphi) -> A_g,ω,φ(q(φ))·φ̇`` (na,), kg·m²/s: (3b) alone."""
+        """``reactionless(phi, dphi) -> H̃bm(q(φ))·φ̇`` (na,), kg·m²/s: (3b) alone."""
         phi, dphi = ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n)
         return ca.Function("kin_reactionless", [phi, dphi], [self.reaction(self.q_of_phi(phi), dphi)],
                            ["phi", "dphi"], ["reactionless"], {"cse": True})
@@ -64,62 +59,29 @@ class KinematicReduced:
         vlin = -ca.DM(self.A_lin_inv) @ (Ag[self.lin_rows, self.nb:] @ dphi)
         return ca.vertcat(vlin, ca.SX.zeros(self.nb - len(self.lin_cols)), dphi)
 
-    def state(self) -> ca.Function:
-        """``state(phi, dphi) -> (q, v)`` of the reduced model."""
-        phi, dphi = ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n)
-        q = self.q_of_phi(phi)
-        return ca.Function("kin_state", [phi, dphi], [q, self.velocity(q, dphi)], ["phi", "dphi"], ["q", "v"],
-                           {"cse": True})
+    def interval(self) -> ca.Function:
+        """One shooting piece with a constant joint acceleration ``u`` (exact quadratic φ).
 
-    def point(self) -> ca.Function:
-        """``point(phi, dphi, ddphi, ab) -> (reactionless, base, tau)``.
-
-        ``reactionless`` (na,) is (3b); ``base`` (nb,) the base rows of RNEA with base
-        acceleration ``ab`` (nb,, Pinocchio's base-frame convention), ``= 0`` for an unactuated
-        base; ``tau`` (n,) the joint rows, N·m.
+        ``F(phi, dphi, u, ab, h) -> (phi_next, dphi_next, base, tau, cost)``: ``ab`` (nb,) is the
+        base acceleration at the piece's midpoint (Pinocchio's base-frame convention), ``base``
+        (nb,) the base rows of RNEA there (``= 0`` for an unactuated base), ``tau`` (n,) its joint
+        rows (N·m), and ``cost`` the weighted running cost (energy ∫‖τ‖², acceleration ∫‖φ̈‖²) by
+        the midpoint rule. One (3b) row block per piece (at its end, imposed by the transcription)
+        matches the continuous problem's n − na free joint rates per instant; (3b) at more points
+        per piece over-constrained the quadratic and raised the optimal energy 3× on
+        problems/spinning.py (docs/ocp.md).
         """
         n, nb = self.n, self.nb
-        phi, dphi, ddphi, ab = (ca.SX.sym(s, k) for s, k in (("phi", n), ("dphi", n), ("ddphi", n), ("ab", nb)))
-        q = self.q_of_phi(phi)
-        v = self.velocity(q, dphi)
-        r = self.fns.sym["rnea"](q, v, ca.vertcat(ab, ddphi))
-        return ca.Function("kin_point", [phi, dphi, ddphi, ab], [self.reaction(q, dphi), r[:nb], r[nb:]],
-                           ["phi", "dphi", "ddphi", "ab"], ["reactionless", "base", "tau"], {"cse": True})
-
-    def interval(self, pieces: int) -> ca.Function:
-        """One interval of ``pieces`` equal pieces, each with a constant joint acceleration.
-
-        ``F(phi, dphi, U, AB, h) -> (phi_next, dphi_next, REACT, BASE, TAU, cost)``. ``U`` (n,
-        pieces) holds each piece's φ̈ (rad/s²), so φ is exactly quadratic on each piece; ``AB``
-        (nb, pieces) the base accelerations at the pieces' midpoints. ``REACT`` (na, pieces − 1)
-        is (3b) at the boundaries between pieces (the nodes have their own), ``BASE`` (nb,
-        pieces) and ``TAU`` (n, pieces) the base rows and the joint torques at the midpoints, and
-        ``cost`` the weighted running cost (energy ∫‖τ‖², acceleration ∫‖φ̈‖²) by the midpoint
-        rule on each piece. One (3b) row block per piece matches the continuous problem's n − na
-        free joint rates per instant; (3b) at more points per piece over-constrains the quadratic
-        and raised the optimal energy 3× on problems/spinning.py (docs/ocp.md).
-        """
-        n, nb = self.n, self.nb
-        phi, dphi = ca.SX.sym("phi", n), ca.SX.sym("dphi", n)
-        U, AB, h = ca.SX.sym("U", n, pieces), ca.SX.sym("AB", nb, pieces), ca.SX.sym("h")
-        pt = self.point()
+        phi, dphi, u = ca.SX.sym("phi", n), ca.SX.sym("dphi", n), ca.SX.sym("u", n)
+        ab, h = ca.SX.sym("ab", nb), ca.SX.sym("h")
+        qm = self.q_of_phi(phi + 0.5 * h * dphi + 0.125 * h ** 2 * u)
+        vm = self.velocity(qm, dphi + 0.5 * h * u)
+        r = self.fns.sym["rnea"](qm, vm, ca.vertcat(ab, u))
         wts = self.fns.settings.objective_weights()
-        dt = h / pieces
-        R, B, TAU, cost = [], [], [], 0
-        ph, dp = phi, dphi
-        for j in range(pieces):
-            u = U[:, j]
-            if j:
-                R.append(self.reaction(self.q_of_phi(ph), dp))
-            r, b, tau = pt(ph + 0.5 * dt * dp + 0.125 * dt ** 2 * u, dp + 0.5 * dt * u, u, AB[:, j])
-            B.append(b)
-            TAU.append(tau)
-            cost = cost + dt * (wts.get("energy", 0.0) * ca.sumsqr(tau) + wts.get("acceleration", 0.0) * ca.sumsqr(u))
-            ph, dp = ph + dt * dp + 0.5 * dt ** 2 * u, dp + dt * u
-        REACT = ca.horzcat(*R) if R else ca.SX(len(self.ang_rows), 0)
-        return ca.Function("kin_interval", [phi, dphi, U, AB, h],
-                           [ph, dp, REACT, ca.horzcat(*B), ca.horzcat(*TAU), cost],
-                           ["phi", "dphi", "U", "AB", "h"], ["phi_next", "dphi_next", "REACT", "BASE", "TAU", "cost"],
+        cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(u))
+        return ca.Function("kin_interval", [phi, dphi, u, ab, h],
+                           [phi + h * dphi + 0.5 * h ** 2 * u, dphi + h * u, r[:nb], r[nb:], cost],
+                           ["phi", "dphi", "u", "ab", "h"], ["phi_next", "dphi_next", "base", "tau", "cost"],
                            {"cse": True})
 
     def node(self, final: bool = False) -> ca.Function:
@@ -140,10 +102,11 @@ class KinematicReduced:
         return ca.Function("kin_terminal", [phi, dphi], list(self.fns.terminal()(q, self.velocity(q, dphi))),
                            ["phi", "dphi"], ["position", "velocity", "orientation"], {"cse": True})
 
+    @cached_property
     def samples(self) -> ca.Function:
-        """``samples(phi, dphi, ddphi) -> (q, v, tau, ab)`` for decoding and guesses: the base
-        acceleration ``ab`` (nb,) solved from the base rows (M_bb·a_b = −(M_bφ·φ̈ + h_b)); it
-        differentiates a symbolic solve, so it is not for an NLP."""
+        """``samples(phi, dphi, ddphi) -> (q, v, tau, ab)`` for decoding and guesses (built once):
+        the base acceleration ``ab`` (nb,) solved from the base rows (M_bb·a_b = −(M_bφ·φ̈ +
+        h_b)); it differentiates a symbolic solve, so it is not for an NLP."""
         n, nb = self.n, self.nb
         phi, dphi, ddphi = ca.SX.sym("phi", n), ca.SX.sym("dphi", n), ca.SX.sym("ddphi", n)
         q = self.q_of_phi(phi)

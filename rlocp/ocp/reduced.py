@@ -53,11 +53,11 @@ class ReducedOcp(OcpMethod):
         hp = T / M
         sv, su = 1.0 / T, 1.0 / T ** 2
         kin = KinematicReduced(fns)
-        F = kin.interval(1)
+        F = kin.interval()
         node, node_final = kin.node(False), kin.node(True)
         react_fn = kin.reaction_function()
         term = kin.terminal()
-        Hs = float(np.linalg.norm(np.asarray(kin.reaction_map(fns.q0))))
+        Hs = float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))
 
         PHI, DPs, Us = ca.MX.sym("phi", n, M + 1), ca.MX.sym("dphi", n, M + 1), ca.MX.sym("u", n, M)
         ABs = ca.MX.sym("ab", nb, M)
@@ -71,7 +71,7 @@ class ReducedOcp(OcpMethod):
         phi_p = np.column_stack([np.interp(tp, guess.t, guess.phi[:, j]) for j in range(n)])
         ug = np.diff(dphi_p, axis=0) / hp
         phim = phi_p[:-1] + 0.5 * hp * dphi_p[:-1] + 0.125 * hp ** 2 * ug
-        _, _, tau_g, ab_g = kin.samples().map(M)(phim.T, (dphi_p[:-1] + 0.5 * hp * ug).T, ug.T)
+        _, _, tau_g, ab_g = kin.samples.map(M)(phim.T, (dphi_p[:-1] + 0.5 * hp * ug).T, ug.T)
         stau = max(float(np.abs(np.asarray(tau_g)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
@@ -87,7 +87,7 @@ class ReducedOcp(OcpMethod):
                              (np.asarray(ab_g) / su).ravel("F")])
 
         c = Constraints()
-        phn, dpn, _, BASE, TAU, cost = F.map(M)(PHI[:, :M], DP[:, :M], U, AB, hp)
+        phn, dpn, BASE, TAU, cost = F.map(M)(PHI[:, :M], DP[:, :M], U, AB, hp)
         c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
         c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
         c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, stau)
@@ -128,5 +128,5 @@ class ReducedOcp(OcpMethod):
         ph = Pb[:, piece] + dt * Db[:, piece] + 0.5 * dt ** 2 * U[:, piece]
         dp = Db[:, piece] + dt * U[:, piece]
         ph[:, -1], dp[:, -1] = Pb[:, M], Db[:, M]
-        q, v, tau, _ = (np.asarray(a) for a in kin.samples().map(K)(ph, dp, U[:, piece]))
+        q, v, tau, _ = (np.asarray(a) for a in kin.samples.map(K)(ph, dp, U[:, piece]))
         return {"t": np.linspace(0.0, M * hp, K), "q": q.T, "v": v.T, "tau": tau.T}

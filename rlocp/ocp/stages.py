@@ -203,6 +203,14 @@ class OcpFunctions:
         base = ca.vertcat(qa[lin] + shift, qa[len(lin):nqb])
         return _function("q_of_phi", [phi], [ca.vertcat(base, phi)], ["phi"], ["q"])
 
+    def reaction_map(self, q):
+        """H̃bm(q) (na, n) of (3b) as the centroidal map's angular rows on the joint columns
+        (numeric or SX). It equals (3b)'s Schur complement: at zero linear momentum the angular
+        momentum does not depend on the reference point, and a base translation does not change
+        it (``tests/test_ocp.py``); its Hessian is far smaller than that of the CRBA solve."""
+        ang = [5] if self.robot.planar else [3, 4, 5]
+        return self.sym["centroidal_map"](q)[ang, self.sizes.nb:]
+
     def ee_state(self) -> ca.Function:
         """``ee_state(q, v) -> (p, vel, axis)``: EE positions (n_arms·dim,) in m, linear
         velocities (n_arms·dim,) in m/s and approach axes (n_arms·dim,) in world axes."""
@@ -272,7 +280,7 @@ class OcpFunctions:
         """
         st, q, v = self.settings, self._q, self._v
         nb = self.sizes.nb
-        react = self.sym["H_bm_tilde"](q) @ v[nb:]
+        react = self.reaction_map(q) @ v[nb:]
         att = self.chart.error(ca.DM(self.q0), q)[list(self.robot.base_angular)]
         sing = []
         if st.singularity_bound:
@@ -290,9 +298,9 @@ class OcpFunctions:
 
     def reactionless_constraint(self) -> ca.Function:
         """``reactionless(q, v) -> H̃bm(q)·φ̇`` (na,), kg·m²/s: the (3b) output of
-        :meth:`node_constraints` alone (used at the torque-piece boundaries inside an interval)."""
+        :meth:`node_constraints` alone (``ocp`` imposes it at every piece boundary)."""
         q, v = self._q, self._v
-        react = self.sym["H_bm_tilde"](q) @ v[self.sizes.nb:]
+        react = self.reaction_map(q) @ v[self.sizes.nb:]
         return _function("reactionless", [q, v], [react], ["q", "v"], ["reactionless"])
 
     def terminal(self) -> ca.Function:
