@@ -64,10 +64,12 @@ class OcpSettings:
 
     method: ClassVar[str] = "ocp"
 
-    N: int = 100
+    N: int = 50
     """Number of shooting intervals (nodes carry the singularity and clearance bounds) on [0, T].
-    For ``ocp`` 100 with 2 pieces: (3b) every 0.6 s at T = 120 s (docs/ocp.md)."""
-    substeps: int = 2
+    For ``ocp`` 50 with 4 pieces, as ``ocp-reduced``: (3b) every 0.6 s at T = 120 s. With 100
+    intervals of 2 pieces (the same spacing) the re-simulated max |ω_base| on problems/spinning.py
+    was 2.1e-5 rad/s against 1e-5 aimed at (docs/ocp.md)."""
+    substeps: int = 4
     """Pieces per interval, each its own shooting interval with a constant acceleration; (3b)
     holds at every piece boundary and RNEA (torques, unactuated base) at every piece midpoint."""
     output_dt: float = 0.1
