@@ -11,6 +11,11 @@ STATUS_SUCCESS = "success"
 STATUS_SINGULAR = "singular"       # a planner met a singularity (S below its threshold)
 STATUS_SOLVER_FAILED = "solver-failed"  # the OCP's solver did not converge / infeasible
 STATUS_MISSED = "missed"           # ran to T but missed the grapple tolerances
+STATUS_COLLISION = "collision"     # captured within the tolerances, but a link penetrated the target
+
+#: Statuses of a simulated plan that captured the target (``metrics["captured"]``): only
+#: ``success`` is also collision-free.
+CAPTURED_STATUSES = (STATUS_SUCCESS, STATUS_COLLISION)
 
 
 @dataclass

@@ -215,14 +215,31 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
     return runs
 
 
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted by ``spec``, or ``—`` for a missing value (an empty simulation)."""
+    return "—" if value is None else format(value, spec)
+
+
 def summary_line(m: dict) -> str:
-    """One line of the terminal summary for a metrics dict."""
-    head = "ok     " if m["success"] else "FAILED "
+    """One line of the terminal summary for a metrics dict.
+
+    The head word is ``ok`` for a success (captured and collision-free), ``COLLISION`` for a plan
+    that captures but penetrates the target, and ``FAILED`` for anything else.
+    """
+    if m["success"]:
+        head = "ok       "
+    elif m.get("captured") and not m.get("collision_free", True):
+        head = "COLLISION"
+    else:
+        head = "FAILED   "
     ft = f" at t = {m['failure_time']:.2f} s" if m.get("failure_time") is not None else ""
-    coll = "  COLLISION" if m.get("min_target_clearance", 0.0) < 0 else ""
+    clearance = m.get("min_target_clearance")
+    coll = "  COLLISION" if (clearance is not None and clearance < 0 and head != "COLLISION") else ""
     if not m.get("joint_limits_ok", True):
         coll += f"  JOINT LIMIT (+{m['max_joint_limit_violation'] or float('inf'):.2g} rad)"
-    return (f"{m['method']:<12} {head} {m['status']}{ft}: pos err {m['terminal_position_error']:.2e} m, "
-            f"vel err {m['terminal_velocity_error']:.2e} m/s, max|w_b| {m['max_base_angular_velocity']:.1e} rad/s, "
-            f"min S {m['min_singularity_index']:.3g}, clearance {m['min_target_clearance']:+.2g} m, "
-            f"energy {m['energy']:.3g}, {m['wall_time']:.2f} s{coll}")
+    sim = f", simulated in {m['sim_wall_time']:.1f} s" if m.get("sim_wall_time") is not None else ""
+    return (f"{m['method']:<12} {head} {m['status']}{ft}: pos err {_fmt(m['terminal_position_error'], '.2e')} m, "
+            f"vel err {_fmt(m['terminal_velocity_error'], '.2e')} m/s, "
+            f"max|w_b| {_fmt(m['max_base_angular_velocity'], '.1e')} rad/s, "
+            f"min S {_fmt(m['min_singularity_index'], '.3g')}, clearance {_fmt(clearance, '+.2g')} m, "
+            f"energy {_fmt(m['energy'], '.3g')}, {m['wall_time']:.2f} s{sim}{coll}")

@@ -516,9 +516,10 @@ def test_metrics_success_needs_positions_and_velocities(stationary):
     assert m["message"] == "S below 1 at t = 12.5 s"
 
 
-def test_collision_is_reported_but_does_not_fail(stationary):
-    """The target moved onto arm 1's second link: the clearance is negative and `collision` is set,
-    `success` is unchanged (IV-A: a path through the object is a result, not a failure)."""
+def test_collision_is_a_capture_but_not_a_success(stationary):
+    """The target moved onto arm 1's second link: the clearance is negative and `collision` is set;
+    the plan still captures (`captured`), but it is not `collision_free`, so not a `success`, and its
+    status is "collision" (IV-A: a path through the object is a result, reported as such)."""
     plan = reactionless_plan(stationary, 30.0, 151)
     sim0 = simulate(stationary, plan)
     ends = tuple(map(tuple, sim0.ee_positions[-1]))
@@ -531,7 +532,8 @@ def test_collision_is_reported_but_does_not_fail(stationary):
     m = compute_metrics(problem, plan, sim, 0.0)
     assert sim.target_clearance[0] == pytest.approx(-0.1, abs=1e-9)
     assert m["collision"] is True and m["min_target_clearance_per_arm"][0] < 0
-    assert m["success"] is True and "collision" in m["message"]
+    assert m["captured"] is True and m["collision_free"] is False
+    assert m["success"] is False and m["status"] == "collision" and "collision with the target" in m["message"]
 
 
 # --- joint limits ------------------------------------------------------------------------------------------

@@ -90,6 +90,18 @@ def format_value(key: str, value, fmt: str | None) -> str:
     return fmt.format(value)
 
 
+#: Mark of each row class in report.md, which has no colours (the HTML colours the rows).
+ROW_MARKS = {"ok": "✅", "collision": "⚠️", "fail": "❌"}
+
+
+def row_class(metrics: dict) -> str:
+    """Row class of a method: ``ok`` (captured, collision-free), ``collision`` (captured but a link
+    entered the target, status ``collision``) or ``fail``."""
+    if metrics.get("success"):
+        return "ok"
+    return "collision" if metrics.get("status") == "collision" else "fail"
+
+
 def _img(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode("ascii")
     return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}">'
@@ -102,7 +114,7 @@ def render_html(results: dict) -> str:
     rows = []
     for m in methods:
         met = m["metrics"]
-        cls = "ok" if met["success"] else "fail"
+        cls = row_class(met)
         cells = "".join(f"<td>{e(format_value(k, met.get(k), f))}</td>" for k, _, f in COLUMNS)
         flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
         if met.get("joint_limits_ok") is False:
@@ -138,7 +150,7 @@ def render_html(results: dict) -> str:
 body {{ font-family: sans-serif; margin: 2em; color: #222; }}
 table {{ border-collapse: collapse; font-size: 0.9em; }}
 td, th {{ border: 1px solid #bbb; padding: 0.3em 0.5em; text-align: right; }}
-tr.fail {{ background: #fde8e8; }} tr.ok {{ background: #e8f6e8; }}
+tr.fail {{ background: #fde8e8; }} tr.ok {{ background: #e8f6e8; }} tr.collision {{ background: #fff0c2; }}
 .figs img {{ max-width: 48%; margin: 0.5%; border: 1px solid #ddd; }}
 pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
 </style></head><body>
@@ -162,7 +174,8 @@ def render_markdown(results: dict) -> str:
              "|---" * (len(COLUMNS) + 1) + "|"]
     for m in methods:
         met = m["metrics"]
-        lines.append(f"| {m['name']} | " + " | ".join(format_value(k, met.get(k), f) for k, _, f in COLUMNS) + " |")
+        flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
+        lines.append(f"| {ROW_MARKS[row_class(met)]} {m['name']}{flag} | " + " | ".join(format_value(k, met.get(k), f) for k, _, f in COLUMNS) + " |")
     lines += ["", "## Outcome of each method", ""]
     lines += [f"- **{m['name']}**: {m['metrics']['message']}" for m in methods]
     return "\n".join(lines) + "\n"

@@ -2,11 +2,15 @@
 
 The scores are computed from the *simulated* trajectory (the plant under PD (13)), never from the
 plan, against the moving grapple points of ``problem.target``. docs/metrics.md lists every key with
-its unit. Success means: the method did not fail, the simulation reached its end, and at the end
-both end-effectors are within ``problem.tolerances`` of the grapple points at the capture time T,
-in position and in velocity, and no simulated joint angle left its limits (``Robot.phi_limits``) by
-more than :data:`JOINT_LIMIT_TOLERANCE`. A collision with the target is reported on its own
-(``collision``) and does not change ``success``.
+its unit. Two facts are kept apart:
+
+- ``captured``: the method did not fail, the simulation reached its end, at the end both
+  end-effectors are within ``problem.tolerances`` of the grapple points at the capture time T, in
+  position and in velocity, and no simulated joint angle left its limits (``Robot.phi_limits``) by
+  more than :data:`JOINT_LIMIT_TOLERANCE`;
+- ``collision_free``: no link entered the target (``min_target_clearance`` ≥ 0).
+
+``success`` is both. A plan that captures but penetrates the target has status ``"collision"``.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import math
 
 import numpy as np
 
-from rlocp.results import STATUS_MISSED, STATUS_SUCCESS
+from rlocp.results import STATUS_COLLISION, STATUS_MISSED, STATUS_SUCCESS
 
 #: Status of a capture whose simulated joint angles left their limits (``Robot.phi_limits``).
 STATUS_JOINT_LIMIT = "joint-limit"
@@ -25,13 +29,13 @@ JOINT_LIMIT_TOLERANCE = 1e-6
 
 #: Keys that :func:`compute_metrics` always returns (docs/metrics.md documents them).
 METRIC_KEYS = (
-    "method", "success", "status", "message", "failure_time", "final_time", "T",
+    "method", "success", "captured", "collision_free", "status", "message", "failure_time", "final_time", "T",
     "terminal_position_error", "terminal_velocity_error", "terminal_position_errors",
     "terminal_velocity_errors", "max_base_angular_velocity", "base_attitude_drift",
     "final_base_attitude_drift", "max_linear_momentum_change", "max_angular_momentum_change",
     "min_singularity_index", "min_plan_singularity_index", "max_joint_torque", "min_target_clearance",
     "min_target_clearance_per_arm", "collision", "max_joint_limit_violation", "joint_limits_ok",
-    "max_tracking_error", "energy", "wall_time",
+    "max_tracking_error", "energy", "wall_time", "sim_wall_time", "sim_steps",
     "simulation_status", "simulation_message",
 )
 
@@ -178,7 +182,8 @@ def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
               f"velocity error {vel_err:.3g} m/s (tolerance {tol.velocity:g})"
               if pos_err is not None and vel_err is not None else
               "missed the grapple points: " + ("no simulated sample" if not len(sim.t) else "no finite end state"))
-    success = bool(plan.success and sim.success and limits_ok and reached)
+    captured = bool(plan.success and sim.success and limits_ok and reached)
+    success = captured and not collision
     if not plan.success:
         status, message = plan.status, plan.message
     elif not sim.success:
@@ -190,17 +195,19 @@ def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
     elif not reached:
         status, message = STATUS_MISSED, missed
     else:
-        status = STATUS_SUCCESS
+        status = STATUS_COLLISION if collision else STATUS_SUCCESS
         message = (f"captured within {pos_err:.2g} m and {vel_err:.2g} m/s of the grapple points")
     if not limits_ok and status != STATUS_JOINT_LIMIT:
         message += "; beyond a joint limit: " + limit_note
     if collision:
         hits = [f"{robot.arms[k].name} ({c:+.3f} m)" for k, c in enumerate(per_arm) if c is not None and c < 0]
-        message += "; collision with the target: " + ", ".join(hits)
+        message += ("; but " if status == STATUS_COLLISION else "; ") + "collision with the target: " + ", ".join(hits)
     plan_S = np.asarray(plan.singularity_index, dtype=float).ravel() if plan.singularity_index is not None else []
     return {
         "method": str(plan.method),
-        "success": success,
+        "success": bool(success),
+        "captured": captured,
+        "collision_free": not collision,
         "status": str(status),
         "message": str(message),
         "failure_time": _num(plan.failure_time),
@@ -226,6 +233,8 @@ def _compute_metrics(problem, plan, sim, wall_time: float) -> dict:
         "max_tracking_error": _max(tracking),
         "energy": _num(energy),
         "wall_time": float(wall_time),
+        "sim_wall_time": _num(sim.stats.get("wall_time")),
+        "sim_steps": int(sim.stats["n_steps"]) if "n_steps" in sim.stats else None,
         "simulation_status": str(sim.status),
         "simulation_message": str(sim.message),
     }
