@@ -32,6 +32,8 @@ class NumpyOps:
     det = staticmethod(np.linalg.det)
     sqrt = staticmethod(np.sqrt)
     fabs = staticmethod(np.abs)
+    fmax = staticmethod(np.maximum)
+    fmin = staticmethod(np.minimum)
 
     @staticmethod
     def sub(A, rows, cols):
@@ -70,6 +72,8 @@ class CasadiOps:
     det = staticmethod(ca.det)
     sqrt = staticmethod(ca.sqrt)
     fabs = staticmethod(ca.fabs)
+    fmax = staticmethod(ca.fmax)
+    fmin = staticmethod(ca.fmin)
 
     @staticmethod
     def sub(A, rows, cols):

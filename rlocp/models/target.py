@@ -1,4 +1,8 @@
-"""The tumbling target: a disc (planar) or sphere (spatial) spinning about its fixed centre."""
+"""The constant-spin target: a disc (planar) or sphere (spatial) spinning about its fixed centre.
+
+:class:`rlocp.models.tumbling.TumblingTarget` is the torque-free rigid body with an inertia tensor
+and a shape; both classes give the same interface (docs/targets.md).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rlocp.errors import InputError
+from rlocp.models.shapes import Sphere
 
 
 def _rotation(omega: np.ndarray, angle_time: float) -> np.ndarray:
@@ -79,6 +84,62 @@ class Target:
         """Angular velocity as a 3-vector, rad/s."""
         w = np.asarray(self.spin, dtype=float)
         return np.array([0.0, 0.0, float(w)]) if w.ndim == 0 else w
+
+    @property
+    def shape(self) -> Sphere:
+        """The disc/sphere ``Sphere(radius)`` about the body origin (the centre)."""
+        return Sphere(float(self.radius))
+
+    def _epoch(self, T: float) -> float:
+        return float(T) if self.points_at == "capture" else 0.0
+
+    def pose(self, t: float, T: float) -> tuple[np.ndarray, np.ndarray]:
+        """Centre and attitude at time t.
+
+        The body frame is the world frame at the epoch of the grapple points (T when
+        ``points_at == "capture"``, else 0), turned by ``exp([ω]× (t − epoch))``.
+
+        Parameters
+        ----------
+        t : float
+            Time in s.
+        T : float
+            Capture time in s.
+
+        Returns
+        -------
+        center : ndarray, shape (dim,)
+            Centre in world coordinates, m (fixed).
+        R : ndarray, shape (3, 3)
+            Rotation body → world (planar: about z).
+        """
+        return np.asarray(self.center, dtype=float).copy(), _rotation(self.omega_vector(), t - self._epoch(T))
+
+    def poses(self, ts, T: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`pose` at every time of ``ts``.
+
+        Parameters
+        ----------
+        ts : array_like, shape (K,)
+            Times in s.
+        T : float
+            Capture time in s.
+
+        Returns
+        -------
+        centers : ndarray, shape (K, dim)
+            m.
+        R : ndarray, shape (K, 3, 3)
+            Rotations body → world.
+        """
+        ts = np.atleast_1d(np.asarray(ts, dtype=float))
+        c = np.asarray(self.center, dtype=float)
+        R = np.array([_rotation(self.omega_vector(), t - self._epoch(T)) for t in ts]).reshape(len(ts), 3, 3)
+        return np.tile(c, (len(ts), 1)), R
+
+    def angular_velocity(self, t: float, T: float) -> np.ndarray:
+        """Angular velocity in world axes, rad/s, shape (3,) (constant)."""
+        return self.omega_vector().copy()
 
     def _embed(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
