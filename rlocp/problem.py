@@ -89,8 +89,17 @@ class Problem:
             ind = tuple(ind)
         object.__setattr__(self, "independent", ind)
 
-    def validate(self) -> None:
-        """Check every field; raise :class:`InputError` with a one-line message naming it."""
+    def validate(self, check_start: bool = True) -> None:
+        """Check every field; raise :class:`InputError` with a one-line message naming it.
+
+        Parameters
+        ----------
+        check_start : bool
+            Refuse a start pose that is singular for the problem's partition
+            (:meth:`start_singularity`), before any method runs. False (``rlocp info``) accepts
+            it; the methods' settings, whose checks would refuse the same pose, are then not
+            validated.
+        """
         if not isinstance(self.robot, Robot):
             raise InputError(f"problem.robot must be an rlocp Robot, got {type(self.robot).__name__}")
         if not isinstance(self.target, Target):
@@ -116,6 +125,9 @@ class Problem:
         layout_of(self.robot, self.independent)
         self.check_start_clearance()
         self.check_reach()
+        singular = self.start_singularity()
+        if singular is not None and check_start:
+            raise InputError(singular)
         seen = set()
         for m in self.methods:
             name = getattr(m, "method", None)
@@ -124,7 +136,8 @@ class Problem:
             if name in seen:
                 raise InputError(f"problem.methods configures {name!r} twice")
             seen.add(name)
-            m.validate(self)
+            if singular is None:
+                m.validate(self)
         if self.simulation is not None:
             self.simulation.validate()
 
@@ -200,6 +213,47 @@ class Problem:
                                  f"{self.target.radius:g} m) intersects the robot's {what} at t = 0 "
                                  f"(overlap {-clearance:.3g} m)")
 
+    def start_singularity(self) -> str | None:
+        """Why the start pose is singular for the problem's partition, in one line; None if regular.
+
+        The pose is singular when an arm's generalized Jacobian Jg (8) is singular (its index
+        sqrt(det(Jg·Jgᵀ)) below 1e-6 of its scale reach^(linear rows)), or when the dependent task
+        velocities cannot be solved from the reactionless constraint (10): the normalized index
+        s = (S(H̃bh^d)/S(H̃bh))^(1/na) (:mod:`rlocp.planners.base`) below the lowest
+        ``singularity_threshold`` of the planners the problem configures (default 0.01).
+        """
+        from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
+        from rlocp.dynamics.quantities import NumpyOps, singularity_measure  # noqa: PLC0415
+        from rlocp.planners.base import DEFAULT_SINGULARITY_THRESHOLD  # noqa: PLC0415
+        robot = self.robot
+        thr = min([DEFAULT_SINGULARITY_THRESHOLD] + [
+            float(m.singularity_threshold) for m in self.methods
+            if type(m).__module__.startswith("rlocp.planners")
+            and isinstance(getattr(m, "singularity_threshold", None), (int, float))])
+        nm = NumericModel(robot, self.independent)
+        terms = nm.terms(self.q0)
+        n_lin = 2 if robot.planar else 3
+        reach = self.arm_reach()
+        for k, (arm, g) in enumerate(zip(robot.arms, np.ravel(terms["gjm_index"]))):
+            if not (np.isfinite(g) and g >= 1e-6 * reach[k] ** n_lin):
+                return (f"the start pose problem.phi0 is singular: {arm.name}'s generalized Jacobian (8) is "
+                        f"singular there (GJM index {g:.3g}, the arm stretched out or folded), so no joint rates "
+                        f"give its task velocities; bend its joints")
+        names = robot.task_names
+        dep = ", ".join(names[i] for i in nm.layout.dependent)
+        Hd = np.asarray(terms["H_bh_d"])
+        S = float(np.ravel(terms["S"])[0])
+        S_full = float(singularity_measure(terms["H_bh_tilde"], NumpyOps))
+        na = len(robot.base_angular)
+        ratio = (S / S_full) ** (1.0 / na) if S_full > 0 and np.isfinite(S_full) else float("nan")
+        if np.isfinite(ratio) and ratio >= thr:
+            return None
+        what = (f"det H̃bh^d = {float(np.linalg.det(Hd)):.3g}" if Hd.shape[0] == Hd.shape[1]
+                else f"S(H̃bh^d) = {S:.3g}")
+        return (f"the start pose problem.phi0 is singular for the problem's partition: the dependent velocities "
+                f"({dep}) cannot be solved from the reactionless constraint (10) there ({what}, normalized "
+                f"index {ratio:.3g} < {thr:g}); change problem.phi0 or problem.independent")
+
     def check_reach(self, points: np.ndarray | None = None, what: str | None = None) -> None:
         """Raise :class:`InputError` if a point lies beyond its arm's reach, measured from the
         arm's shoulder at t = 0.
@@ -224,13 +278,15 @@ class Problem:
                                  f"{dist:.3f} m from its shoulder, reach {reach[k]:.3f} m")
 
 
-def load_problem(path: str | Path) -> Problem:
+def load_problem(path: str | Path, check_start: bool = True) -> Problem:
     """Run a problem file and return its validated ``problem``.
 
     Parameters
     ----------
     path : str or Path
         A ``.py`` file defining a module-level ``problem``.
+    check_start : bool
+        Passed to :meth:`Problem.validate` (False: accept a singular start pose).
 
     Raises
     ------
@@ -254,5 +310,5 @@ def load_problem(path: str | Path) -> Problem:
     problem = namespace["problem"]
     if not isinstance(problem, Problem):
         raise InputError(f"{p}: `problem` must be an rlocp.Problem, got {type(problem).__name__}")
-    problem.validate()
+    problem.validate(check_start=check_start)
     return problem

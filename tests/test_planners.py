@@ -320,10 +320,11 @@ def test_bad_input_start_pose_singular_for_the_partition(problems, plans):
     bad = dataclasses.replace(p, phi0=tuple(q_sing[p.robot.nqb:]), methods=(TaskLevelSettings(),))
     assert float(NumericModel(bad.robot, bad.independent).terms(bad.q0)["S"]) < 0.01
     with pytest.raises(InputError) as e:
-        bad.validate()
-    _one_line_error(e, "singular", "task-level")
-    with pytest.raises(InputError):
+        bad.validate()  # the problem's own start check, before any method's settings
+    _one_line_error(e, "start pose", "singular", "partition", "wE1")
+    with pytest.raises(InputError) as e:
         TaskLevelPlanner(None).run(bad)
+    _one_line_error(e, "singular", "task-level")
 
 
 @pytest.mark.parametrize("settings, needles", [
