@@ -45,7 +45,9 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--force", action="store_true", help="overwrite an existing results folder")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     report = sub.add_parser("report", help="regenerate report.html and report.md from stored results")
-    report.add_argument("folder", help="results folder written by `rlocp solve`")
+    report.add_argument("folder", help="results folder written by `rlocp solve` or `rlocp sweep`")
+    from rlocp.sweep.cli import add_sweep_parser  # noqa: PLC0415
+    add_sweep_parser(sub)
     return parser
 
 
@@ -170,13 +172,23 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_report(args) -> int:
+    from rlocp.sweep.driver import is_sweep_folder  # noqa: PLC0415
+    if is_sweep_folder(args.folder):
+        from rlocp.sweep.report import write_sweep_report  # noqa: PLC0415
+        print(f"wrote {write_sweep_report(args.folder)}")
+        return 0
     from rlocp.report.html import write_report  # noqa: PLC0415
     html_path, md_path = write_report(args.folder)
     print(f"wrote {html_path} and {md_path}")
     return 0
 
 
-_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report}
+def _cmd_sweep(args) -> int:
+    from rlocp.sweep.cli import cmd_sweep  # noqa: PLC0415
+    return cmd_sweep(args)
+
+
+_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report, "sweep": _cmd_sweep}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
