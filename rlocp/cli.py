@@ -25,8 +25,31 @@ EXIT_INTERRUPTED = 130
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as one line and exit code 2."""
 
+    #: A callable giving the epilog when the help is shown (so that it may import heavy modules).
+    lazy_epilog = None
+
     def error(self, message):  # noqa: D401 - argparse API
         raise RlocpError(message)
+
+    def format_help(self):
+        if self.lazy_epilog is not None:
+            self.epilog = self.lazy_epilog()
+        return super().format_help()
+
+
+def method_names_in_run_order() -> list[str]:
+    """Every registered method, in the order ``rlocp solve`` runs them: the heuristics in the
+    order they were registered, then the OCPs in :data:`rlocp.runner.OCP_METHODS` order."""
+    from rlocp.registry import METHODS, _load_builtin_methods  # noqa: PLC0415
+    from rlocp.runner import OCP_METHODS  # noqa: PLC0415
+    _load_builtin_methods()
+    return [n for n in METHODS if n not in OCP_METHODS] + [n for n in OCP_METHODS if n in METHODS]
+
+
+def _solve_epilog() -> str:
+    """The ``solve`` help's list of the registered methods."""
+    return ("methods, in the order they run: " + ", ".join(method_names_in_run_order())
+            + ". Without --methods: the heuristics the problem configures, then ocp-reduced and ocp.")
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -38,9 +61,10 @@ def _build_parser() -> argparse.ArgumentParser:
     info.add_argument("problem", help="problem file (.py defining `problem`)")
     info.add_argument("--json", action="store_true", help="print one JSON object")
     solve = sub.add_parser("solve", help="run methods on a problem, simulate and score each")
+    solve.lazy_epilog = _solve_epilog
     solve.add_argument("problem", help="problem file (.py defining `problem`)")
-    solve.add_argument("--methods", help="comma-separated method names (default: every heuristic the "
-                       "problem configures, then ocp and ocp-reduced)")
+    solve.add_argument("--methods", help="comma-separated method names, run in the order given (listed "
+                       "below; default: every heuristic the problem configures, then ocp-reduced and ocp)")
     solve.add_argument("--out", help="results folder (default: results/<problem file stem>/)")
     solve.add_argument("--force", action="store_true", help="overwrite an existing results folder")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -60,7 +84,8 @@ def model_info(problem) -> dict:
         ``nq``, ``nv``, ``n_arms``, ``n_joints``, ``dor``, ``singularity_index`` (S of H̃bh^d),
         ``gjm_index`` (per arm), ``ee_positions`` (per arm, m), ``ee_orientations`` (planar: world
         angle in rad; spatial: rotation matrix rows), ``base_mass``, ``total_mass`` (kg),
-        ``independent``, ``dependent``.
+        ``independent``, ``dependent``, ``warnings`` (one line each, e.g. a singular start pose,
+        :meth:`rlocp.problem.Problem.start_singularity`).
     """
     from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
     from rlocp.dynamics.quantities import degree_of_redundancy  # noqa: PLC0415
@@ -77,7 +102,8 @@ def model_info(problem) -> dict:
         orient = [Rk.tolist() for Rk in R]
     names = robot.task_names
     return {
-        "problem": problem.name, "robot": robot.name, "planar": robot.planar,
+        "problem": problem.name, "robot": robot.name or robot.model.name or "unnamed robot",
+        "planar": robot.planar,
         "nq": robot.nq, "nv": robot.nv, "n_arms": robot.n_arms, "n_joints": robot.n_phi,
         "dor": degree_of_redundancy(nm.layout, len(names)),
         "independent": [names[i] for i in nm.layout.independent],
@@ -88,12 +114,13 @@ def model_info(problem) -> dict:
         "ee_orientations": orient,
         "base_mass": robot.base_mass(), "total_mass": robot.total_mass(),
         "T": float(problem.T),
+        "warnings": [w for w in (problem.start_singularity(),) if w],
     }
 
 
 def _cmd_info(args) -> int:
     from rlocp.problem import load_problem  # noqa: PLC0415
-    info = model_info(load_problem(args.problem))
+    info = model_info(load_problem(args.problem, check_start=False))
     if args.json:
         print(json.dumps(info))
         return 0
@@ -107,6 +134,8 @@ def _cmd_info(args) -> int:
     for k, (p, o) in enumerate(zip(info["ee_positions"], info["ee_orientations"]), start=1):
         ori = f"{o:+.6f} rad" if info["planar"] else "R = " + json.dumps(np.round(o, 6).tolist())
         print(f"  EE{k}: position {np.round(p, 6).tolist()} m, orientation {ori}")
+    for w in info["warnings"]:
+        print(f"  warning: {w} (rlocp solve refuses it)")
     return 0
 
 
@@ -155,8 +184,8 @@ def _cmd_solve(args) -> int:
     problem = load_problem(args.problem)
     methods = runner.parse_methods(args.methods, problem)
     out = Path(args.out) if args.out else Path("results") / Path(args.problem).stem
-    if out.exists() and not args.force:
-        raise RlocpError(f"results folder {out} exists; pass --force to overwrite it")
+    runner.check_out_dir(out, args.force)
+    runner.check_methods(problem, methods)
     sys.stdout.flush()
     child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
     child.start()
@@ -166,7 +195,7 @@ def _cmd_solve(args) -> int:
     except KeyboardInterrupt:
         child.kill()
         child.join()
-        shutil.rmtree(out.parent / f".{out.name}.tmp-{child.pid}", ignore_errors=True)
+        shutil.rmtree(runner.temp_folder(out, child.pid), ignore_errors=True)
         raise
     return child.exitcode if child.exitcode is not None and child.exitcode >= 0 else EXIT_INTERRUPTED
 
@@ -191,18 +220,30 @@ def _cmd_sweep(args) -> int:
 _COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report, "sweep": _cmd_sweep}
 
 
+#: Exit code when stdout is closed early (``rlocp info … | head``), as for a process killed by SIGPIPE.
+EXIT_BROKEN_PIPE = 128 + 13
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; return the exit code (0 ok, 2 bad input)."""
+    """Run the CLI; return the exit code (0 ok, 2 bad input, 3 a failed OCP, 130 interrupted,
+    141 stdout closed early)."""
     try:
         args = _build_parser().parse_args(argv)
         import rlocp.bridge  # noqa: F401, PLC0415  (checks the bridge against pin/casadi)
-        return _COMMANDS[args.command](args)
+        code = _COMMANDS[args.command](args)
+        sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        return code
     except RlocpError as exc:
         print(f"rlocp: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("rlocp: interrupted; no results were written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # the reader went away (``| head``): silence the rest, as the Python docs advise
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,6 +15,8 @@ end, so an interrupted run leaves neither a half-written ``DIR`` nor a damaged e
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import hashlib
 import json
 import os
@@ -24,7 +26,7 @@ import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -67,6 +69,79 @@ def parse_methods(text: str | None, problem) -> list[str]:
     return names
 
 
+def method_settings(problem, name: str):
+    """The settings ``name`` runs with: the problem's, else the method's defaults (None if it has none)."""
+    cls = get_method(name)
+    settings = problem.settings_for(name)
+    if settings is None and hasattr(cls, "default_settings"):
+        settings = cls.default_settings(problem)
+    return settings
+
+
+def check_methods(problem, methods: Sequence[str]) -> None:
+    """Validate the settings of every method before any runs (the defaults of a method that the
+    problem does not configure included), so that bad settings or a start pose they refuse stop
+    the run at once instead of after the earlier methods' work.
+
+    Raises
+    ------
+    InputError
+        The first method's settings that fail validation, one line.
+    """
+    for name in methods:
+        settings = method_settings(problem, name)
+        if settings is not None and problem.settings_for(name) is None:
+            settings.validate(problem)  # the problem's own settings were validated with the problem
+
+
+def temp_folder(out_dir: Path, pid: int | None = None) -> Path:
+    """The hidden folder beside ``out_dir`` that process ``pid`` (default this one) writes into."""
+    out_dir = Path(out_dir)
+    return out_dir.parent / f".{out_dir.name}.tmp-{os.getpid() if pid is None else pid}"
+
+
+def check_out_dir(out_dir: Path, force: bool = False) -> None:
+    """Refuse a results folder that cannot be written or must not be replaced.
+
+    ``--force`` replaces only an rlocp results folder (a folder holding ``run.json``): an existing
+    file, or a folder without ``run.json``, is refused, and so is a location whose nearest
+    existing parent is not a writable folder.
+
+    Raises
+    ------
+    InputError
+        One line naming the folder and the reason.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() or out_dir.is_symlink():
+        if not out_dir.is_dir():
+            raise InputError(f"results folder {out_dir} is a file, not a folder; choose another --out")
+        if not force:
+            raise InputError(f"results folder {out_dir} exists; pass --force to overwrite it")
+        if not (out_dir / "run.json").is_file():
+            raise InputError(f"{out_dir} is not an rlocp results folder (no run.json); --force replaces only "
+                             "a results folder, so choose another --out or remove it yourself")
+    parent = out_dir.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InputError(f"cannot write results folder {out_dir}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write results folder {out_dir}: no permission to write in {parent}")
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """Create the missing parents of ``folder``; return those created, deepest first."""
+    missing = []
+    p = Path(folder).absolute().parent
+    while not p.exists():
+        missing.append(p)
+        p = p.parent
+    for d in reversed(missing):
+        d.mkdir()
+    return missing
+
+
 def run_method(problem, name: str, log: Callable[[str], None] = print,
                earlier: dict | None = None) -> MethodRun:
     """Plan with one method, simulate the plan, and score it.
@@ -86,13 +161,19 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
     cls = get_method(name)
-    settings = problem.settings_for(name)
-    if settings is None and hasattr(cls, "default_settings"):
-        settings = cls.default_settings(problem)
+    settings = method_settings(problem, name)
     log(f"[{name}] planning ...")
     t0 = time.perf_counter()
     warm = getattr(settings, "warm_start", None)
     reuse = (earlier or {}).get(warm) if warm else None
+    if warm and reuse is not None and not reuse.success:
+        # the same method with the same settings fails the same way: do not run it again inside
+        log(f"[{name}] this run's {warm} plan failed ({reuse.status}), so {name} does not start from it "
+            f"and does not run {warm} again: it starts without that warm start")
+        settings = dataclasses.replace(settings, warm_start=None)
+        reuse = None
+    elif warm and reuse is None and name != warm:
+        log(f"[{name}] warm start: running {warm} first ({warm} is not among this run's earlier methods)")
     with report_progress(log):
         if reuse is not None and reuse.success:
             log(f"[{name}] warm start from this run's {warm} plan")
@@ -171,26 +252,54 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
           log: Callable[[str], None] = print) -> list[MethodRun]:
     """Run ``methods`` on ``problem`` and write ``out_dir`` atomically.
 
+    Nothing is left behind on an error: neither the temporary folder nor parent folders that
+    this call created.
+
     Raises
     ------
     InputError
-        If ``out_dir`` exists and ``force`` is false.
+        If ``out_dir`` may not be written or replaced (:func:`check_out_dir`), if a method's
+        settings fail validation (:func:`check_methods`, before any method runs), or if writing
+        the results fails (a full disk, a permission), one line.
     """
     out_dir = Path(out_dir)
-    if out_dir.exists() and not force:
-        raise InputError(f"results folder {out_dir} exists; pass --force to overwrite it")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_dir.parent / f".{out_dir.name}.tmp-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
+    check_out_dir(out_dir, force)
+    check_methods(problem, methods)
+    created: list[Path] = []
+    tmp = temp_folder(out_dir)
+    done = False
+    try:
+        try:
+            created = _make_parents(out_dir)
+            shutil.rmtree(tmp, ignore_errors=True)
+            tmp.mkdir()
+        except OSError as exc:
+            raise InputError(f"cannot write results folder {out_dir}: {exc.strerror or exc}") from None
+        runs = _run_and_write(problem_path, problem, methods, out_dir, tmp, figures, argv, log)
+        done = True
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not done:
+            for d in created:  # deepest first; only the ones still empty
+                try:
+                    d.rmdir()
+                except OSError:
+                    break
+    return runs
+
+
+def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, figures: bool, argv,
+                   log: Callable[[str], None]) -> list[MethodRun]:
+    """The body of :func:`solve`: run each method into ``tmp``, then rename ``tmp`` to ``out_dir``."""
     started = datetime.now(timezone.utc).isoformat()
     runs = []
-    try:
-        for name in methods:
-            run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
-            log(f"[{name}] writing its results{', figures and animation' if figures else ''} ...")
+    for name in methods:
+        run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
+        log(f"[{name}] writing its results{', figures and animation' if figures else ''} ...")
+        with _writing(tmp):
             write_method(tmp / name, problem, run, figures=figures)
-            runs.append(run)
+        runs.append(run)
+    with _writing(tmp):
         if figures and runs:
             from rlocp.report.figures import write_comparison_figures  # noqa: PLC0415
             log("writing the comparison figures ...")
@@ -203,6 +312,7 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
         from rlocp.report.html import write_report  # noqa: PLC0415
         log("writing report.html and report.md ...")
         write_report(tmp)
+    with _writing(out_dir):
         if out_dir.exists():
             old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
             out_dir.rename(old)
@@ -210,9 +320,17 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
             shutil.rmtree(old)
         else:
             tmp.rename(out_dir)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return runs
+
+
+@contextlib.contextmanager
+def _writing(folder: Path) -> Iterator[None]:
+    """Turn a file-system error (a full disk, a permission) while writing ``folder`` into one line."""
+    try:
+        yield
+    except OSError as exc:
+        what = f" ({exc.filename})" if exc.filename else ""
+        raise InputError(f"could not write the results in {folder}: {exc.strerror or exc}{what}") from None
 
 
 def _fmt(value, spec: str) -> str:

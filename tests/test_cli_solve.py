@@ -133,6 +133,7 @@ def test_sigint_during_the_ocp_leaves_earlier_results_intact(tmp_path):
     out = tmp_path / "res"
     out.mkdir()
     (out / "keep.txt").write_text("earlier results")
+    (out / "run.json").write_text("{}")  # an rlocp results folder: --force may replace it
     env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.Popen([sys.executable, "-m", "rlocp", "solve", str(PROBLEMS / "spinning.py"),
                              "--methods", "ocp", "--out", str(out), "--force"],
@@ -154,6 +155,6 @@ def test_sigint_during_the_ocp_leaves_earlier_results_intact(tmp_path):
     assert proc.returncode == 130, (proc.returncode, seen, err)
     assert "Traceback" not in err
     assert (out / "keep.txt").read_text() == "earlier results"
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "run.json"]
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".res.")]
     assert not leftovers, leftovers
