@@ -16,7 +16,9 @@ import numpy as np
 
 from rlocp.errors import InputError
 from rlocp.models.robot import Robot
+from rlocp.models.shapes import Sphere
 from rlocp.models.target import Target
+from rlocp.models.tumbling import TumblingTarget
 
 
 @dataclass(frozen=True)
@@ -50,8 +52,9 @@ class Problem:
     ----------
     robot : Robot
         The free-floating dual-arm system.
-    target : Target
-        The tumbling object and its grapple points.
+    target : Target or TumblingTarget
+        The tumbling object and its grapple points (constant spin, or the torque-free rigid
+        body of docs/targets.md).
     phi0 : tuple of float
         Arm joint angles at t = 0, rad (base at the origin, zero attitude, zero momentum).
     T : float
@@ -72,7 +75,7 @@ class Problem:
     """
 
     robot: Robot
-    target: Target
+    target: Target | TumblingTarget
     phi0: tuple[float, ...]
     T: float
     independent: tuple[str, ...] | None = None
@@ -102,8 +105,9 @@ class Problem:
         """
         if not isinstance(self.robot, Robot):
             raise InputError(f"problem.robot must be an rlocp Robot, got {type(self.robot).__name__}")
-        if not isinstance(self.target, Target):
-            raise InputError(f"problem.target must be an rlocp Target, got {type(self.target).__name__}")
+        if not isinstance(self.target, (Target, TumblingTarget)):
+            raise InputError("problem.target must be an rlocp Target or TumblingTarget, "
+                             f"got {type(self.target).__name__}")
         if isinstance(self.T, bool) or not isinstance(self.T, (int, float)):
             raise InputError(f"problem.T must be a number of seconds, got {type(self.T).__name__}")
         if not np.isfinite(self.T) or self.T <= 0:
@@ -169,8 +173,9 @@ class Problem:
 
         The base is the box ``robot.base_half_extents`` about the base frame (left out when
         None); link i of an arm is the capsule between its ``link_frames[i]`` and
-        ``link_frames[i + 1]`` at ``q0``, radius ``Arm.link_radius``. The target is the disc
-        (planar, in the x–y plane) or sphere of ``target.radius`` about ``target.center``.
+        ``link_frames[i + 1]`` at ``q0``, radius ``Arm.link_radius``. The target is its shape
+        (``target.shape``; the disc of a planar problem lies in the x–y plane) at its pose at
+        t = 0 (``target.pose(0, T)``).
 
         Returns
         -------
@@ -181,27 +186,24 @@ class Problem:
         import pinocchio as pin  # noqa: PLC0415
 
         from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
-        from rlocp.simulation.collision import capsule_ball_clearance  # noqa: PLC0415
+        from rlocp.simulation.collision import box_shape_clearance, shape_capsule_clearance  # noqa: PLC0415
         robot, dim = self.robot, self.target.dim
-        c = np.zeros(3)
-        c[:dim] = np.asarray(self.target.center, dtype=float)
-        r = float(self.target.radius)
+        center, R = self.target.pose(0.0, float(self.T))
+        shape = self.target.shape
         model, data = robot.model, robot.model.createData()
         pin.framesForwardKinematics(model, data, self.q0)
         out = {}
         if robot.base_half_extents is not None:
             M = data.oMf[model.getFrameId(BASE_FRAME)]
-            local = M.rotation.T @ (c - M.translation)
-            h = np.asarray(robot.base_half_extents)
-            closest = np.clip(local, -h, h)  # box–point closest point, exact for an axis-aligned box
-            inside = bool(np.all(np.abs(local) <= h))
-            depth = float(np.min(h - np.abs(local))) if inside else 0.0
-            out["base"] = (-depth if inside else float(np.linalg.norm(local - closest))) - r
+            c3 = np.zeros(3)
+            c3[:dim] = center
+            out["base"] = box_shape_clearance(np.asarray(robot.base_half_extents, dtype=float), M.translation,
+                                              M.rotation, shape, c3, R)
         for arm in robot.arms:
             P = np.array([data.oMf[model.getFrameId(f)].translation for f in arm.link_frames])[:, :dim]
             for i in range(len(P) - 1):
                 key = f"{arm.name} link {i + 1} ({arm.link_frames[i]} → {arm.link_frames[i + 1]})"
-                out[key] = float(capsule_ball_clearance(P[i], P[i + 1], c[:dim], r, arm.link_radius))
+                out[key] = float(shape_capsule_clearance(P[i], P[i + 1], shape, center, R, arm.link_radius))
         return out
 
     def check_start_clearance(self) -> None:
@@ -209,9 +211,12 @@ class Problem:
         (see :meth:`start_clearances`)."""
         for what, clearance in self.start_clearances().items():
             if clearance <= 0:
-                raise InputError(f"the target (centre {np.round(self.target.center, 4).tolist()} m, radius "
-                                 f"{self.target.radius:g} m) intersects the robot's {what} at t = 0 "
-                                 f"(overlap {-clearance:.3g} m)")
+                shape = self.target.shape
+                size = (f"radius {shape.radius:g} m" if isinstance(shape, Sphere) else
+                        f"{type(shape).__name__.lower()} {np.round(shape.size_vector(), 4).tolist()} m")
+                center = self.target.pose(0.0, float(self.T))[0]
+                raise InputError(f"the target (centre {np.round(center, 4).tolist()} m, {size}) intersects "
+                                 f"the robot's {what} at t = 0 (overlap {-clearance:.3g} m)")
 
     def start_singularity(self) -> str | None:
         """Why the start pose is singular for the problem's partition, in one line; None if regular.

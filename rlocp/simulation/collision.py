@@ -2,9 +2,12 @@
 
 Every link of an arm is the straight segment between two consecutive frames of
 ``Arm.link_frames``, swept by a ball of radius ``Arm.link_radius`` (a capsule; radius 0 is a plain
-segment, the planar model's links). The target is a disc (planar) or a sphere (spatial) of radius
-``Target.radius`` about its fixed centre. The *clearance* of a link is its distance to the target's
-surface: positive outside, zero touching, negative inside (its depth of penetration, with sign).
+segment, the planar model's links). The target is its shape (``target.shape``: a disc (planar), a
+sphere, a box or a cylinder, :mod:`rlocp.models.shapes`) at its pose at each sample time
+(``target.poses``). The *clearance* of a link is its distance to the target's surface: positive
+outside, zero touching, negative inside (minus the depth of its deepest point,
+:meth:`Shape.segment_distance`). For a sphere the pose's rotation does not matter and the
+clearance is computed about the centre alone (:func:`capsule_ball_clearance`).
 
 The grasping end of each arm, the last ``Arm.tip_length`` m of its last link (never more than half
 of it, :func:`tip_cut_fraction`), touches the grapple point at capture, so it can be left out of
@@ -19,6 +22,8 @@ They work in any dimension (2 for the disc, 3 for the sphere).
 from __future__ import annotations
 
 import numpy as np
+
+from rlocp.models.shapes import Shape, Sphere
 
 
 def closest_point_on_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -207,6 +212,155 @@ def arms_target_clearance(arm_points, link_radii, center: np.ndarray, radius: fl
         full = polyline_ball_clearance(P, center, radius, r).min(axis=-1)
         if tip > 0:
             cut = polyline_ball_clearance(shorten_tip(P, tip), center, radius, r).min(axis=-1)
+            full = cut if grasping is None else np.where(np.asarray(grasping, dtype=bool)[..., k], cut, full)
+        per_arm.append(full)
+    return np.stack(per_arm, axis=-1)
+
+
+def world_to_body(points: np.ndarray, center: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Body-frame coordinates ``Rᵀ(p − c)`` of world points.
+
+    Parameters
+    ----------
+    points : ndarray, shape (..., 3)
+        World points in m.
+    center : ndarray, shape (..., 3)
+        Body origin in the world, m; broadcast against ``points``.
+    R : ndarray, shape (..., 3, 3)
+        Rotation body → world; broadcast against ``points``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Points in the body frame, m.
+    """
+    d = np.asarray(points, dtype=float) - np.asarray(center, dtype=float)
+    return np.einsum("...ji,...j->...i", np.asarray(R, dtype=float), d)
+
+
+def shape_capsule_clearance(a: np.ndarray, b: np.ndarray, shape: Shape, center: np.ndarray, R: np.ndarray,
+                            link_radius: float = 0.0) -> np.ndarray:
+    """Signed clearance between capsules [a, b] and a target shape at a pose.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (..., dim)
+        Segment end points in world coordinates, m.
+    shape : Shape
+        The target's shape in its body frame.
+    center : ndarray, shape (..., dim)
+        Target centre (body origin) in m; broadcast against ``a``.
+    R : ndarray, shape (..., 3, 3)
+        Target rotation body → world; broadcast against ``a`` (unused for a sphere).
+    link_radius : float
+        Capsule radius in m.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``shape.segment_distance`` in the body frame minus ``link_radius``, m; for a sphere
+        :func:`capsule_ball_clearance` about ``center``.
+    """
+    if isinstance(shape, Sphere):
+        return capsule_ball_clearance(a, b, center, shape.radius, link_radius)
+    return (shape.segment_distance(world_to_body(a, center, R), world_to_body(b, center, R))
+            - float(link_radius))
+
+
+def box_shape_clearance(half_extents: np.ndarray, box_center: np.ndarray, box_R: np.ndarray, shape: Shape,
+                        center: np.ndarray, R: np.ndarray) -> float:
+    """Signed clearance between a box (the robot's base) and a target shape, m.
+
+    The value is ``min over the box of shape.surface_distance``: the distance between the two
+    when they are apart, minus the depth of the box's deepest point inside the shape when they
+    overlap. For a sphere it is exact (the box point nearest to the centre); otherwise the
+    convex minimum is found by L-BFGS-B over the box (the distance to a convex shape is C¹
+    outside it), to about 1e-8 m when apart.
+
+    Parameters
+    ----------
+    half_extents : ndarray, shape (3,)
+        Box half side lengths in its own frame, m.
+    box_center : ndarray, shape (3,)
+        Box centre in the world, m.
+    box_R : ndarray, shape (3, 3)
+        Box rotation box → world.
+    shape : Shape
+        Target shape (body frame).
+    center : ndarray, shape (3,)
+        Target centre in the world, m.
+    R : ndarray, shape (3, 3)
+        Target rotation body → world.
+
+    Returns
+    -------
+    float
+        Clearance in m; ≤ 0 means the two intersect.
+    """
+    h = np.asarray(half_extents, dtype=float)
+    c = np.asarray(center, dtype=float)
+    local = np.asarray(box_R, dtype=float).T @ (c - np.asarray(box_center, dtype=float))
+    if isinstance(shape, Sphere):
+        closest = np.clip(local, -h, h)  # box–point closest point, exact for the box's own axes
+        inside = bool(np.all(np.abs(local) <= h))
+        depth = float(np.min(h - np.abs(local))) if inside else 0.0
+        return (-depth if inside else float(np.linalg.norm(local - closest))) - float(shape.radius)
+    from scipy.optimize import minimize  # noqa: PLC0415
+
+    def f(u):
+        return float(shape.surface_distance(world_to_body(box_center + box_R @ u, c, R)))
+
+    corners = np.array(np.meshgrid(*[(-x, x) for x in h], indexing="ij")).reshape(3, -1).T
+    best = min(f(u) for u in corners)
+    for u0 in (np.zeros(3), np.clip(local, -h, h)):
+        res = minimize(f, u0, method="L-BFGS-B", bounds=list(zip(-h, h)), options={"ftol": 1e-15, "gtol": 1e-12})
+        best = min(best, float(res.fun), f(np.clip(res.x, -h, h)))
+    return best
+
+
+def arms_shape_clearance(arm_points, link_radii, shape: Shape, centers: np.ndarray, rotations: np.ndarray,
+                         tip_lengths=None, grasping=None) -> np.ndarray:
+    """Minimum clearance of each arm from a moving target shape, sample by sample.
+
+    As :func:`arms_target_clearance`, with the target's pose at every sample.
+
+    Parameters
+    ----------
+    arm_points : sequence of ndarray, shape (K, n_points_k, dim)
+        Frame positions along each arm at K samples, m.
+    link_radii : sequence of float
+        Capsule radius of each arm's links, m.
+    shape : Shape
+        The target's shape (body frame).
+    centers : ndarray, shape (K, dim)
+        Target centre at each sample, m.
+    rotations : ndarray, shape (K, 3, 3)
+        Target rotation body → world at each sample.
+    tip_lengths, grasping
+        As in :func:`arms_target_clearance`.
+
+    Returns
+    -------
+    ndarray, shape (K, n_arms)
+        Minimum clearance over each arm's links, m.
+    """
+    tips = [0.0] * len(link_radii) if tip_lengths is None else [float(x) for x in tip_lengths]
+    if not (len(arm_points) == len(link_radii) == len(tips)):
+        raise ValueError(f"{len(arm_points)} arms, {len(link_radii)} link radii and {len(tips)} tip lengths")
+    c = np.asarray(centers, dtype=float)[:, None, :]
+    Rs = np.asarray(rotations, dtype=float)[:, None, :, :]
+
+    def polyline(P, r):
+        P = np.asarray(P, dtype=float)
+        if P.shape[-2] < 2:
+            raise ValueError(f"a polyline needs at least 2 points, got {P.shape[-2]}")
+        return shape_capsule_clearance(P[..., :-1, :], P[..., 1:, :], shape, c, Rs, r).min(axis=-1)
+
+    per_arm = []
+    for k, (P, r, tip) in enumerate(zip(arm_points, link_radii, tips)):
+        full = polyline(P, r)
+        if tip > 0:
+            cut = polyline(shorten_tip(P, tip), r)
             full = cut if grasping is None else np.where(np.asarray(grasping, dtype=bool)[..., k], cut, full)
         per_arm.append(full)
     return np.stack(per_arm, axis=-1)

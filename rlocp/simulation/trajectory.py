@@ -23,7 +23,7 @@ from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, base_twist, floating_base_terms, layout_of
 from rlocp.models.robot import BASE_FRAME
 from rlocp.results import STATUS_SUCCESS, PlanResult
-from rlocp.simulation.collision import arms_target_clearance, grasping_mask
+from rlocp.simulation.collision import arms_shape_clearance, grasping_mask
 
 
 class JointReference:
@@ -336,10 +336,12 @@ def sample_outputs(problem, plant, t: np.ndarray, Q: np.ndarray, V: np.ndarray) 
     tau = plant.kp * (phi_ref - Q[:, nqb:]) + plant.kd * (dphi_ref - V[:, nb:]) + plant.feedforward(t)
     tips = [arm.tip_length for arm in robot.arms]
     goals = np.array([target.grapple_positions(float(tk), float(problem.T)) for tk in t]).reshape(K, robot.n_arms, dim)
-    per_arm = (arms_target_clearance(links, [arm.link_radius for arm in robot.arms],
-                                     np.asarray(target.center, dtype=float), target.radius, tip_lengths=tips,
-                                     grasping=grasping_mask(ee_p, goals, tips))
-               if K else np.zeros((0, robot.n_arms)))
+    if K:
+        centers, rotations = target.poses(t, float(problem.T))
+        per_arm = arms_shape_clearance(links, [arm.link_radius for arm in robot.arms], target.shape, centers,
+                                       rotations, tip_lengths=tips, grasping=grasping_mask(ee_p, goals, tips))
+    else:
+        per_arm = np.zeros((0, robot.n_arms))
     return dict(base_pose=base_pose, base_twist=base_tw, ee_positions=ee_p, ee_velocities=ee_v, tau=tau,
                 momentum=momentum, singularity_index=idx["S"], gjm_index=idx["gjm_index"],
                 target_clearance=per_arm.min(axis=1) if K else np.zeros(0),
