@@ -1,0 +1,234 @@
+"""`rlocp sweep` (issue 12): variants, the atomic table, the Dask engine, resume, a killed worker,
+Ctrl-C, bad --vary specs, an unreachable variant, and the envelope report."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import PROBLEMS
+from rlocp.cli import main
+from rlocp.errors import InputError
+from rlocp.problem import load_problem
+from rlocp.simulation.metrics import METRIC_KEYS
+from rlocp.sweep.driver import run_sweep
+from rlocp.sweep.engine import ProblemSource, run_cell
+from rlocp.sweep.spec import grid, parse_all, parse_vary
+from rlocp.sweep.table import read_rows, write_row
+from rlocp.sweep.variants import STATUS_UNREACHABLE, VariantError, make_variant
+
+SPINNING = PROBLEMS / "spinning.py"
+
+#: The paper's problem with an ocp-reduced at small N (about 3 s a solve instead of 20–40 s).
+SMALL_OCP = f'''
+from dataclasses import replace
+from rlocp.ocp.settings import OcpReducedSettings
+from rlocp.problem import load_problem
+_base = load_problem({str(SPINNING)!r})
+problem = replace(_base, name="spinning-small-ocp",
+                  methods=_base.methods + (OcpReducedSettings(N=10, substeps=2),))
+'''
+
+
+@pytest.fixture(scope="module")
+def base():
+    return load_problem(SPINNING)
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory):
+    """Spin 0.02, 0.04, 0.06 × task-level, strategy-a, ocp-reduced (N = 10) on 2 workers: 9 cells."""
+    d = tmp_path_factory.mktemp("sweep")
+    problem_file = d / "small_ocp.py"
+    problem_file.write_text(SMALL_OCP)
+    out = d / "out"
+    args = ["sweep", str(problem_file), "--vary", "spin=0.02:0.06:3", "--methods",
+            "task-level,strategy-a,ocp-reduced", "--workers", "2", "--out", str(out), "--no-progress"]
+    code = main(args)
+    return {"code": code, "out": out, "args": args, "rows": read_rows(out / "table")}
+
+
+# --- specs ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("spec, needle", [
+    ("omega=0:1:3", "unknown parameter 'omega'"),
+    ("spin=", "empty range"),
+    ("spin=0.01:0.01:4", "empty range"),
+    ("spin=nan,0.02", "not a finite number"),
+    ("T=60:inf:3", "not a finite number"),
+    ("spin=0:0.06:0", "count must be at least 1"),
+    ("spin=0,0", "given twice"),
+    ("center.z=1,2", "needs a spatial problem"),
+    ("phi0=0,1", "PHI0_POSES"),
+    ("grapple=2/1.5/2", "needs 4 coordinates"),
+])
+def test_bad_vary_is_one_line_exit_2(spec, needle, capsys, tmp_path):
+    code = main(["sweep", str(SPINNING), "--vary", spec, "--out", str(tmp_path / "o"), "--no-progress"])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert code == 2
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert needle.lower() in err[0].lower(), err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_specs_and_grid():
+    s = parse_vary("spin=0:0.06:13")
+    assert len(s.values) == 13 and s.values[0] == 0.0 and s.values[-1] == pytest.approx(0.06)
+    assert np.allclose(np.diff(s.values), 0.005)
+    specs = parse_all(["spin=0,0.02", "T=60,90,120"])
+    g = grid(specs)
+    assert len(g) == 6 and g[0] == {"spin": 0.0, "T": 60.0} and g[-1] == {"spin": 0.02, "T": 120.0}
+    with pytest.raises(InputError, match="twice"):
+        parse_all(["T=1,2", "T=3"])
+
+
+# --- variants ---------------------------------------------------------------------------------
+
+def test_variant_moves_the_whole_target(base):
+    v = make_variant(base, {"center.x": 2.1, "spin": 0.03, "T": 90.0})
+    shift = np.array(v.target.center) - np.array(base.target.center)
+    assert np.allclose(shift, [0.1, 0.0])
+    assert np.allclose(np.array(v.target.grapple_points) - np.array(base.target.grapple_points), shift)
+    assert v.target.spin == 0.03 and v.T == 90.0
+    assert v.robot is base.robot  # the model and its Functions are reused
+    assert base.target.spin == 0.02 and base.T == 120.0  # the base is untouched
+
+
+def test_grapple_angle_keeps_the_points_on_the_target(base):
+    v = make_variant(base, {"grapple.angle": 0.3})
+    c = np.array(base.target.center)
+    r0 = np.linalg.norm(np.array(base.target.grapple_points) - c, axis=1)
+    r1 = np.linalg.norm(np.array(v.target.grapple_points) - c, axis=1)
+    assert np.allclose(r0, r1, atol=1e-12)
+    d0 = np.array(base.target.grapple_points[0]) - c
+    d1 = np.array(v.target.grapple_points[0]) - c
+    assert np.arctan2(d1[1], d1[0]) - np.arctan2(d0[1], d0[0]) == pytest.approx(0.3)
+
+
+def test_unreachable_variant_is_a_recorded_row(base):
+    with pytest.raises(VariantError) as info:
+        make_variant(base, {"grapple.dx": 5.0})
+    assert info.value.status == STATUS_UNREACHABLE and "reach" in str(info.value)
+    source = ProblemSource(path=str(SPINNING), sha256=hashlib.sha256(SPINNING.read_bytes()).hexdigest(),
+                           text=SPINNING.read_text())
+    row = run_cell(source, {"grapple.dx": 5.0}, "task-level")
+    assert row["outcome"] == STATUS_UNREACHABLE and row["success"] is False
+    assert "out of arm1's reach" in row["message"]
+    assert set(METRIC_KEYS) <= set(row)
+
+
+# --- table ------------------------------------------------------------------------------------
+
+def test_table_rows_are_atomic_files_and_promote_nulls(tmp_path):
+    write_row(tmp_path, {"key": "a", "param.spin": 0.0, "energy": None, "success": False, "method": "m"})
+    write_row(tmp_path, {"key": "b", "param.spin": 0.01, "energy": 2.5, "success": True, "method": "m"})
+    write_row(tmp_path, {"key": "b", "param.spin": 0.01, "energy": 3.5, "success": True, "method": "m"})
+    assert sorted(p.name.startswith(".") for p in tmp_path.iterdir()) == [False, False]  # no temporary left
+    rows = read_rows(tmp_path)
+    assert [(r["key"], r["energy"]) for r in rows] == [("a", None), ("b", 3.5)]
+
+
+# --- a sweep on a 2-worker LocalCluster -------------------------------------------------------
+
+def test_small_sweep_table_and_report(small_sweep):
+    assert small_sweep["code"] == 0
+    rows = small_sweep["rows"]
+    assert len(rows) == 9
+    by = {(r["method"], round(r["param.spin"], 6)): r for r in rows}
+    assert set(by) == {(m, s) for m in ("task-level", "strategy-a", "ocp-reduced") for s in (0.02, 0.04, 0.06)}
+    for r in rows:
+        assert set(METRIC_KEYS) <= set(r), set(METRIC_KEYS) - set(r)
+        assert r["outcome"] and r["worker"] is not None and r["cell_time"] > 0 and r["T"] == 120.0
+    # the variants really change the spin: the paper's task-level failure times (issue 12),
+    # 62.1 s at 0.02 rad/s and 46.5 s at 0.04 rad/s, come from the swept variants
+    assert by[("task-level", 0.02)]["status"] == "singular"
+    assert by[("task-level", 0.02)]["failure_time"] == pytest.approx(62.1, abs=0.3)
+    assert by[("task-level", 0.04)]["failure_time"] == pytest.approx(46.5, abs=0.3)
+    ocp = by[("ocp-reduced", 0.02)]
+    assert ocp["solver_return_status"] == "Solve_Succeeded" and ocp["solver_iterations"] > 0
+    assert ocp["max_base_angular_velocity"] < 1e-3  # reactionless in the forward simulation
+    html = (small_sweep["out"] / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4  # boundary + one per method
+    assert "Success boundary" in html and "ocp-reduced" in html
+    rec = json.loads((small_sweep["out"] / "sweep.json").read_text())
+    assert rec["params"] == ["spin"] and rec["runs"][-1]["written"] == 9
+
+
+def test_resume_skips_done_cells(small_sweep, capsys):
+    table = small_sweep["out"] / "table"
+    stamps = {p.name: p.stat().st_mtime_ns for p in table.glob("*.parquet")}
+    capsys.readouterr()
+    assert main(small_sweep["args"]) == 0
+    out = capsys.readouterr().out
+    assert "resuming: 9 of 9 cells are already done" in out
+    assert {p.name: p.stat().st_mtime_ns for p in table.glob("*.parquet")} == stamps  # nothing rerun
+
+
+def test_report_command_rebuilds_sweep_report(small_sweep, capsys):
+    report = small_sweep["out"] / "report.html"
+    report.unlink()
+    assert main(["report", str(small_sweep["out"])]) == 0
+    assert report.is_file() and "wrote" in capsys.readouterr().out
+
+
+def test_ctrl_c_keeps_finished_cells_and_resume_runs_the_rest(tmp_path):
+    """Ctrl-C (a KeyboardInterrupt after the first row) keeps that row; the rerun skips it,
+    runs the rest, and records the unreachable variants as rows."""
+    out = tmp_path / "s"
+    vary = ["spin=0.02,0.04", "grapple.dx=0,5"]
+
+    def interrupt(row, client):
+        raise KeyboardInterrupt
+
+    lines = []
+    s1 = run_sweep(SPINNING, vary, methods="task-level", out=out, workers=2, progress=False,
+                   log=lines.append, on_row=interrupt)
+    assert s1.interrupted and s1.written == 1 and s1.total == 4
+    assert len(read_rows(out / "table")) == 1
+    lines.clear()
+    s2 = run_sweep(SPINNING, vary, methods="task-level", out=out, workers=2, progress=False, log=lines.append)
+    assert not s2.interrupted and s2.skipped == 1 and s2.written == 3
+    assert any("resuming: 1 of 4 cells are already done" in ln for ln in lines), lines
+    rows = read_rows(out / "table")
+    assert len(rows) == 4
+    assert sorted(r["outcome"] for r in rows if r["param.grapple.dx"] == 5.0) == [STATUS_UNREACHABLE] * 2
+
+
+def test_killed_worker_loses_no_finished_cell(tmp_path):
+    """SIGKILL a worker while it runs a cell: every other cell is in the table, the killed cell
+    is retried on another worker or recorded as failed with the reason."""
+    out = tmp_path / "k"
+    killed = {}
+    snapshot = {}
+
+    def kill_busy_worker(row, client):
+        if killed:
+            return
+        busy = {w: keys for w, keys in client.processing().items() if keys}
+        if not busy:
+            return
+        addr, keys = next(iter(busy.items()))
+        pid = client.run(os.getpid, workers=[addr])[addr]
+        snapshot.update({p.name: p.read_bytes() for p in (out / "table").glob("*.parquet")})
+        os.kill(pid, signal.SIGKILL)
+        killed.update(addr=addr, keys=list(keys))
+
+    s = run_sweep(SPINNING, ["spin=0:0.06:7"], methods="task-level,strategy-a", out=out, workers=2,
+                  progress=False, log=lambda _: None, on_row=kill_busy_worker)
+    assert killed, "no busy worker was found to kill"
+    rows = read_rows(out / "table")
+    assert s.total == 14 and len(rows) == 14  # every cell has its row, the killed one included
+    for name, data in snapshot.items():  # rows written before the kill are untouched
+        assert (out / "table" / name).read_bytes() == data
+    lost = [r for r in rows if r["outcome"] == "worker-lost"]
+    for r in lost:
+        assert "died" in r["message"]
+    ran = [r for r in rows if r["outcome"] != "worker-lost"]
+    assert all(r["status"] in ("success", "singular", "missed", "collision") for r in ran), \
+        [(r["key"], r["status"]) for r in ran]
