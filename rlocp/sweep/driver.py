@@ -23,7 +23,7 @@ from rlocp.errors import InputError
 from rlocp.sweep.engine import Cell, ProblemSource, open_client, run_cells
 from rlocp.sweep.spec import VarySpec, grid, parse_all
 from rlocp.sweep.table import done_keys
-from rlocp.sweep.variants import BaseProblem, load_base
+from rlocp.sweep.variants import BaseProblem, check_supported, load_base
 
 SWEEP_FILE = "sweep.json"
 TABLE_DIR = "table"
@@ -90,6 +90,7 @@ def plan_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | Non
         raise InputError(f"--vary phi0 needs a module-level PHI0_POSES list in {path}")
     specs = parse_all(vary, n_grapple_coords=problem.robot.n_arms * problem.target.dim,
                       n_poses=len(base.poses) if with_poses else None, dim=problem.target.dim)
+    check_supported(problem, [s.name for s in specs])
     names = tuple(parse_methods(methods, problem))
     cells = tuple(Cell(params=p, method=m) for p in grid(specs) for m in names)
     source = ProblemSource(path=base.path, sha256=base.sha256, text=Path(base.path).read_text(),

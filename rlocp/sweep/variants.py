@@ -130,6 +130,21 @@ def _rotate_z(points: np.ndarray, center: np.ndarray, angle: float) -> np.ndarra
     return out + center
 
 
+#: Parameters that change the target (a constant-spin :class:`~rlocp.models.target.Target` only).
+TARGET_PARAMS = ("center.x", "center.y", "center.z", "grapple", "grapple.dx", "grapple.dy", "grapple.dz",
+                 "grapple.angle", "spin")
+
+
+def check_supported(problem: Problem, names) -> None:
+    """Raise :class:`InputError` if ``problem`` cannot vary ``names``: the target parameters need
+    the constant-spin ``Target`` (a ``TumblingTarget`` has no single spin rate to vary)."""
+    from rlocp.models.target import Target  # noqa: PLC0415
+    touched = [n for n in names if n in TARGET_PARAMS]
+    if touched and not isinstance(problem.target, Target):
+        raise InputError(f"--vary {touched[0]} needs a constant-spin Target; this problem's target is a "
+                         f"{type(problem.target).__name__} (T and phi0 can be varied)")
+
+
 def make_variant(base: Problem, params: Mapping[str, Any],
                  poses: Sequence[Sequence[float]] = ()) -> Problem:
     """Build and validate the variant of ``base`` that ``params`` describe.
@@ -169,11 +184,30 @@ def make_variant(base: Problem, params: Mapping[str, Any],
     unknown = sorted(set(params) - set(NAMES))
     if unknown:
         raise InputError(f"unknown sweep parameter {unknown[0]!r} (known: {', '.join(NAMES)})")
-    t = base.target
+    check_supported(base, params)
+    changes: dict[str, Any] = {}
+    if any(n in params for n in TARGET_PARAMS):
+        changes["target"] = _vary_target(base.target, params)
+    if "T" in params:
+        changes["T"] = float(params["T"])
+    if "phi0" in params:
+        i = int(params["phi0"])
+        if not 0 <= i < len(poses):
+            raise InputError(f"phi0 index {i} has no pose (the problem file lists {len(poses)} in PHI0_POSES)")
+        changes["phi0"] = tuple(float(x) for x in poses[i])
+    variant = replace(base, **changes)
+    try:
+        variant.validate()
+    except InputError as exc:
+        raise VariantError(str(exc), _classify(variant)) from None
+    return variant
+
+
+def _vary_target(t, params: Mapping[str, Any]):
+    """The constant-spin target ``t`` with the centre, grapple points and spin of ``params``."""
     dim = t.dim
     center = np.asarray(t.center, dtype=float)
     points = np.asarray(t.grapple_points, dtype=float)
-    changes: dict[str, Any] = {}
     for k, axis in enumerate("xyz"[:dim]):
         if f"center.{axis}" in params:
             shift = float(params[f"center.{axis}"]) - center[k]
@@ -200,20 +234,7 @@ def make_variant(base: Problem, params: Mapping[str, Any],
             if np.linalg.norm(w) == 0:
                 raise InputError("spin: the base problem's target does not spin, so it has no axis to scale")
             target = replace(target, spin=tuple(float(x) for x in rate * w / np.linalg.norm(w)))
-    changes["target"] = target
-    if "T" in params:
-        changes["T"] = float(params["T"])
-    if "phi0" in params:
-        i = int(params["phi0"])
-        if not 0 <= i < len(poses):
-            raise InputError(f"phi0 index {i} has no pose (the problem file lists {len(poses)} in PHI0_POSES)")
-        changes["phi0"] = tuple(float(x) for x in poses[i])
-    variant = replace(base, **changes)
-    try:
-        variant.validate()
-    except InputError as exc:
-        raise VariantError(str(exc), _classify(variant)) from None
-    return variant
+    return target
 
 
 def _classify(variant: Problem) -> str:
