@@ -182,7 +182,7 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
             plan = cls(settings).run(problem)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")
-    sim = simulate(problem, plan, problem.simulation)
+    sim = simulate(problem, plan, problem.simulation, log=log)
     metrics = compute_metrics(problem, plan, sim, wall_time=wall)
     return MethodRun(name=name, plan=plan, sim=sim, metrics=metrics)
 

@@ -154,10 +154,39 @@ class Segment(ABC):
         max over the profiled coordinates (m or rad); 0 for a segment without a profile."""
         return 0.0
 
+    #: Name of the segment's dependent matrix in messages (H̃bh^d for task-level, H̃bm^d for joint-level).
+    dependent_matrix: str = "H^d"
+
     def regular(self, r: Rates, threshold: float) -> bool:
         """True if ``r`` is finite, its normalized index is ≥ threshold and det H^d kept the sign it
         had at the segment start."""
         return bool(r.ok and r.ratio >= threshold and (self.sign0 is None or r.sign == self.sign0))
+
+    def irregularity(self, r: Rates, threshold: float) -> str:
+        """What made ``r`` irregular (:meth:`regular`), in one clause for the failure message: the
+        conditions that hold, of a matrix that cannot be inverted, a sign change of det H^d, and
+        the normalized index below ``threshold``."""
+        dm = self.dependent_matrix
+        if not r.ok:
+            return f"the GJM or {dm} could not be inverted (a rate is not finite)"
+        why = []
+        if self.sign0 is not None and r.sign != self.sign0:
+            why.append(f"det {dm} changed sign: S passed through 0 within a step" + (
+                f", although the normalized index stayed at or above the threshold {threshold:g} "
+                f"({r.ratio:.3g} after the crossing)" if r.ratio >= threshold else ""))
+        if r.ratio < threshold:
+            why.append(f"the normalized index fell below the threshold {threshold:g} to "
+                       f"{_distinct(r.ratio, threshold)} (S = {r.S:.3g})")
+        return " and ".join(why) or "regular"
+
+
+def _distinct(x: float, ref: float) -> str:
+    """``x`` with enough significant digits to differ from ``ref`` when shown (at most 12)."""
+    for digits in range(3, 13):
+        text = f"{x:.{digits}g}"
+        if float(text) != ref:
+            return text
+    return repr(x)
 
 
 def square_sign(A: np.ndarray) -> float:
@@ -243,7 +272,8 @@ class SegmentSpec:
 
 def _cf4_step(model, seg: Segment, t: float, q: np.ndarray, h: float, F1: Rates,
               threshold: float) -> tuple[np.ndarray, Rates | None, bool]:
-    """One CF4 step; returns ``(q_new, rates at q_new, ok)``, ``ok`` False if a stage was singular."""
+    """One CF4 step; returns ``(q_new, rates at q_new, ok)``. ``ok`` is False if a stage or the new
+    point was irregular; the rates are then those of the irregular evaluation (for the message)."""
     F = [F1.v]
     for i in range(1, 4):
         Y = q
@@ -251,7 +281,7 @@ def _cf4_step(model, seg: Segment, t: float, q: np.ndarray, h: float, F1: Rates,
             Y = pin.integrate(model, Y, h * sum(w * f for w, f in zip(row, F) if w))
         r = seg.evaluate(t + CF4.c[i] * h, Y)
         if not seg.regular(r, threshold):
-            return q, None, False
+            return q, r, False
         F.append(r.v)
     q_new = q
     for row in CF4.update:
@@ -308,8 +338,7 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
         if not seg.regular(r, threshold):
             record(t, q, r)
             failure = t
-            message = (f"{spec.label}: singular at its start, t = {t:.2f} s (S = {r.S:.3g}, "
-                       f"normalized {r.ratio:.3g} < threshold {threshold:g})")
+            message = f"{spec.label}: singular at its start, t = {t:.2f} s: {seg.irregularity(r, threshold)}"
             break
         record(t, q, r)
         grid = np.arange(t, spec.end_time, sample_dt)
@@ -321,13 +350,13 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
                 q_new, r_new, ok = _cf4_step(model, seg, t, q, h, r, threshold)
                 n_steps += 1
                 if not ok:
-                    failure, q, r = _locate_failure(model, seg, t, q, h, r, threshold)
+                    failure, q, r, r_bad = _locate_failure(model, seg, t, q, h, r, r_new, threshold)
                     break
                 t, q, r = t + h, q_new, r_new
             if failure is not None:
                 record(failure, q, r)
-                message = (f"{spec.label}: singular at t = {failure:.2f} s (S = {r.S:.3g}, "
-                           f"normalized {r.ratio:.3g} reached the threshold {threshold:g})")
+                message = (f"{spec.label}: singular at t = {failure:.2f} s: {seg.irregularity(r_bad, threshold)}; "
+                           f"the plan stops at the last regular point (S = {r.S:.3g}, normalized {r.ratio:.3g})")
                 break
             t = float(t_next)  # remove round-off drift
             record(t, q, r)
@@ -363,11 +392,13 @@ def integrate_plan(problem, method: str, specs: Sequence[SegmentSpec], step: flo
                       singularity_index=np.array(Ss), failure_time=failure, stats=stats)
 
 
-def _locate_failure(model, seg: Segment, t: float, q: np.ndarray, h: float, r0: Rates, threshold: float,
-                    tol: float = 1e-6) -> tuple[float, np.ndarray, Rates]:
+def _locate_failure(model, seg: Segment, t: float, q: np.ndarray, h: float, r0: Rates, r_bad: Rates,
+                    threshold: float, tol: float = 1e-6) -> tuple[float, np.ndarray, Rates, Rates]:
     """Bisect the partial step ``h' ∈ [0, h]`` after which the plan turns singular.
 
-    Returns the failure time (s), the configuration and the law there (the last regular point).
+    ``r_bad`` is the irregular evaluation of the full step. Returns the failure time (s), the
+    configuration and the law there (the last regular point), and the irregular evaluation of the
+    shortest failing partial step (what triggered the stop, :meth:`Segment.irregularity`).
     """
     lo, hi = 0.0, h
     q_lo, r_lo = q, r0
@@ -377,8 +408,8 @@ def _locate_failure(model, seg: Segment, t: float, q: np.ndarray, h: float, r0: 
         if ok:
             lo, q_lo, r_lo = mid, q_mid, r_mid
         else:
-            hi = mid
-    return t + lo, q_lo, r_lo
+            hi, r_bad = mid, r_mid
+    return t + lo, q_lo, r_lo, r_bad
 
 
 def grapple_errors(problem) -> Callable[[NumericModel, np.ndarray, np.ndarray], dict]:

@@ -53,6 +53,8 @@ class TaskSegment(Segment):
         Null-space velocity ξ̇ of (15), in the dependent velocities' units.
     """
 
+    dependent_matrix = "H̃bh^d"
+
     def __init__(self, nm: NumericModel, t0: float, t1: float, label: str, profile: QuinticProfile,
                  exact: bool, xi_dot: np.ndarray | None = None):
         super().__init__(nm, t0, t1, label)

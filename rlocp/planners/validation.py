@@ -74,8 +74,9 @@ def check_start_regular(segment, q0: np.ndarray, threshold: float, field: str, w
     ``threshold``, or a matrix that cannot be inverted)."""
     r = segment.evaluate(0.0, q0)
     if not (r.ok and r.ratio >= threshold):
-        raise InputError(f"{field}: the start pose is singular for {what}: S = {r.S:.3g}, "
-                         f"normalized {r.ratio:.3g} < singularity_threshold {threshold:g}")
+        raise InputError(f"{field}: the start pose is singular for {what}, so its dependent velocities cannot "
+                         f"be solved from the reactionless constraint (10): {segment.irregularity(r, threshold)} "
+                         f"(singularity_threshold)")
 
 
 def check_integration(settings) -> None:

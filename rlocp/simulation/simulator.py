@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import pinocchio as pin
@@ -59,6 +59,12 @@ class SimulationSettings:
     """``plan.tau_ff`` between samples: ``"zoh"`` (held; the integrator restarts at each sample) or ``"linear"``."""
     max_steps: int = 2_000_000
     """Most steps (accepted plus rejected) before the simulation gives up (count)."""
+    failed_plan_max_steps: int = 100_000
+    """Most steps for a plan that failed (``plan.success`` False, e.g. stopped at a singularity,
+    where its rates grow without bound): the simulation then stops as failed instead of crawling
+    through the plan's stiff tail (count; a regular 120 s plan takes about 1,500)."""
+    progress_every: float = 5.0
+    """Least wall time between two progress lines of a long simulation, s (with ``simulate(log=...)``)."""
 
     def validate(self, problem=None) -> None:
         """Raise :class:`InputError` naming the first bad field (``problem`` is not needed)."""
@@ -78,8 +84,13 @@ class SimulationSettings:
                              f"not {self.interpolation!r}")
         if self.feedforward not in ("zoh", "linear"):
             raise InputError(f"simulation.feedforward must be 'zoh' or 'linear', not {self.feedforward!r}")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
-            raise InputError(f"simulation.max_steps must be a positive integer, got {self.max_steps!r}")
+        for name in ("max_steps", "failed_plan_max_steps"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int) or val < 1:
+                raise InputError(f"simulation.{name} must be a positive integer, got {val!r}")
+        p = self.progress_every
+        if isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p) or p < 0:
+            raise InputError(f"simulation.progress_every must be a finite number of seconds ≥ 0, got {p!r}")
 
 
 @dataclass
@@ -198,8 +209,11 @@ class _FreeFloatingPlant:
     (n) and the generalized velocity (nv).
     """
 
+    #: Right-hand sides between two looks at the clock for the progress lines.
+    _PROGRESS_STRIDE = 2000
+
     def __init__(self, robot, settings: SimulationSettings, ref: JointReference, ff: np.ndarray | None,
-                 ff_t: np.ndarray | None, q0: np.ndarray):
+                 ff_t: np.ndarray | None, q0: np.ndarray, progress=None):
         self.model = pin.Model(robot.model)
         self.model.gravity = pin.Motion.Zero()  # free flight: no gravity, whatever the model says
         self.data = self.model.createData()
@@ -217,6 +231,8 @@ class _FreeFloatingPlant:
         chart_ns = self.chart.ns
         self._pd_idx = np.concatenate([np.arange(chart_ns, self.ns), self.ns + self.nb + np.arange(self.n)])
         self.n_rhs = 0
+        #: ``progress(t, n_rhs)``, called at most every ``_PROGRESS_STRIDE`` right-hand sides, or None.
+        self.progress = progress
 
     def initial_state(self, q0: np.ndarray, v0: np.ndarray) -> np.ndarray:
         return np.concatenate([self.chart.from_q(q0[: self.nqb]), q0[self.nqb:], v0])
@@ -247,6 +263,8 @@ class _FreeFloatingPlant:
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """``ẏ`` at time ``t`` (s): chart rates, φ̇, and ABA's accelerations under PD (13) + feedforward."""
         self.n_rhs += 1
+        if self.progress is not None and self.n_rhs % self._PROGRESS_STRIDE == 0:
+            self.progress(t, self.n_rhs)
         nsb, ns = self.chart.ns, self.ns
         v = y[ns:]
         dy = np.empty(self.ny)
@@ -264,7 +282,23 @@ class _FreeFloatingPlant:
         return dy
 
 
-def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = None) -> "SimResult":
+class _Progress:
+    """Throttled progress lines of one simulation: ``[label] simulating: t = 31.2 of 62.1 s, …``."""
+
+    def __init__(self, log, label: str, t_end: float, every: float):
+        self.log, self.label, self.t_end, self.every = log, label, t_end, every
+        self.t0 = self.t_last = time.perf_counter()
+
+    def __call__(self, t: float, n_rhs: int) -> None:
+        now = time.perf_counter()
+        if now - self.t_last >= self.every:
+            self.t_last = now
+            self.log(f"[{self.label}] simulating: t = {t:.4g} of {self.t_end:.4g} s, {n_rhs} right-hand sides, "
+                     f"{now - self.t0:.0f} s")
+
+
+def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = None,
+             log=None) -> "SimResult":
     """Simulate a plan with the full free-floating dynamics, the joints driven by PD (13).
 
     Parameters
@@ -278,12 +312,17 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
         are ignored, and of samples with equal times the later one is used.
     settings : SimulationSettings, optional
         Gains, integrator and sampling; default ``SimulationSettings()``.
+    log : callable, optional
+        Sink of progress lines (``str``), written every ``settings.progress_every`` s of wall
+        time while the simulation runs (none for a short one).
 
     Returns
     -------
     SimResult
         A failed result (``success=False``, status ``"simulation-failed"``) if the state becomes
-        non-finite or the step size underflows; its arrays then end at the last good sample.
+        non-finite, the step size underflows or the step budget runs out (``max_steps``; for a
+        failed plan ``failed_plan_max_steps``); its arrays then end at the last good sample.
+        ``stats["wall_time"]`` is the simulation's own wall time, s.
 
     Raises
     ------
@@ -302,12 +341,17 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
     if t_p.size == 0:
         return _failed_empty(robot, "the plan has no finite sample")
     ref = JointReference(t_p, q_p[:, robot.nqb:], v_p[:, robot.nb:], settings.interpolation)
-    plant = _FreeFloatingPlant(robot, settings, ref, ff, t_p if ff is not None else None, q_p[0])
     t_end = float(t_p[-1])
+    progress = _Progress(log, str(plan.method), t_end, float(settings.progress_every)) if log is not None else None
+    plant = _FreeFloatingPlant(robot, settings, ref, ff, t_p if ff is not None else None, q_p[0], progress)
     t_out = _output_times(t_end, settings.dt) if t_end > 0 else np.array([0.0])
     t_break = t_p[1:-1] if (ff is not None and settings.feedforward == "zoh") else np.zeros(0)
     y0 = plant.initial_state(q_p[0], v_p[0])
-    run = integrate(plant, y0, t_out, t_break, settings)
+    budget = settings.max_steps if plan.success else min(settings.max_steps, settings.failed_plan_max_steps)
+    run = integrate(plant, y0, t_out, t_break, replace(settings, max_steps=budget))
+    if not run.success and not plan.success and run.n_steps + run.n_rejected >= budget:
+        at = f" at t = {plan.failure_time:.6g} s" if plan.failure_time is not None else ""
+        run.message += f" (failed_plan_max_steps, the step budget of a plan that failed{at}: {plan.status})"
     K = len(run.t)
     T_sim, Q, V = np.asarray(run.t), np.asarray(run.q).reshape(K, robot.nq), np.asarray(run.v).reshape(K, robot.nv)
     out = sample_outputs(problem, plant, T_sim, Q, V)
