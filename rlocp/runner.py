@@ -241,8 +241,7 @@ def problem_parameters(problem) -> dict:
     from rlocp.cli import model_info  # noqa: PLC0415
     t = problem.target
     return {"model": model_info(problem), "phi0": [float(x) for x in problem.phi0],
-            "target": {"center": list(t.center), "radius": t.radius, "spin": t.spin,
-                       "grapple_points": [list(p) for p in t.grapple_points], "points_at": t.points_at},
+            "target": t.parameters(),
             "tolerances": asdict(problem.tolerances),
             "methods": {m.method: (asdict(m) if is_dataclass(m) else repr(m)) for m in problem.methods}}
 

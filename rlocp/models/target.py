@@ -141,6 +141,12 @@ class Target:
         """Angular velocity in world axes, rad/s, shape (3,) (constant)."""
         return self.omega_vector().copy()
 
+    def parameters(self) -> dict:
+        """The target's fields as JSON-ready values (``run.json``)."""
+        spin = self.spin if np.ndim(self.spin) == 0 else [float(x) for x in self.spin]
+        return {"center": [float(x) for x in self.center], "radius": float(self.radius), "spin": spin,
+                "grapple_points": [[float(x) for x in p] for p in self.grapple_points], "points_at": self.points_at}
+
     def _embed(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         return np.concatenate([x, np.zeros(3 - x.shape[-1])]) if x.shape[-1] < 3 else x

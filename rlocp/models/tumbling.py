@@ -387,6 +387,17 @@ class TumblingTarget:
         w_body = R0.T @ w if self.omega_frame == "world" else w
         return _Motion(self.inertia_matrix(), R0, w_body, self.propagation == "integrate")
 
+    def parameters(self) -> dict:
+        """The target's fields as JSON-ready values (``run.json``), with the closed form used."""
+        def lst(x):
+            return np.asarray(x, dtype=float).tolist()
+        return {"class": "TumblingTarget", "inertia": lst(self.inertia_matrix()), "attitude": lst(self.attitude),
+                "omega": lst(self.omega), "omega_frame": self.omega_frame, "center": lst(self.center),
+                "velocity": lst(self.velocity), "grapple_points": lst(self.grapple_points),
+                "normals": lst(self.normals), "shape": {"type": type(self.shape).__name__,
+                                                        "size": lst(self.shape.size_vector())},
+                "state_at": self.state_at, "propagation": self.propagation, "motion": self.motion.kind}
+
     @property
     def dim(self) -> int:
         """3 (spatial only)."""
