@@ -1,0 +1,154 @@
+"""Errors, not tracebacks, and no silent deletion (issue 13, item 2; the start check of item 1).
+
+Every bad ``--out`` is refused in one line with exit code 2 before any method runs, ``--force``
+replaces only an rlocp results folder, and nothing is left behind on an error.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from conftest import PROBLEMS, assert_one_line_error, run_cli
+
+STATIONARY = str(PROBLEMS / "stationary.py")
+
+#: A problem with the arms stretched out (φ = 0, a singular start pose) and no method settings.
+STRETCHED = """\
+from rlocp import Problem, Target, paper_robot
+
+problem = Problem(name="stretched", robot=paper_robot(),
+                  target=Target(center=(2.0, 1.0), radius=0.5, spin=0.02,
+                                grapple_points=((2.0, 1.5), (2.0, 0.5)), points_at="capture"),
+                  phi0=(0.0,) * 6, T=120.0)
+"""
+
+
+def _no_leftovers(folder: Path) -> None:
+    hidden = [p.name for p in folder.iterdir() if p.name.startswith(".")]
+    assert not hidden, hidden
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder (the case under "
+                    "a regular file, below, covers an unwritable --out for root)")
+def test_unwritable_out_is_one_line(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        proc = run_cli("solve", STATIONARY, "--methods", "task-level", "--out", str(locked / "res"))
+        assert_one_line_error(proc, "cannot write results folder", "permission")
+        assert list(locked.iterdir()) == []
+    finally:
+        locked.chmod(0o700)
+
+
+def test_out_below_a_regular_file_is_one_line(tmp_path):
+    f = tmp_path / "file.txt"
+    f.write_text("not a folder")
+    proc = run_cli("solve", STATIONARY, "--methods", "task-level", "--out", str(f / "res"))
+    assert_one_line_error(proc, "cannot write results folder", "is a file")
+    assert f.read_text() == "not a folder"
+
+
+def test_force_on_a_regular_file_is_refused(tmp_path):
+    f = tmp_path / "res"
+    f.write_text("a file, not results")
+    proc = run_cli("solve", STATIONARY, "--methods", "task-level", "--out", str(f), "--force")
+    assert_one_line_error(proc, "is a file")
+    assert f.read_text() == "a file, not results"
+    assert "results in" not in proc.stdout
+    _no_leftovers(tmp_path)
+
+
+def test_force_on_a_folder_without_run_json_is_refused(tmp_path):
+    out = tmp_path / "photos"
+    out.mkdir()
+    (out / "holiday.jpg").write_text("unrelated")
+    proc = run_cli("solve", STATIONARY, "--methods", "task-level", "--out", str(out), "--force")
+    assert_one_line_error(proc, "not an rlocp results folder", "run.json")
+    assert sorted(p.name for p in out.iterdir()) == ["holiday.jpg"]
+    _no_leftovers(tmp_path)
+
+
+def test_force_replaces_a_results_folder(tmp_path):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "run.json").write_text("{}")
+    (out / "stale.txt").write_text("from an older run")
+    proc = run_cli("solve", STATIONARY, "--methods", "task-level", "--no-figures", "--out", str(out), "--force")
+    assert proc.returncode == 0, proc.stderr
+    assert not (out / "stale.txt").exists()
+    assert json.loads((out / "run.json").read_text())["methods"] == ["task-level"]
+    _no_leftovers(tmp_path)
+
+
+def test_solve_help_lists_the_methods_in_run_order():
+    from rlocp.registry import METHODS, get_method  # noqa: PLC0415
+    from rlocp.runner import OCP_METHODS  # noqa: PLC0415
+    get_method("task-level")  # loads the built-in methods
+    expected = [n for n in METHODS if n not in OCP_METHODS] + list(OCP_METHODS)
+    proc = run_cli("solve", "--help")
+    assert proc.returncode == 0, proc.stderr
+    text = " ".join(proc.stdout.split())
+    assert "methods, in the order they run: " + ", ".join(expected) + "." in text, text
+    positions = [text.index(n + ",") if n != expected[-1] else text.index(n + ".") for n in expected]
+    assert positions == sorted(positions)
+
+
+def test_info_into_a_closed_pipe_has_no_traceback():
+    """``rlocp info … | head -1``: the reader closes the pipe before rlocp writes."""
+    env = dict(os.environ, MPLBACKEND="Agg")
+    proc = subprocess.Popen([sys.executable, "-m", "rlocp", "info", STATIONARY], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tempfile.gettempdir(), env=env)
+    proc.stdout.close()  # rlocp is still importing: every write it makes meets a closed pipe
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=300)
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert proc.returncode == 141
+
+
+def test_singular_start_is_refused_before_any_method_and_leaves_no_results(tmp_path):
+    """The start check runs in the problem's validation: one line in the user's terms, no method
+    runs, and the default results/ parent is not created."""
+    p = tmp_path / "stretched.py"
+    p.write_text(STRETCHED)
+    proc = run_cli("solve", str(p), "--methods", "strategy-a,task-level", cwd=tmp_path)
+    assert_one_line_error(proc, "start pose", "singular", "arm1", "generalized jacobian")
+    assert "planning" not in proc.stdout
+    assert not (tmp_path / "results").exists()
+
+
+def test_info_prints_a_singular_start_with_a_warning(tmp_path):
+    p = tmp_path / "stretched.py"
+    p.write_text(STRETCHED)
+    proc = run_cli("info", str(p))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("problem stretched: paper planar dual-arm (planar)")
+    warnings = [ln for ln in proc.stdout.splitlines() if "warning:" in ln]
+    assert len(warnings) == 1 and "singular" in warnings[0] and "arm1" in warnings[0]
+    info = json.loads(run_cli("info", str(p), "--json").stdout)
+    assert len(info["warnings"]) == 1 and "singular" in info["warnings"][0]
+
+
+def test_an_error_inside_the_run_leaves_no_folders(tmp_path, monkeypatch):
+    """runner.solve removes its temporary folder and the parents it created when a method raises."""
+    from rlocp import runner  # noqa: PLC0415
+    from rlocp.errors import InputError  # noqa: PLC0415
+    from rlocp.problem import load_problem  # noqa: PLC0415
+
+    def broken(*args, **kwargs):
+        raise InputError("broken on purpose")
+
+    monkeypatch.setattr(runner, "run_method", broken)
+    problem = load_problem(STATIONARY)
+    out = tmp_path / "a" / "b" / "res"
+    with pytest.raises(InputError, match="broken on purpose"):
+        runner.solve(STATIONARY, problem, ["task-level"], out, figures=False, log=lambda s: None)
+    assert list(tmp_path.iterdir()) == []
