@@ -16,10 +16,6 @@ import pinocchio as pin
 
 from rlocp.errors import BridgeVersionError, InputError
 
-#: Names of the model-wide Functions that :func:`build_functions` always returns.
-CORE_FUNCTIONS = ("aba", "crba", "nle", "rnea", "com", "centroidal_map", "integrate", "difference")
-
-
 def runtime_versions() -> dict[str, str]:
     """Return the installed versions of pin and casadi, as ``{"pin": ..., "casadi": ...}``."""
     return {"pin": importlib.metadata.version("pin"), "casadi": ca.__version__}
