@@ -238,7 +238,7 @@ def problem_parameters(problem) -> dict:
     """The problem's parameters for ``run.json`` and the report: model summary, target, T, methods."""
     from dataclasses import asdict, is_dataclass  # noqa: PLC0415
 
-    from rlocp.cli import model_info  # noqa: PLC0415
+    from rlocp.model_info import model_info  # noqa: PLC0415
     t = problem.target
     return {"model": model_info(problem), "phi0": [float(x) for x in problem.phi0],
             "target": t.parameters(),

@@ -201,7 +201,7 @@ def test_a_failed_warm_start_plan_is_not_run_again(monkeypatch, spinning):
 # --- rlocp info names a URDF robot -------------------------------------------------------------------
 def test_model_info_names_a_urdf_robot():
     """The URDF robot's name is printed (it was empty), and a robot without one falls back to its model's."""
-    from rlocp.cli import model_info  # noqa: PLC0415
+    from rlocp.model_info import model_info  # noqa: PLC0415
     problem = load_problem(PROBLEMS / "ur5_pair.py")
     assert model_info(problem)["robot"] == problem.robot.name != ""
     unnamed = dataclasses.replace(problem, robot=dataclasses.replace(problem.robot, name=""))
