@@ -212,3 +212,19 @@ def test_simulator_clearance_uses_the_moving_shape(tumbling_problem):
     dense = [np.min(np.linalg.norm(link[k, 0] + s * (link[k, 1] - link[k, 0]) - c[k], axis=1)) - 0.2
              for k in range(len(ts))]
     assert np.allclose(sphere, dense, atol=1e-9)
+
+
+def test_heuristics_run_on_the_tumbling_problem_through_the_runner(tumbling_problem):
+    """task-level reports its outcome as a status; strategy-b captures the moving grapple points
+    (the tumbling target's, at T) without touching the box, checked by the forward simulation."""
+    from rlocp.runner import run_method  # noqa: PLC0415
+    p = tumbling_problem
+    logs = []
+    task = run_method(p, "task-level", log=logs.append)
+    assert task.metrics["status"] == task.plan.status and np.isfinite(task.metrics["min_target_clearance"])
+    run = run_method(p, "strategy-b", log=logs.append)
+    assert run.plan.success and run.metrics["captured"], run.metrics["message"]
+    goal = p.target.grapple_positions(p.T, p.T)
+    assert np.abs(run.sim.ee_positions[-1] - goal).max() < p.tolerances.position
+    assert np.abs(run.sim.ee_velocities[-1][:, :3] - p.target.grapple_velocities(p.T, p.T)).max() < p.tolerances.velocity
+    assert run.metrics["min_target_clearance"] > 0
