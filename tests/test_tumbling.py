@@ -166,11 +166,12 @@ def test_bad_problem_file_exits_2_with_one_line(tmp_path):
     assert "attitude=(0.0, 0.0, 0.0, 1.0)" in text
     bad = tmp_path / "bad_tumbling.py"
     bad.write_text(text.replace("attitude=(0.0, 0.0, 0.0, 1.0)", "attitude=(0.0, 0.0, 0.0, 1.1)"))
-    out = subprocess.run([sys.executable, "-m", "rlocp", "info", str(bad)], capture_output=True, text=True,
-                         timeout=300)
-    assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and "unit norm" in lines[0]
+    for args in (["info", str(bad)], ["solve", str(bad), "--methods", "task-level", "--out", str(tmp_path / "out")]):
+        out = subprocess.run([sys.executable, "-m", "rlocp", *args], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 2, args
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and "unit norm" in lines[0], args
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.fixture(scope="module")
