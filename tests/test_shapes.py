@@ -172,3 +172,36 @@ def test_bad_sizes_name_the_field(shape, field):
     with pytest.raises(InputError) as err:
         shape.validate()
     assert field in str(err.value) and "\n" not in str(err.value)
+
+
+def test_exact_box_margin_is_the_squared_segment_distance():
+    """``Box.segment_margins(n_points=None)``: max(distance, 0)² − clearance², against the numeric
+    closest point; SX equals numpy, and its gradient matches central differences where the
+    closest point is unique (not on the first five segments, parallel to a face, where the
+    exact distance has a kink)."""
+    box = Box((0.3, 0.5, 0.2))
+    rng = np.random.default_rng(7)
+    a, b = _random_segments(rng, box, 120)
+    a[:5, 0] = b[:5, 0] = 0.45  # segments parallel to a face: a flat minimum
+    ref = np.array([max(_reference_segment(box, x, y), 0.0) for x, y in zip(a, b)])
+    got = np.array(box.segment_margins(a, b, 0.05, NumpyOps, n_points=None))[0]
+    assert np.abs(got - (ref ** 2 - 0.05 ** 2)).max() < 1e-9
+    assert (ref == 0).any() and (ref > 0).any()
+    A, B = ca.SX.sym("a", 3), ca.SX.sym("b", 3)
+    e = box.segment_margins(A, B, 0.05, CasadiOps, n_points=None)[0]
+    f = ca.Function("f", [A, B], [e, ca.jacobian(e, ca.vertcat(A, B))])
+    h = 1e-6
+    for k in range(30):
+        val, jac = (np.asarray(x).ravel() for x in f(a[k], b[k]))
+        assert abs(val[0] - got[k]) < 1e-12
+        if k < 5:
+            continue
+        x0 = np.concatenate([a[k], b[k]])
+        fd = []
+        for j in range(6):
+            e_j = np.zeros(6)
+            e_j[j] = h
+            hi = box.segment_margins((x0 + e_j)[:3], (x0 + e_j)[3:], 0.05, NumpyOps, n_points=None)[0]
+            lo = box.segment_margins((x0 - e_j)[:3], (x0 - e_j)[3:], 0.05, NumpyOps, n_points=None)[0]
+            fd.append((hi - lo) / (2 * h))
+        assert np.abs(jac - np.array(fd)).max() < 1e-6

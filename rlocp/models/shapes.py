@@ -69,8 +69,10 @@ class Shape:
        :meth:`segment_margins`;
     3. ``bounding_radius`` → radius of the smallest ball about the origin holding the shape, m;
     4. ``surface_distance(p)`` and ``_point_sq_excess(components, size, ops)`` (the squared
-       distance of a point outside to the solid, C¹, 0 inside);
-    5. ``segment_margins`` may be overridden by an exact form (the sphere does).
+       distance of a point outside to the solid, C¹, 0 inside), which the sampled
+       :meth:`segment_margins` uses;
+    5. ``segment_margins`` may be overridden by an exact form (the sphere's; the box's with
+       ``n_points=None``).
 
     ``segment_distance`` is shared: the signed distance of a point to a convex solid is a convex
     function, so along a segment it has one minimum, found by golden-section search.
@@ -216,10 +218,6 @@ class Sphere(Shape):
         c = _closest_on_segment(np.zeros(a.shape[-1]), a, b)
         return np.linalg.norm(c, axis=-1) - float(self.radius)
 
-    def _point_sq_excess(self, comps, size, ops):
-        r = ops.sqrt(sum(x * x for x in comps))
-        return ops.fmax(r - size[0], 0.0) ** 2
-
     def segment_margins(self, a, b, clearance, ops, size=None, n_points: int = 4) -> list:
         """One exact expression: ``|closest point of [a, b] to the centre|² − (R + clearance)²``.
 
@@ -279,6 +277,54 @@ class Box(Shape):
         # Σ max(|p_i| − h_i, 0)², written as max(p_i − h_i, 0)² + max(−p_i − h_i, 0)² (h_i > 0)
         return sum(ops.fmax(x - size[i], 0.0) ** 2 + ops.fmax(-x - size[i], 0.0) ** 2
                    for i, x in enumerate(comps))
+
+    def segment_margins(self, a, b, clearance, ops, size=None, n_points: int | None = 4) -> list:
+        """The sampled form of :meth:`Shape.segment_margins` (``n_points`` points, default), or
+        with ``n_points=None`` one exact expression: the squared distance of [a, b] to the box
+        minus clearance².
+
+        Exact form: along the segment, ``G(s) = Σ_i max(±x_i(s) − h_i, 0)²`` is convex, C¹ and
+        piecewise quadratic; each axis is below, inside or above its slab. Its minimum over
+        [0, 1] is at s = 0, s = 1, or at the stationary point of one of the 26 quadratics of an
+        axis pattern with at least one active axis (clamped to [0, 1]): where G' = 0 inside a
+        piece, and at a breakpoint where G' = 0, the neighbouring piece's quadratic has its
+        stationary point there (the term that switches has value and slope 0). The expression
+        is the minimum of G over these 28 candidates, minus ``clearance²``: zero tolerance. It is
+        C¹ in (a, b) wherever the closest point of the segment is unique (the gradient is
+        ∂G/∂(a, b) at the minimizer, Danskin); a segment parallel to a face at its minimum
+        distance has a kink there, as every exact segment–box distance does (the sampled form is
+        C¹ everywhere). Inside the box it is ``−clearance²`` (no depth).
+
+        Its cost (CasADi instructions for one segment, measured): 1 133 for the value, 3 555 with
+        the Jacobian, 13 671 for the Hessian of the Lagrangian, against 169 / 445 / 729 for the
+        4 sampled margins.
+
+        Parameters and returns as :meth:`Shape.segment_margins`; ``n_points`` None: the exact form.
+        """
+        if n_points is not None:
+            return super().segment_margins(a, b, clearance, ops, size=size, n_points=n_points)
+        h = self.size_vector() if size is None else size
+        A, B = _components(a, 3), _components(b, 3)
+        D = [bi - ai for ai, bi in zip(A, B)]
+
+        def G(s):
+            return self._point_sq_excess([ai + s * di for ai, di in zip(A, D)], h, ops)
+
+        # per axis: (numerator, denominator) of G_p'(s) = 0 for the states below, inside, above
+        states = [((D[i] * (A[i] + h[i]), D[i] * D[i]), None, (D[i] * (A[i] - h[i]), D[i] * D[i]))
+                  for i in range(3)]
+        best = ops.fmin(G(0.0), G(1.0))
+        for i0 in range(3):
+            for i1 in range(3):
+                for i2 in range(3):
+                    active = [st for st in (states[0][i0], states[1][i1], states[2][i2]) if st is not None]
+                    if not active:
+                        continue
+                    num = sum(n for n, _ in active)
+                    den = sum(d for _, d in active)
+                    s = ops.fmin(ops.fmax(-num / ops.fmax(den, _DD_FLOOR), 0.0), 1.0)
+                    best = ops.fmin(best, G(s))
+        return [best - clearance * clearance]
 
 
 @dataclass(frozen=True)
