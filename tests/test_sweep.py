@@ -50,7 +50,12 @@ def small_sweep(tmp_path_factory):
     out = d / "out"
     args = ["sweep", str(problem_file), "--vary", "spin=0.02:0.06:3", "--methods",
             "task-level,strategy-a,ocp-reduced", "--workers", "2", "--out", str(out), "--no-progress"]
-    code = main(args)
+    with pytest.MonkeyPatch.context() as mp:
+        # the interpreted solver: compiling the NLP to C (rlocp.ocp.compiled) took 6 min per worker
+        # on a loaded 2-core machine, and this test is about the sweep, not the solver; the
+        # workers inherit the environment
+        mp.setenv("RLOCP_COMPILE", "0")
+        code = main(args)
     return {"code": code, "out": out, "args": args, "rows": read_rows(out / "table")}
 
 
