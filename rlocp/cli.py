@@ -136,13 +136,13 @@ def _cmd_solve(args) -> int:
     import shutil  # noqa: PLC0415
     from pathlib import Path  # noqa: PLC0415
 
-    from rlocp import runner  # noqa: PLC0415
+    from rlocp import runner, store  # noqa: PLC0415
     from rlocp.problem import load_problem  # noqa: PLC0415
 
     problem = load_problem(args.problem)
     methods = runner.parse_methods(args.methods, problem)
     out = Path(args.out) if args.out else Path("results") / Path(args.problem).stem
-    runner.check_out_dir(out, args.force)
+    store.check_out_dir(out, args.force)
     runner.check_methods(problem, methods)
     sys.stdout.flush()
     child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
@@ -153,7 +153,7 @@ def _cmd_solve(args) -> int:
     except KeyboardInterrupt:
         child.kill()
         child.join()
-        shutil.rmtree(runner.temp_folder(out, child.pid), ignore_errors=True)
+        shutil.rmtree(store.temp_folder(out, child.pid), ignore_errors=True)
         raise
     return child.exitcode if child.exitcode is not None and child.exitcode >= 0 else EXIT_INTERRUPTED
 

@@ -1,16 +1,9 @@
 """Run methods on a problem, check each by forward simulation, and write the results atomically.
 
-Layout of a results folder ``DIR``::
-
-    DIR/run.json                 problem hash, versions, command line, timestamps
-    DIR/<method>/plan.npz        the planned trajectory (PlanResult arrays)
-    DIR/<method>/sim.npz         the forward simulation (SimResult arrays)
-    DIR/<method>/metrics.json    the scores (docs/metrics.md)
-    DIR/<method>/solver.json     the solver statistics (OCP methods)
-    DIR/<method>/*.png           figures
-
-Everything is written into a hidden temporary folder beside ``DIR`` and renamed into place at the
-end, so an interrupted run leaves neither a half-written ``DIR`` nor a damaged earlier one.
+The results folder's layout (run.json, each method's plan, simulation, metrics, solver
+statistics and figures) belongs to :mod:`rlocp.store`, which writes and reads it. Everything is
+written into a hidden temporary folder beside the results folder and renamed into place at the
+end, so an interrupted run leaves neither a half-written folder nor a damaged earlier one.
 """
 
 from __future__ import annotations
@@ -18,8 +11,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
-import json
-import os
 import shutil
 import sys
 import time
@@ -28,8 +19,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
-import numpy as np
-
+from rlocp import store
 from rlocp.errors import InputError
 from rlocp.ocp.progress import report_progress
 from rlocp.registry import get_method
@@ -94,40 +84,9 @@ def check_methods(problem, methods: Sequence[str]) -> None:
             settings.validate(problem)  # the problem's own settings were validated with the problem
 
 
-def temp_folder(out_dir: Path, pid: int | None = None) -> Path:
-    """The hidden folder beside ``out_dir`` that process ``pid`` (default this one) writes into."""
-    out_dir = Path(out_dir)
-    return out_dir.parent / f".{out_dir.name}.tmp-{os.getpid() if pid is None else pid}"
-
-
-def check_out_dir(out_dir: Path, force: bool = False) -> None:
-    """Refuse a results folder that cannot be written or must not be replaced.
-
-    ``--force`` replaces only an rlocp results folder (a folder holding ``run.json``): an existing
-    file, or a folder without ``run.json``, is refused, and so is a location whose nearest
-    existing parent is not a writable folder.
-
-    Raises
-    ------
-    InputError
-        One line naming the folder and the reason.
-    """
-    out_dir = Path(out_dir)
-    if out_dir.exists() or out_dir.is_symlink():
-        if not out_dir.is_dir():
-            raise InputError(f"results folder {out_dir} is a file, not a folder; choose another --out")
-        if not force:
-            raise InputError(f"results folder {out_dir} exists; pass --force to overwrite it")
-        if not (out_dir / "run.json").is_file():
-            raise InputError(f"{out_dir} is not an rlocp results folder (no run.json); --force replaces only "
-                             "a results folder, so choose another --out or remove it yourself")
-    parent = out_dir.absolute().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise InputError(f"cannot write results folder {out_dir}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write results folder {out_dir}: no permission to write in {parent}")
+#: The results folder's names and checks, owned by :mod:`rlocp.store` (kept here for callers).
+temp_folder = store.temp_folder
+check_out_dir = store.check_out_dir
 
 
 def _make_parents(folder: Path) -> list[Path]:
@@ -187,31 +146,15 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
     return MethodRun(name=name, plan=plan, sim=sim, metrics=metrics)
 
 
-def _write_json(path: Path, obj) -> None:
-    path.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON-serializable: {type(o).__name__}")
-
-
 def write_method(folder: Path, problem, run: MethodRun, figures: bool = True) -> None:
-    """Write one method's files into ``folder`` (created)."""
-    folder.mkdir(parents=True)
-    np.savez(folder / "plan.npz", **run.plan.arrays())
-    np.savez(folder / "sim.npz", **run.sim.arrays())
-    _write_json(folder / "metrics.json", run.metrics)
-    if run.plan.stats:
-        _write_json(folder / "solver.json", run.plan.stats)
+    """Write one method's files into ``folder`` (created): :func:`rlocp.store.write_method`, then
+    its figures and animation."""
+    store.write_method(folder, run.plan, run.sim, run.metrics)
     if figures:
         from rlocp.report.animation import write_animation  # noqa: PLC0415
         from rlocp.report.figures import write_figures  # noqa: PLC0415
         write_figures(folder, problem, run.plan, run.sim)
-        write_animation(folder / "capture.gif", problem, run.sim, label=run.name)
+        write_animation(folder / store.ANIMATION_FILE, problem, run.sim, label=run.name)
 
 
 def file_hash(path: Path) -> str:
@@ -302,8 +245,8 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
         if figures and runs:
             from rlocp.report.figures import write_comparison_figures  # noqa: PLC0415
             log("writing the comparison figures ...")
-            write_comparison_figures(tmp / "comparison", [(r.name, problem, r.plan, r.sim) for r in runs])
-        _write_json(tmp / "run.json", {
+            write_comparison_figures(tmp / store.COMPARISON_FOLDER, [(r.name, problem, r.plan, r.sim) for r in runs])
+        store.write_json(tmp / store.RUN_FILE, {
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),
             "started": started, "finished": datetime.now(timezone.utc).isoformat(),
@@ -312,13 +255,7 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
         log("writing report.html and report.md ...")
         write_report(tmp)
     with _writing(out_dir):
-        if out_dir.exists():
-            old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
-            out_dir.rename(old)
-            tmp.rename(out_dir)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out_dir)
+        store.publish(tmp, out_dir)
     return runs
 
 

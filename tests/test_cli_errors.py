@@ -152,3 +152,44 @@ def test_an_error_inside_the_run_leaves_no_folders(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="broken on purpose"):
         runner.solve(STATIONARY, problem, ["task-level"], out, figures=False, log=lambda s: None)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_store_writes_and_reads_the_layout(tmp_path):
+    """rlocp.store owns the results folder: what write_method and publish write, load_results reads
+    back (arrays bit for bit, metrics and solver statistics as JSON), in run.json's order."""
+    import numpy as np  # noqa: PLC0415
+
+    from rlocp import store  # noqa: PLC0415
+    from rlocp.problem import load_problem  # noqa: PLC0415
+    from rlocp.results import PlanResult  # noqa: PLC0415
+    from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
+
+    problem = load_problem(STATIONARY)
+    q0, nv, m = problem.q0, problem.robot.nv, len(problem.robot.task_names)
+    plan = PlanResult(method="rest", success=True, status="success", message="at rest", t=np.array([0.0, 1.0]),
+                      q=np.array([q0, q0]), v=np.zeros((2, nv)), task_velocities=np.zeros((2, m)),
+                      singularity_index=np.ones(2), stats={"iterations": np.int64(3)})
+    sim = simulate(problem, plan)
+    metrics = compute_metrics(problem, plan, sim, 0.5)
+    out = tmp_path / "res"
+    tmp = store.temp_folder(out)
+    for name in ("b-method", "a-method"):
+        store.write_method(tmp / name, plan, sim, metrics)
+    store.write_json(tmp / store.RUN_FILE, {"methods": ["b-method", "a-method"]})
+    assert not store.is_results_folder(out)
+    store.publish(tmp, out)
+    assert store.is_results_folder(out) and not tmp.exists()
+    res = store.load_results(out)
+    assert [r["name"] for r in res["methods"]] == ["b-method", "a-method"]
+    got = res["methods"][0]
+    assert got["metrics"] == json.loads(json.dumps(metrics)) and got["solver"] == {"iterations": 3}
+    arrays = store.read_arrays(out, "b-method", "plan")
+    assert set(arrays) == set(plan.arrays()) and all(np.array_equal(arrays[k], v) for k, v in plan.arrays().items())
+    assert np.array_equal(store.read_arrays(out, "a-method", "sim")["q"], sim.q)
+    # publishing again replaces the earlier results and leaves nothing beside them
+    tmp2 = store.temp_folder(out)
+    store.write_method(tmp2 / "c-method", plan, sim, metrics)
+    store.write_json(tmp2 / store.RUN_FILE, {"methods": ["c-method"]})
+    store.publish(tmp2, out)
+    assert sorted(p.name for p in out.iterdir()) == ["c-method", "run.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]

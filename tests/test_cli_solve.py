@@ -80,7 +80,7 @@ def test_existing_results_are_not_overwritten_without_force(tmp_path):
     assert (out / "keep.txt").read_text() == "earlier results"
 
 
-TIMING_KEYS = {"wall_time"}
+TIMING_KEYS = {"wall_time", "sim_wall_time"}  # the method's and the simulation's own wall times
 
 
 def _metrics(folder: Path, method: str) -> dict:
