@@ -4,7 +4,10 @@
   intermediate velocities (−0.008, 0) and (+0.008, 0) m/s. With zero end velocities instead, the
   t = 40 s joint angles miss Table III by about 0.12 rad (model-notes.md).
 - Stage 2 (40–80 s), joint level (17): φ2 from −0.5331 to +0.5331 rad, φ3…φ6 held, φ1 dependent,
-  starting and ending at rest.
+  on the at-rest profile of Table III, ending at rest. It starts with stage 1's end rates and blends
+  them out over its first 20 s (``blend_window``), so the planned rates do not jump at 40 s and from
+  60 s on the joints are on the at-rest profile again: Table III is kept (3.7e-4 m at 80 s), and
+  the simulated max |ω_base| drops from 4.7e-4 to 1.3e-4 rad/s (docs/paper-comparison.md).
 - Stage 3 (80–120 s), task level (15): to the grapple points with their velocities.
 """
 
@@ -22,7 +25,7 @@ problem = Problem(
         StrategyCSettings(stages=(
             TaskStage(end_time=40.0, end_positions=((1.4, 1.4), (1.5, 0.0)),
                       end_velocities=((-0.008, 0.0), (0.008, 0.0))),
-            JointStage(end_time=80.0, dependent=("phi1",), targets=(("phi2", 0.5331),)),
+            JointStage(end_time=80.0, dependent=("phi1",), targets=(("phi2", 0.5331),), blend_window=20.0),
             TaskStage(end_time=120.0),
         )),
     ),

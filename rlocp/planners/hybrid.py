@@ -13,8 +13,18 @@ A plan is a sequence of stages, each ending at its own time:
   paper's model). Its singularity index is S = sqrt(det(H̃bm^d·H̃bm^dᵀ)), the paper's Fig. 22.
 
 Every stage starts where the previous one ended. A task stage starts with the task velocities the
-previous stage ended with. A joint stage starts at rest by default (``start_at_rest``), which is
-what reproduces the paper's Table III (docs/planners.md); the planned rates then jump at its start.
+previous stage ended with. How a joint stage starts is set by ``JointStage.start_at_rest`` and
+``JointStage.blend_window`` (docs/paper-comparison.md has the measured trade-off):
+
+- at rest (the default), which reproduces the paper's Table III (docs/planners.md); the planned
+  rates then jump at the stage start;
+- ``start_at_rest=False``: with the rates the previous stage ended with, continuous, on a profile
+  (12) from those rates (the path changes, unlisted joints move and return);
+- ``blend_window=w > 0`` (with ``start_at_rest=True``): the at-rest profile plus the previous
+  stage's end rates times the blend :func:`blend_weight` over the first ``w`` seconds. The weight
+  goes from 1 to 0 with zero slope at both ends and has zero integral, so the rates and the
+  accelerations are continuous and, from ``t0 + w`` on, the independent joints are exactly on the
+  at-rest profile again.
 Joints are named ``phi1`` … ``phin`` (the paper's numbering over all arms) or by
 their model names (``arm1_joint2``).
 """
@@ -74,8 +84,24 @@ class JointStage:
     """Null-space velocity ξ̇ of (17), rad/s, one per dependent joint; None: 0."""
     start_at_rest: bool = True
     """True: the independent joints start the stage at rest, so unlisted joints stay fixed (the
-    paper's Table III; the planned rates jump at the stage start). False: they start with the
-    rates the previous stage ended with (continuous rates; unlisted joints move and return)."""
+    paper's Table III; the planned rates jump at the stage start, unless ``blend_window`` > 0).
+    False: they start with the rates the previous stage ended with (continuous rates; unlisted
+    joints move and return)."""
+    blend_window: float = 0.0
+    """Blend window w, s (0: none). With ``start_at_rest``, the stage starts with the previous
+    stage's end rates and blends them out over [t0, t0 + w] by :func:`blend_weight` (zero integral),
+    so its rates are continuous and it follows the at-rest profile from t0 + w on."""
+
+
+def blend_weight(s):
+    """Weight of the previous stage's end rates in a blend window, at s = (t − t0)/w ∈ [0, 1].
+
+    ``g(s) = 1 − 18 s² + 32 s³ − 15 s⁴`` (0 beyond s = 1): g(0) = 1, g(1) = 0, g'(0) = g'(1) = 0 and
+    ∫₀¹ g ds = 0, so the blended rates are continuous with continuous derivatives at both ends of
+    the window and add no net displacement over it.
+    """
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    return np.where(s < 1.0, 1.0 - 18.0 * s**2 + 32.0 * s**3 - 15.0 * s**4, 0.0)
 
 
 def joint_index(robot, name: str, field: str) -> int:
@@ -102,12 +128,25 @@ class JointSegment(Segment):
         Profile (12) of the independent joint angles (rad).
     xi_dot : ndarray, shape (len(dep),), optional
         Null-space joint velocity, rad/s.
+    blend_rates : ndarray, shape (len(ind),), optional
+        Rates blended out over the first ``blend_window`` seconds (:func:`blend_weight`), rad/s.
+    blend_window : float
+        Length of the blend window, s.
     """
 
     def __init__(self, nm: NumericModel, t0: float, t1: float, label: str, dep: np.ndarray, ind: np.ndarray,
-                 profile: QuinticProfile, xi_dot: np.ndarray | None = None):
+                 profile: QuinticProfile, xi_dot: np.ndarray | None = None,
+                 blend_rates: np.ndarray | None = None, blend_window: float = 0.0):
         super().__init__(nm, t0, t1, label)
         self.dep, self.ind, self.profile, self.xi_dot = dep, ind, profile, xi_dot
+        self.blend_rates, self.blend_window = blend_rates, float(blend_window)
+
+    def independent_rates(self, t: float) -> np.ndarray:
+        """Rates of the independent joints at ``t`` (s): the profile's, plus the blend, rad/s."""
+        rates = self.profile.velocity(t)
+        if self.blend_rates is not None and self.blend_window > 0:
+            rates = rates + self.blend_rates * blend_weight((t - self.t0) / self.blend_window)
+        return rates
 
     def end_error(self, q):
         phi = q[self.nm.robot.nqb:]
@@ -117,7 +156,7 @@ class JointSegment(Segment):
         H = terms["H_bm_tilde"]
         Hd, Hi = H[:, self.dep], H[:, self.ind]
         dphi = np.zeros(H.shape[1])
-        dphi[self.ind] = self.profile.velocity(t)
+        dphi[self.ind] = self.independent_rates(t)
         dphi[self.dep] = dependent_rates(Hd, Hi, dphi[self.ind], self.xi_dot, exact=False)
         return (dphi, terms["Jg"] @ dphi, float(singularity_measure(Hd, NumpyOps)),
                 float(singularity_measure(H, NumpyOps)), square_sign(Hd))
@@ -141,7 +180,8 @@ def joint_segment_spec(problem, stage: JointStage, label: str) -> SegmentSpec:
         v_end = np.array([rates.get(i, 0.0) for i in ind])
         prof = QuinticProfile(t0=t0, duration=stage.end_time - t0, x_start=x_start, x_end=x_end,
                               v_start=v_start, v_end=v_end)
-        return JointSegment(nm, t0, stage.end_time, label, dep, ind, prof, xi)
+        blend = v0[robot.nb:][ind].copy() if (stage.start_at_rest and stage.blend_window > 0) else None
+        return JointSegment(nm, t0, stage.end_time, label, dep, ind, prof, xi, blend, stage.blend_window)
 
     return SegmentSpec(end_time=float(stage.end_time), build=build, label=label)
 
@@ -195,6 +235,10 @@ class StrategyCSettings:
             if t <= last:
                 raise InputError(f"{field}.end_time must be greater than "
                                  f"{'0' if j == 0 else 'the previous stage end'} ({last:g} s), got {t:g} s")
+            if isinstance(st, JointStage) and isinstance(st.blend_window, (int, float)) \
+                    and st.blend_window > t - last:
+                raise InputError(f"{field}.blend_window ({st.blend_window:g} s) is longer than the stage "
+                                 f"({t - last:g} s)")
             last = t
             if isinstance(st, TaskStage):
                 ind = st.independent if st.independent is not None else translational_names(problem.robot)
@@ -240,6 +284,10 @@ class StrategyCSettings:
                 check_number(pair[1], f"{field}.{key}[{pair[0]}]", positive=False)
         if not isinstance(st.start_at_rest, bool):
             raise InputError(f"{field}.start_at_rest must be True or False")
+        w = check_number(st.blend_window, f"{field}.blend_window", allow_zero=True)
+        if w > 0 and not st.start_at_rest:
+            raise InputError(f"{field}.blend_window needs start_at_rest=True (it blends the previous "
+                             "stage's rates into the at-rest profile)")
         if st.xi_dot is not None:
             arr = np.asarray(st.xi_dot, dtype=float) if np.ndim(st.xi_dot) == 1 else None
             if arr is None or arr.shape != (len(dep),) or not np.all(np.isfinite(arr)):
