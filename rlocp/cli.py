@@ -130,7 +130,8 @@ def _cmd_solve(args) -> int:
 
     Ipopt and CasADi's compiled code do not return to Python while they run, so a SIGINT would
     wait for the whole solve. The parent stays responsive: on Ctrl-C it kills the child, removes
-    the child's temporary results folder and exits with code 130, leaving earlier results intact.
+    the child's temporary results folder (and the parent folders it created, if empty) and exits
+    with code 130, leaving earlier results intact.
     """
     import multiprocessing as mp  # noqa: PLC0415
     import shutil  # noqa: PLC0415
@@ -145,6 +146,7 @@ def _cmd_solve(args) -> int:
     store.check_out_dir(out, args.force)
     runner.check_methods(problem, methods)
     sys.stdout.flush()
+    created = store.missing_parents(out)  # the child creates these; removed again if it is killed
     child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
     child.start()
     try:
@@ -154,6 +156,7 @@ def _cmd_solve(args) -> int:
         child.kill()
         child.join()
         shutil.rmtree(store.temp_folder(out, child.pid), ignore_errors=True)
+        store.remove_empty(created)
         raise
     return child.exitcode if child.exitcode is not None and child.exitcode >= 0 else EXIT_INTERRUPTED
 

@@ -91,11 +91,7 @@ check_out_dir = store.check_out_dir
 
 def _make_parents(folder: Path) -> list[Path]:
     """Create the missing parents of ``folder``; return those created, deepest first."""
-    missing = []
-    p = Path(folder).absolute().parent
-    while not p.exists():
-        missing.append(p)
-        p = p.parent
+    missing = store.missing_parents(folder)
     for d in reversed(missing):
         d.mkdir()
     return missing
@@ -222,11 +218,7 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
         if not done:
-            for d in created:  # deepest first; only the ones still empty
-                try:
-                    d.rmdir()
-                except OSError:
-                    break
+            store.remove_empty(created)
     return runs
 
 

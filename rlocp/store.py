@@ -87,6 +87,26 @@ def check_out_dir(out_dir: str | Path, force: bool = False) -> None:
         raise InputError(f"cannot write results folder {out_dir}: no permission to write in {parent}")
 
 
+def missing_parents(folder: str | Path) -> list[Path]:
+    """The parents of ``folder`` that do not exist yet, deepest first (those a run would create)."""
+    missing = []
+    p = Path(folder).absolute().parent
+    while not p.exists():
+        missing.append(p)
+        p = p.parent
+    return missing
+
+
+def remove_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (deepest first) as long as they are empty: undo :func:`missing_parents`'s
+    creations after an error, never touching a folder that holds anything."""
+    for d in folders:
+        try:
+            d.rmdir()
+        except OSError:
+            break
+
+
 # --- writing -----------------------------------------------------------------------------------
 def _json_default(o):
     if isinstance(o, np.generic):
