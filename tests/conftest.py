@@ -15,6 +15,10 @@ import pytest
 from rlocp.models import dual_arm_from_urdf, paper_robot
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# One cache of compiled OCP solvers for the whole session (tests of the cache itself use their
+# own folders): a second test of the same robot and settings loads the library.
+os.environ.setdefault("RLOCP_CACHE_DIR", tempfile.mkdtemp(prefix="rlocp-test-cache-"))
 PROBLEMS = ROOT / "problems"
 
 

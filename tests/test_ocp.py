@@ -146,7 +146,7 @@ def test_clearance_function_matches_simulator_geometry(spinning):
     st = OcpSettings(clearance_margin=0.0)
     fns = OcpFunctions(spinning, st)
     q = spinning.q0
-    _, _, _, clear = fns.node_constraints()(q, np.zeros(9))
+    _, _, clear = fns.node_constraints()(q, np.zeros(9))
     nm_P = [np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel()[:2] for a in spinning.robot.arms for f in a.link_frames]
     c, r = np.asarray(spinning.target.center), spinning.target.radius
     d = []

@@ -105,7 +105,7 @@ def test_clearance_counts_the_capsule_radius():
     c, R = np.asarray(p.target.center), p.target.radius
     for _ in range(5):
         q = p.robot.configuration(np.asarray(p.phi0) + rng.normal(scale=0.3, size=p.robot.n_phi))
-        _, _, _, clear = fns.node_constraints(final=True)(q, np.zeros(p.robot.nv))
+        _, _, clear = fns.node_constraints(final=True)(q, np.zeros(p.robot.nv))
         clear = np.asarray(clear).ravel()
         want = []
         for arm in p.robot.arms:

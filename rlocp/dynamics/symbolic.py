@@ -66,3 +66,18 @@ class SymbolicModel:
         h = self.pinocchio["centroidal_map"](q) @ v
         out["momentum"] = ca.Function("momentum", [q, v], [h], ["q", "v"], ["h"])
         return out
+
+
+_MODELS: dict = {}
+
+
+def symbolic_model(robot: Robot, independent: Sequence[str] | None = None) -> SymbolicModel:
+    """The :class:`SymbolicModel` of ``robot`` and ``independent``, built once per process (the
+    bridge call and the quantity Functions are reused by every OCP of that robot)."""
+    key = (id(robot), None if independent is None else tuple(independent))
+    hit = _MODELS.get(key)
+    if hit is not None and hit.robot is robot:
+        return hit
+    model = SymbolicModel(robot, independent)
+    _MODELS[key] = model
+    return model

@@ -6,8 +6,11 @@ A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem) -
 2. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`);
 3. an initial guess is made (:func:`rlocp.ocp.guess.initial_guess`); from the interpolation,
    by grid continuation (``coarse_N``: solves at N = 25, 50, ... below N, each from the last);
-4. the subclass transcribes the problem into an :class:`rlocp.ocp.solve.Nlp`;
-5. Ipopt solves it (:func:`rlocp.ocp.solve.solve_nlp`);
+4. the subclass transcribes the problem into a parametrized :class:`rlocp.ocp.template.NlpTemplate`
+   (:meth:`OcpMethod.build`), once per robot and structure in a process, and fills the numbers of
+   this problem (:meth:`OcpMethod.values`: guess, bounds, parameters);
+5. Ipopt solves it (:func:`rlocp.ocp.solve.solve_template`), compiled and cached on disk unless
+   ``compiled`` is off (:mod:`rlocp.ocp.compiled`);
 6. the solution is decoded into a :class:`rlocp.results.PlanResult` on the grid of the RK4
    substeps (K = N·substeps + 1), with ``tau_ff``, the task velocities and S.
 
@@ -24,7 +27,8 @@ import numpy as np
 from rlocp.ocp.guess import initial_guess, plan_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.progress import note
-from rlocp.ocp.solve import SUCCESS_STATUSES, Nlp, normalize_rows, solve_nlp
+from rlocp.ocp.solve import SUCCESS_STATUSES, solve_template
+from rlocp.ocp.template import NlpTemplate, NlpValues, template_for
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
@@ -56,9 +60,19 @@ class OcpMethod:
         """The settings used when a problem does not configure this method: the defaults."""
         return cls.settings_class()
 
-    def transcribe(self, fns: OcpFunctions, guess) -> Nlp:  # pragma: no cover - abstract
-        """Build the NLP from the stage Functions and the guess (see the subclasses)."""
+    def build(self, fns: OcpFunctions) -> NlpTemplate:  # pragma: no cover - abstract
+        """Build the parametrized NLP from the stage Functions (see the subclasses)."""
         raise NotImplementedError
+
+    def values(self, fns: OcpFunctions, tpl: NlpTemplate, guess) -> NlpValues:  # pragma: no cover - abstract
+        """The numbers of ``fns``'s problem for ``tpl`` (see the subclasses)."""
+        raise NotImplementedError
+
+    def template(self, fns: OcpFunctions) -> tuple[NlpTemplate, bool]:
+        """The NLP template for ``fns``: this process's, if one was built for the same robot and
+        structure (:func:`rlocp.ocp.template.template_for`), else a new one; and whether it was
+        reused."""
+        return template_for(self.name, fns, lambda: self.build(fns))
 
     def run(self, problem, initial_plan: PlanResult | None = None) -> PlanResult:
         """Solve the OCP on ``problem`` and return the plan (module docstring: the contract).
@@ -74,6 +88,7 @@ class OcpMethod:
         st.validate(problem)
         t0 = time.perf_counter()
         fns = OcpFunctions(problem, st)
+        tpl, reused = self.template(fns)
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
         continuation = []
@@ -88,21 +103,22 @@ class OcpMethod:
                 guess = initial_guess(replace_settings(fns, warm_start=None), t)
                 guess.note = f"initial plan unusable ({exc}); used the interpolation"
         t_guess = time.perf_counter() - t_g
-        nlp = self.transcribe(fns, guess)
-        if st.normalize_rows:
-            normalize_rows(nlp)
+        values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
-        out = solve_nlp(nlp, st.ipopt(warm=guess.source != "interpolation"), expand=st.expand, label=self.name)
-        plan = nlp.decode(out.x)
+        out = solve_template(tpl, values, st.ipopt(warm=guess.source != "interpolation"),
+                             compiled=st.use_compiled(), expand=st.expand, flags=st.compiler_flags,
+                             label=self.name)
+        plan = values.decode(out.x)
         S, gjm = self._indices(fns, plan["q"])
         xh = self._task_velocities(fns, plan["q"], plan["v"])
-        stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, warm_start=guess.source,
+        stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, t_template=0.0 if reused else tpl.t_build,
+                     template_reused=reused, warm_start=guess.source,
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
                      continuation=continuation,
                      min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
                      singularity_threshold=fns.singularity_threshold if st.singularity_bound else None,
                      gjm_thresholds=[float(g) for g in fns.gjm_thresholds] if st.gjm_bound else None,
-                     **nlp.info)
+                     **tpl.info, **values.info)
         if out.success:
             status, msg = STATUS_SUCCESS, (f"Ipopt: {out.return_status} in {out.stats['iterations']} iterations, "
                                            f"{out.stats['t_solve']:.2f} s")

@@ -29,7 +29,9 @@ import numpy as np
 
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.solve import Constraints, Nlp, assemble, bounds
+from rlocp.ocp.kinematic import KinematicReduced
+from rlocp.ocp.solve import Constraints, bounds, finish_template, scale_values
+from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 from rlocp.registry import register
 
 
@@ -62,7 +64,7 @@ class FullOcp(OcpMethod):
     settings_class = OcpSettings
 
     @staticmethod
-    def guess_states(fns, guess, t):
+    def guess_states(fns, kin, guess, t):
         """Full states of a joint-motion guess, linearly interpolated to the times ``t``.
 
         Returns
@@ -70,44 +72,83 @@ class FullOcp(OcpMethod):
         Qref : ndarray, shape (nq, len(t))
             Configurations with the base from the fixed CoM and its start attitude.
         V : ndarray, shape (nv, len(t))
-            Velocities with the base from zero momentum.
+            Velocities with the base from zero momentum (and ω_b = 0).
         """
         n = guess.phi.shape[1]
         phi = np.column_stack([np.interp(t, guess.t, guess.phi[:, j]) for j in range(n)])
         dphi = np.column_stack([np.interp(t, guess.t, guess.dphi[:, j]) for j in range(n)])
-        q, v, _, _, _ = fns.reduced_point().map(len(t))(phi.T, dphi.T, np.zeros((n, len(t))))
+        q, v, _, _ = kin.samples.map(len(t))(phi.T, dphi.T, np.zeros((n, len(t))), fns.base_values())
         return np.asarray(q), np.asarray(v)
 
-    def transcribe(self, fns, guess) -> Nlp:
-        """Build the full-dynamics NLP (MX decision matrices, stage Functions mapped).
+    def build(self, fns) -> NlpTemplate:
+        """Build the full-dynamics NLP template (MX decision matrices and parameters, stage
+        Functions mapped).
 
         Every piece is its own shooting interval (states at every piece boundary), so each
         mapped Function holds one RNEA; the singularity and clearance bounds apply at every
-        ``substeps``-th boundary, the nodes.
+        ``substeps``-th boundary, the nodes. Parameters (:meth:`values`): ``qref`` (the
+        reference configurations of the tangent decisions, the first one the start), ``goal``,
+        ``node``, ``T`` and the scales.
         """
         t_start = time.perf_counter()
         st, sz = self.settings, fns.sizes
-        nv, nb, n, N, P = sz.nv, sz.nb, sz.n, st.N, st.substeps
+        nv, nb, N, P = sz.nv, sz.nb, st.N, st.substeps
         M = N * P
-        T = float(fns.problem.T)
-        hp = T / M
-        Qref, Vg = self.guess_states(fns, guess, np.linspace(0.0, T, M + 1))
-        Qref[:, 0] = fns.q0  # the initial state is exactly the reference: δq_0 = 0
-        Vg[:, 0] = 0.0
-        sv, sa = 1.0 / T, 1.0 / T ** 2
-        Hs = float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))
-
+        layout = ParameterLayout([("qref", (sz.nq, M + 1)), ("goal", (fns.goal_values().size, 1)),
+                                  ("node", (fns.n_node_values, N)), ("T", (1, 1)), ("torque_scale", (1, 1)),
+                                  ("reaction_scale", (1, 1)), ("objective_scale", (1, 1))])
+        p, par = layout.symbols()
+        T = par["T"]
+        hp, sv, sa = T / M, 1.0 / T, 1.0 / T ** 2
         retract, error = fns.chart.retract, fns.chart.error
         F = full_interval(fns)
-        path, path_final = fns.node_constraints(False), fns.node_constraints(True)
-        term = fns.terminal()
+        path, path_final = fns.node_constraints_p(False), fns.node_constraints_p(True)
+        term = fns.terminal_p()
         react_fn = fns.reactionless_constraint()
 
         DQ, Vs, As = ca.MX.sym("dq", nv, M + 1), ca.MX.sym("v", nv, M + 1), ca.MX.sym("a", nv, M)
         V, A = sv * Vs, sa * As
         x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As))
-        Q = retract.map(M + 1)(ca.DM(Qref), DQ)
+        Q = retract.map(M + 1)(par["qref"], DQ)
 
+        c = Constraints()
+        qn, vn, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
+        c.add("continuity", ca.vec(error.map(M)(Q[:, 1:], qn)), 0.0, 0.0)
+        c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
+        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, par["torque_scale"])
+        tlo, thi = st.torque_bounds
+        if tlo is not None or thi is not None:
+            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+        nodes = list(range(P, M, P))
+        NODE = par["node"]
+        _, sing, clear = path.map(N - 1)(Q[:, nodes], V[:, nodes], NODE[:, :N - 1])
+        _, sf, cf = path_final(Q[:, M], V[:, M], NODE[:, N - 1])
+        react = react_fn.map(M)(Q[:, 1:], V[:, 1:])
+        c.add("reactionless", ca.vec(react), 0.0, 0.0, par["reaction_scale"] * sv)
+        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
+        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
+        c.add_terminal(term(Q[:, M], V[:, M], par["goal"]), sv)
+        wts = st.objective_weights()
+        J = ca.sum2(cost)
+        if wts.get("jerk", 0.0) > 0:
+            J = J + wts["jerk"] * ca.sumsqr(A[nb:, 1:] - A[nb:, :-1]) / hp
+        tpl = finish_template(x, p, par, layout, J, c, st.normalize_rows, t_start, pieces=P)
+        tpl.data.update(F=F, kin=KinematicReduced(fns))
+        return tpl
+
+    def values(self, fns, tpl: NlpTemplate, guess) -> NlpValues:
+        """The numbers of ``fns``'s problem for ``tpl``: the reference configurations and
+        velocities of the guess on the piece grid (finite-difference accelerations), the
+        bounds and the parameters."""
+        st, sz = self.settings, fns.sizes
+        nv, nb, n, N, P = sz.nv, sz.nb, sz.n, st.N, st.substeps
+        M = N * P
+        T = float(fns.problem.T)
+        hp, sv, sa = T / M, 1.0 / T, 1.0 / T ** 2
+        F = tpl.data["F"]
+        Qref, Vg = self.guess_states(fns, tpl.data["kin"], guess, np.linspace(0.0, T, M + 1))
+        Qref[:, 0] = fns.q0  # the initial state is exactly the reference: δq_0 = 0
+        Vg[:, 0] = 0.0
         Ag = np.diff(Vg, axis=1) / hp  # finite-difference accelerations of the guess
         _, _, _, TAUg, _ = F.map(M)(Qref[:, :M], Vg[:, :M], Ag, hp)
         stau = max(float(np.abs(np.asarray(TAUg)).max()), 1e-8)
@@ -129,29 +170,12 @@ class FullOcp(OcpMethod):
         lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])
         ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), free])
         x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
-
-        c = Constraints()
-        qn, vn, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
-        c.add("continuity", ca.vec(error.map(M)(Q[:, 1:], qn)), 0.0, 0.0)
-        c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
-        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, stau)
-        tlo, thi = st.torque_bounds
-        if tlo is not None or thi is not None:
-            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
-        nodes = list(range(P, M, P))
-        _, _, sing, clear = path.map(N - 1)(Q[:, nodes], V[:, nodes])
-        _, _, sf, cf = path_final(Q[:, M], V[:, M])
-        react = react_fn.map(M)(Q[:, 1:], V[:, 1:])
-        c.add("reactionless", ca.vec(react), 0.0, 0.0, Hs * sv)
-        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
-        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_terminal(term(Q[:, M], V[:, M]), sv)
-        wts = st.objective_weights()
-        J = ca.sum2(cost)
-        if wts.get("jerk", 0.0) > 0:
-            J = J + wts["jerk"] * ca.sumsqr(A[nb:, 1:] - A[nb:, :-1]) / hp
-        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, F, xs, Qref, hp, sv, sa), t_start,
-                        torque_scale=stau, pieces=P)
+        pvals = {"qref": Qref, "goal": fns.goal_values(), "node": fns.node_values(np.linspace(0.0, T, N + 1)[1:]),
+                 "T": T, "torque_scale": stau,
+                 "reaction_scale": float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))}
+        pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
+        return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
+                         decode=lambda xs: self._decode(fns, F, xs, Qref, hp, sv, sa), info=dict(info, torque_scale=stau))
 
     def _decode(self, fns, F, xs, Qref, hp, sv, sa) -> dict:
         """Plan arrays from a decision vector: each piece sampled every ``hp/r`` s along its

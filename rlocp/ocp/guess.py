@@ -66,7 +66,7 @@ def terminal_joint_angles(fns) -> np.ndarray:
     q = fns.phi_to_q()(phi)
     p, _, ax = fns.ee_state()(q, ca.SX.zeros(fns.sizes.nv))
     phi0 = np.asarray(fns.problem.phi0, dtype=float)
-    _, _, sing, clear = fns.node_constraints(final=True)(q, ca.SX.zeros(fns.sizes.nv))
+    _, sing, clear = fns.node_constraints(final=True)(q, ca.SX.zeros(fns.sizes.nv))
     f = ca.sumsqr(phi - phi0)
     if not fns.robot.planar:
         f = f + 10.0 * sum(1.0 + ca.dot(ax[i * d:(i + 1) * d], ca.DM(fns.goal_n[i])) for i in range(fns.sizes.n_arms))

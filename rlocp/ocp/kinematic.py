@@ -34,86 +34,93 @@ class KinematicReduced:
         self.fns = fns
         robot, sz = fns.robot, fns.sizes
         self.n, self.nb, self.nv = sz.n, sz.nb, sz.nv
+        self.n_base = robot.nqb + 3
         # linear rows of the centroidal map and base linear columns of v
         self.lin_rows = [0, 1] if robot.planar else [0, 1, 2]
         self.lin_cols = list(range(len(robot.base_linear)))
-        Ag0 = np.asarray(fns.sym["centroidal_map"](fns.q0))
-        # linear momentum from the base's linear velocity (base frame): m·R, constant with the
-        # attitude held
-        self.A_lin_inv = np.linalg.inv(Ag0[np.ix_(self.lin_rows, self.lin_cols)])
-        self.q_of_phi = fns.phi_to_q()
+        self.q_of_phi = fns.phi_to_q_p()
+
+    def _syms(self):
+        return ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n), ca.SX.sym("base", self.n_base)
 
     def reaction(self, q, dphi):
         """(3b) residual ``H̃bm(q)·φ̇`` (na,), kg·m²/s (:meth:`OcpFunctions.reaction_map`)."""
         return self.fns.reaction_map(q) @ dphi
 
     def reaction_function(self) -> ca.Function:
-        """``reactionless(phi, dphi) -> H̃bm(q(φ))·φ̇`` (na,), kg·m²/s: (3b) alone."""
-        phi, dphi = ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n)
-        return ca.Function("kin_reactionless", [phi, dphi], [self.reaction(self.q_of_phi(phi), dphi)],
-                           ["phi", "dphi"], ["reactionless"], {"cse": True})
+        """``reactionless(phi, dphi, base) -> H̃bm(q(φ))·φ̇`` (na,), kg·m²/s: (3b) alone;
+        ``base`` as in :meth:`rlocp.ocp.stages.OcpFunctions.base_values`."""
+        phi, dphi, base = self._syms()
+        return ca.Function("kin_reactionless", [phi, dphi, base],
+                           [self.reaction(self.q_of_phi(phi, base), dphi)],
+                           ["phi", "dphi", "base"], ["reactionless"], {"cse": True})
 
     def velocity(self, q, dphi):
-        """Generalized velocity (nv,) with ω_b = 0 and zero linear momentum."""
+        """Generalized velocity (nv,) with ω_b = 0 and zero linear momentum (the base's linear
+        block of the centroidal map, m·R_b, solved at q)."""
         Ag = self.fns.sym["centroidal_map"](q)
-        vlin = -ca.DM(self.A_lin_inv) @ (Ag[self.lin_rows, self.nb:] @ dphi)
+        vlin = -ca.solve(Ag[self.lin_rows, self.lin_cols], Ag[self.lin_rows, self.nb:] @ dphi)
         return ca.vertcat(vlin, ca.SX.zeros(self.nb - len(self.lin_cols)), dphi)
 
     def interval(self) -> ca.Function:
         """One shooting piece with a constant joint acceleration ``u`` (exact quadratic φ).
 
-        ``F(phi, dphi, u, ab, h) -> (phi_next, dphi_next, base, tau, cost)``: ``ab`` (nb,) is the
-        base acceleration at the piece's midpoint (Pinocchio's base-frame convention), ``base``
-        (nb,) the base rows of RNEA there (``= 0`` for an unactuated base), ``tau`` (n,) its joint
-        rows (N·m), and ``cost`` the weighted running cost (energy ∫‖τ‖², acceleration ∫‖φ̈‖²) by
-        the midpoint rule. One (3b) row block per piece (at its end, imposed by the transcription)
-        matches the continuous problem's n − na free joint rates per instant; (3b) at more points
-        per piece over-constrained the quadratic and raised the optimal energy 3× on
-        problems/spinning.py (docs/ocp.md).
+        ``F(phi, dphi, u, ab, h, base) -> (phi_next, dphi_next, base_rows, tau, cost)``: ``ab``
+        (nb,) is the base acceleration at the piece's midpoint (Pinocchio's base-frame
+        convention), ``base_rows`` (nb,) the base rows of RNEA there (``= 0`` for an unactuated
+        base), ``tau`` (n,) its joint rows (N·m), and ``cost`` the weighted running cost (energy
+        ∫‖τ‖², acceleration ∫‖φ̈‖²) by the midpoint rule. One (3b) row block per piece (at its
+        end, imposed by the transcription) matches the continuous problem's n − na free joint
+        rates per instant; (3b) at more points per piece over-constrained the quadratic and
+        raised the optimal energy 3× on problems/spinning.py (docs/ocp.md).
         """
         n, nb = self.n, self.nb
-        phi, dphi, u = ca.SX.sym("phi", n), ca.SX.sym("dphi", n), ca.SX.sym("u", n)
-        ab, h = ca.SX.sym("ab", nb), ca.SX.sym("h")
-        qm = self.q_of_phi(phi + 0.5 * h * dphi + 0.125 * h ** 2 * u)
+        phi, dphi, base = self._syms()
+        u, ab, h = ca.SX.sym("u", n), ca.SX.sym("ab", nb), ca.SX.sym("h")
+        qm = self.q_of_phi(phi + 0.5 * h * dphi + 0.125 * h ** 2 * u, base)
         vm = self.velocity(qm, dphi + 0.5 * h * u)
         r = self.fns.sym["rnea"](qm, vm, ca.vertcat(ab, u))
         wts = self.fns.settings.objective_weights()
         cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(u))
-        return ca.Function("kin_interval", [phi, dphi, u, ab, h],
+        return ca.Function("kin_interval", [phi, dphi, u, ab, h, base],
                            [phi + h * dphi + 0.5 * h ** 2 * u, dphi + h * u, r[:nb], r[nb:], cost],
-                           ["phi", "dphi", "u", "ab", "h"], ["phi_next", "dphi_next", "base", "tau", "cost"],
-                           {"cse": True})
+                           ["phi", "dphi", "u", "ab", "h", "base"],
+                           ["phi_next", "dphi_next", "base_rows", "tau", "cost"], {"cse": True})
 
     def node(self, final: bool = False) -> ca.Function:
-        """``node(phi, dphi) -> (reactionless, singular, clearance)`` at a node (see
-        :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints`)."""
-        phi, dphi = ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n)
-        q = self.q_of_phi(phi)
-        _, _, sing, clear = self.fns.node_constraints(final)(q, ca.vertcat(ca.SX.zeros(self.nb), dphi))
-        return ca.Function("kin_node_final" if final else "kin_node", [phi, dphi],
-                           [self.reaction(q, dphi), sing, clear], ["phi", "dphi"],
+        """``node(phi, dphi, base, node) -> (reactionless, singular, clearance)`` at a node (see
+        :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`)."""
+        phi, dphi, base = self._syms()
+        pn = ca.SX.sym("node", self.fns.n_node_values)
+        q = self.q_of_phi(phi, base)
+        react, sing, clear = self.fns.node_constraints_p(final)(q, ca.vertcat(ca.SX.zeros(self.nb), dphi), pn)
+        return ca.Function("kin_node_final" if final else "kin_node", [phi, dphi, base, pn],
+                           [react, sing, clear], ["phi", "dphi", "base", "node"],
                            ["reactionless", "singular", "clearance"], {"cse": True})
 
     def terminal(self) -> ca.Function:
-        """``terminal(phi, dphi) -> (position, velocity, orientation)`` of
-        :meth:`rlocp.ocp.stages.OcpFunctions.terminal` on the reduced state."""
-        phi, dphi = ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n)
-        q = self.q_of_phi(phi)
-        return ca.Function("kin_terminal", [phi, dphi], list(self.fns.terminal()(q, self.velocity(q, dphi))),
-                           ["phi", "dphi"], ["position", "velocity", "orientation"], {"cse": True})
+        """``terminal(phi, dphi, base, goal) -> (position, velocity, orientation)`` of
+        :meth:`rlocp.ocp.stages.OcpFunctions.terminal_p` on the reduced state."""
+        phi, dphi, base = self._syms()
+        goal = ca.SX.sym("goal", self.fns.goal_values().size)
+        q = self.q_of_phi(phi, base)
+        return ca.Function("kin_terminal", [phi, dphi, base, goal],
+                           list(self.fns.terminal_p()(q, self.velocity(q, dphi), goal)),
+                           ["phi", "dphi", "base", "goal"], ["position", "velocity", "orientation"], {"cse": True})
 
     @cached_property
     def samples(self) -> ca.Function:
-        """``samples(phi, dphi, ddphi) -> (q, v, tau, ab)`` for decoding and guesses (built once):
-        the base acceleration ``ab`` (nb,) solved from the base rows (M_bb·a_b = −(M_bφ·φ̈ +
-        h_b)); it differentiates a symbolic solve, so it is not for an NLP."""
+        """``samples(phi, dphi, ddphi, base) -> (q, v, tau, ab)`` for decoding and guesses (built
+        once): the base acceleration ``ab`` (nb,) solved from the base rows (M_bb·a_b = −(M_bφ·φ̈
+        + h_b)); it differentiates a symbolic solve, so it is not for an NLP."""
         n, nb = self.n, self.nb
-        phi, dphi, ddphi = ca.SX.sym("phi", n), ca.SX.sym("dphi", n), ca.SX.sym("ddphi", n)
-        q = self.q_of_phi(phi)
+        phi, dphi, base = self._syms()
+        ddphi = ca.SX.sym("ddphi", n)
+        q = self.q_of_phi(phi, base)
         v = self.velocity(q, dphi)
         M = self.fns.sym["crba"](q)
         hnl = self.fns.sym["nle"](q, v)
         ab = -ca.solve(M[:nb, :nb], M[:nb, nb:] @ ddphi + hnl[:nb])
         tau = M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + hnl[nb:]
-        return ca.Function("kin_samples", [phi, dphi, ddphi], [q, v, tau, ab], ["phi", "dphi", "ddphi"],
-                           ["q", "v", "tau", "ab"])
+        return ca.Function("kin_samples", [phi, dphi, ddphi, base], [q, v, tau, ab],
+                           ["phi", "dphi", "ddphi", "base"], ["q", "v", "tau", "ab"])

@@ -97,7 +97,7 @@ class IterationReporter(ca.Callback):
 
     def eval(self, arg):
         now = time.perf_counter()
-        if now - self.t_last >= self.every:
+        if self.sink is not None and now - self.t_last >= self.every:
             self.t_last = now
             self.sink(self.line(arg, now))
         self.iteration += 1
@@ -113,11 +113,15 @@ class IterationReporter(ca.Callback):
                 f"constraint violation {viol:.1e}, {now - self.t0:.0f} s")
 
 
-def reporter_for(label: str, nlp) -> IterationReporter | None:
-    """An :class:`IterationReporter` for ``nlp`` if a sink is set (:func:`report_progress`), else None."""
-    cur = _SINK.get()
-    if cur is None:
-        return None
-    sink, every = cur
-    return IterationReporter(label, int(nlp.x.numel()), int(nlp.g.numel()), nlp.lbg, nlp.ubg,
-                             nlp.objective_scale, sink, every)
+_CURRENT = object()
+
+
+def rebind(reporter: IterationReporter, label: str, objective_scale: float, sink=_CURRENT) -> None:
+    """Prepare a solver's reporter for its next solve: its label, objective scale and the sink
+    of :func:`report_progress` now (or ``sink``; None silences it), with the count reset."""
+    if sink is _CURRENT:
+        cur = _SINK.get()
+        sink, every = (None, reporter.every) if cur is None else cur
+        reporter.every = every
+    reporter.label, reporter.scale, reporter.sink = label, objective_scale, sink
+    reporter.iteration, reporter.t0, reporter.t_last = 0, time.perf_counter(), -np.inf

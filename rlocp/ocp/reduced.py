@@ -27,7 +27,8 @@ import numpy as np
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.settings import OcpReducedSettings
-from rlocp.ocp.solve import Constraints, Nlp, assemble, bounds
+from rlocp.ocp.solve import Constraints, bounds, finish_template, scale_values
+from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 from rlocp.registry import register
 
 
@@ -38,40 +39,80 @@ class ReducedOcp(OcpMethod):
 
     settings_class = OcpReducedSettings
 
-    def transcribe(self, fns, guess) -> Nlp:
-        """Build the reduced NLP: MX decision matrices, each stage Function mapped over the grid.
+    def build(self, fns) -> NlpTemplate:
+        """Build the reduced NLP template: MX decision matrices and parameters, each stage
+        Function mapped over the grid.
 
         Every piece is its own shooting interval (states at every piece boundary), so each
         mapped Function holds one RNEA and its Hessian stays small; the singularity and
-        clearance bounds apply at every ``substeps``-th boundary, the nodes.
+        clearance bounds apply at every ``substeps``-th boundary, the nodes. Parameters
+        (:meth:`values`): ``base`` (start root coordinates and CoM), ``goal`` (grapple points at
+        T), ``node`` (signs, bounds and target pose at nodes 1..N), ``T`` (s) and the scales.
         """
         t_start = time.perf_counter()
         st, sz = self.settings, fns.sizes
         n, nb, N, P = sz.n, sz.nb, st.N, st.substeps
         M = N * P
-        T = float(fns.problem.T)
-        hp = T / M
-        sv, su = 1.0 / T, 1.0 / T ** 2
         kin = KinematicReduced(fns)
+        layout = ParameterLayout([("base", (kin.n_base, 1)), ("goal", (fns.goal_values().size, 1)),
+                                  ("node", (fns.n_node_values, N)), ("T", (1, 1)), ("torque_scale", (1, 1)),
+                                  ("reaction_scale", (1, 1)), ("objective_scale", (1, 1))])
+        p, par = layout.symbols()
+        T, base = par["T"], par["base"]
+        hp, sv, su = T / M, 1.0 / T, 1.0 / T ** 2
         F = kin.interval()
         node, node_final = kin.node(False), kin.node(True)
         react_fn = kin.reaction_function()
         term = kin.terminal()
-        Hs = float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))
 
         PHI, DPs, Us = ca.MX.sym("phi", n, M + 1), ca.MX.sym("dphi", n, M + 1), ca.MX.sym("u", n, M)
         ABs = ca.MX.sym("ab", nb, M)
         DP, U, AB = sv * DPs, su * Us, su * ABs
         x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs))
 
-        # guess on the piece grid: the node guess linearly interpolated, finite-difference
-        # accelerations, base accelerations solved at the midpoints
+        c = Constraints()
+        phn, dpn, BASE, TAU, cost = F.map(M)(PHI[:, :M], DP[:, :M], U, AB, hp, base)
+        c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
+        c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
+        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, par["torque_scale"])
+        tlo, thi = st.torque_bounds
+        if tlo is not None or thi is not None:
+            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+        nodes = list(range(P, M, P))
+        inner = [i for i in range(1, M) if i % P]
+        NODE = par["node"]
+        react, sing, clear = node.map(N - 1)(PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1])
+        rf, sf, cf = node_final(PHI[:, M], DP[:, M], base, NODE[:, N - 1])
+        rin = react_fn.map(len(inner))(PHI[:, inner], DP[:, inner], base) if inner else ca.MX(0, 1)
+        c.add("reactionless", ca.vertcat(ca.vec(react), rf, ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)
+        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
+        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
+        c.add_terminal(term(PHI[:, M], DP[:, M], base, par["goal"]), sv)
+        wts = st.objective_weights()
+        J = ca.sum2(cost)
+        if wts.get("jerk", 0.0) > 0:
+            J = J + wts["jerk"] * ca.sumsqr(U[:, 1:] - U[:, :-1]) / hp
+        tpl = finish_template(x, p, par, layout, J, c, st.normalize_rows, t_start, pieces=P)
+        tpl.data["kin"] = kin
+        return tpl
+
+    def values(self, fns, tpl: NlpTemplate, guess) -> NlpValues:
+        """The numbers of ``fns``'s problem for ``tpl``: the guess on the piece grid (the node
+        guess linearly interpolated, finite-difference accelerations, base accelerations solved
+        at the midpoints), the bounds and the parameters."""
+        st, sz = self.settings, fns.sizes
+        n, N, P = sz.n, st.N, st.substeps
+        M = N * P
+        T = float(fns.problem.T)
+        hp, sv, su = T / M, 1.0 / T, 1.0 / T ** 2
+        kin = tpl.data["kin"]
+        base = fns.base_values()
         tp = np.linspace(0.0, T, M + 1)
         dphi_p = np.column_stack([np.interp(tp, guess.t, guess.dphi[:, j]) for j in range(n)])
         phi_p = np.column_stack([np.interp(tp, guess.t, guess.phi[:, j]) for j in range(n)])
         ug = np.diff(dphi_p, axis=0) / hp
         phim = phi_p[:-1] + 0.5 * hp * dphi_p[:-1] + 0.125 * hp ** 2 * ug
-        _, _, tau_g, ab_g = kin.samples.map(M)(phim.T, (dphi_p[:-1] + 0.5 * hp * ug).T, ug.T)
+        _, _, tau_g, ab_g = kin.samples.map(M)(phim.T, (dphi_p[:-1] + 0.5 * hp * ug).T, ug.T, base)
         stau = max(float(np.abs(np.asarray(tau_g)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
@@ -80,35 +121,17 @@ class ReducedOcp(OcpMethod):
         lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
         lb_dp, ub_dp = np.tile((dlo / sv)[:, None], M + 1), np.tile((dhi / sv)[:, None], M + 1)
         lb_dp[:, 0] = ub_dp[:, 0] = 0.0
-        free_u, free_ab = np.full(n * M, np.inf), np.full(nb * M, np.inf)
+        free_u, free_ab = np.full(n * M, np.inf), np.full(sz.nb * M, np.inf)
         lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free_u, -free_ab])
         ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free_u, free_ab])
         x0 = np.concatenate([phi_p.ravel(), (dphi_p / sv).ravel(), (ug / su).ravel(),
                              (np.asarray(ab_g) / su).ravel("F")])
-
-        c = Constraints()
-        phn, dpn, BASE, TAU, cost = F.map(M)(PHI[:, :M], DP[:, :M], U, AB, hp)
-        c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
-        c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
-        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, stau)
-        tlo, thi = st.torque_bounds
-        if tlo is not None or thi is not None:
-            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
-        nodes = list(range(P, M, P))
-        inner = [i for i in range(1, M) if i % P]
-        react, sing, clear = node.map(N - 1)(PHI[:, nodes], DP[:, nodes])
-        rf, sf, cf = node_final(PHI[:, M], DP[:, M])
-        rin = react_fn.map(len(inner))(PHI[:, inner], DP[:, inner]) if inner else ca.MX(0, 1)
-        c.add("reactionless", ca.vertcat(ca.vec(react), rf, ca.vec(rin)), 0.0, 0.0, Hs * sv)
-        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
-        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_terminal(term(PHI[:, M], DP[:, M]), sv)
-        wts = st.objective_weights()
-        J = ca.sum2(cost)
-        if wts.get("jerk", 0.0) > 0:
-            J = J + wts["jerk"] * ca.sumsqr(U[:, 1:] - U[:, :-1]) / hp
-        return assemble(x, J, c, lbx, ubx, x0, lambda xs: self._decode(fns, kin, xs, hp, sv, su), t_start,
-                        torque_scale=stau, pieces=P)
+        pvals = {"base": base, "goal": fns.goal_values(), "node": fns.node_values(np.linspace(0.0, T, N + 1)[1:]),
+                 "T": T, "torque_scale": stau,
+                 "reaction_scale": float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))}
+        pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
+        return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
+                         decode=lambda xs: self._decode(fns, kin, xs, hp, sv, su), info=dict(info, torque_scale=stau))
 
     def _decode(self, fns, kin, xs, hp, sv, su) -> dict:
         """Plan arrays from a decision vector: the piecewise-quadratic joint motion sampled every
@@ -128,5 +151,5 @@ class ReducedOcp(OcpMethod):
         ph = Pb[:, piece] + dt * Db[:, piece] + 0.5 * dt ** 2 * U[:, piece]
         dp = Db[:, piece] + dt * U[:, piece]
         ph[:, -1], dp[:, -1] = Pb[:, M], Db[:, M]
-        q, v, tau, _ = (np.asarray(a) for a in kin.samples.map(K)(ph, dp, U[:, piece]))
+        q, v, tau, _ = (np.asarray(a) for a in kin.samples.map(K)(ph, dp, U[:, piece], fns.base_values()))
         return {"t": np.linspace(0.0, M * hp, K), "q": q.T, "v": v.T, "tau": tau.T}

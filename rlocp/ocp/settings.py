@@ -139,6 +139,16 @@ class OcpSettings:
     iteration; and the MX form did not converge where the SX form did (problems/spinning.py
     reduced at N = 25: 1000 iterations against 185; docs/ocp.md)."""
 
+    compiled: bool | None = None
+    """Generate C for the NLP and its derivatives, compile it and cache the library on disk
+    (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
+    compiles unless the environment sets ``RLOCP_COMPILE=0``; without a working compiler the
+    interpreted solver is used after one warning."""
+    compiler_flags: str = "-O0"
+    """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). -O0: on the planar
+    spinning problem -O1 compiled 5× longer (150 s against 28 s) for no measurable gain per
+    iteration (73 against 85 ms, machine loaded; docs/ocp.md)."""
+
     def __post_init__(self):
         if not isinstance(self.objective, str):
             object.__setattr__(self, "objective", _pairs(self.objective, "objective"))
@@ -150,6 +160,13 @@ class OcpSettings:
         if isinstance(self.objective, str):
             return {self.objective: 1.0}
         return dict(self.objective)
+
+    def use_compiled(self) -> bool:
+        """Whether to compile: ``compiled``, or for None, unless ``$RLOCP_COMPILE`` is ``0``."""
+        if self.compiled is not None:
+            return bool(self.compiled)
+        import os  # noqa: PLC0415
+        return os.environ.get("RLOCP_COMPILE", "1").strip() not in ("0", "false", "no", "off")
 
     def ipopt(self, warm: bool = False) -> dict[str, Any]:
         """The Ipopt options to pass: defaults (and, for a ``warm`` start,
@@ -222,6 +239,10 @@ class OcpSettings:
             raise InputError(f"{tag}: coarse_N must be None or an integer of at least 2, got {self.coarse_N!r}")
         if self.warm_start is not None and not isinstance(self.warm_start, str):
             raise InputError(f"{tag}: warm_start must be a method name or None")
+        if self.compiled is not None and not isinstance(self.compiled, bool):
+            raise InputError(f"{tag}: compiled must be True, False or None, got {self.compiled!r}")
+        if not isinstance(self.compiler_flags, str):
+            raise InputError(f"{tag}: compiler_flags must be a string such as '-O1', got {self.compiler_flags!r}")
 
     @classmethod
     def for_problem(cls, problem) -> "OcpSettings":

@@ -1,4 +1,5 @@
-"""Thin Ipopt wrapper: an NLP container, one solve, and the statistics of the result."""
+"""Thin Ipopt wrapper: constraint blocks, the template's scales, a cached solver per template, one
+solve, and the statistics of the result."""
 
 from __future__ import annotations
 
@@ -9,44 +10,11 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from rlocp.ocp.progress import reporter_for
+from rlocp.ocp.progress import IterationReporter, rebind
+from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 
 #: Ipopt return statuses that count as success.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-
-
-@dataclass
-class Nlp:
-    """A transcribed NLP ``min f(x) s.t. lbg ≤ g(x) ≤ ubg, lbx ≤ x ≤ ubx`` and its guess.
-
-    Attributes
-    ----------
-    x, f, g : casadi.SX or casadi.MX
-        Decision vector (scaled, dimensionless), objective (scaled) and constraints (scaled).
-    lbx, ubx, x0 : ndarray, shape (nx,)
-    lbg, ubg : ndarray, shape (ng,)
-    decode : callable
-        ``decode(x) -> dict`` of the plan's arrays from a decision vector.
-    objective_scale : float
-        The objective in physical units is ``f / objective_scale``.
-    t_setup : float
-        Wall time spent building the NLP, s.
-    info : dict
-        Sizes and other facts for the stats.
-    """
-
-    x: Any
-    f: Any
-    g: Any
-    lbx: np.ndarray
-    ubx: np.ndarray
-    x0: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    decode: Callable[[np.ndarray], dict]
-    objective_scale: float = 1.0
-    t_setup: float = 0.0
-    info: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -78,13 +46,18 @@ class Constraints:
     def __init__(self):
         self.g, self.lb, self.ub, self.count, self.blocks = [], [], [], {}, []
 
-    def add(self, name: str, expr, lb: float, ub: float, scale: float = 1.0):
+    def add(self, name: str, expr, lb: float, ub: float, scale=1.0):
+        """Add ``lb ≤ expr ≤ ub`` as ``expr/scale``; ``scale`` is a number or an MX expression of
+        the parameters (then the bounds must be 0 or infinite, which scaling leaves alone)."""
         n = expr.numel()
         if n == 0:
             return
+        symbolic = isinstance(scale, (ca.MX, ca.SX))
+        if symbolic and any(np.isfinite(b) and b != 0 for b in (lb, ub)):
+            raise ValueError(f"constraint block {name!r}: a parametric scale needs bounds 0 or ±inf")
         self.g.append(expr / scale)
-        self.lb.append(np.full(n, lb / scale if np.isfinite(lb) else lb))
-        self.ub.append(np.full(n, ub / scale if np.isfinite(ub) else ub))
+        self.lb.append(np.full(n, lb if symbolic or not np.isfinite(lb) else lb / scale))
+        self.ub.append(np.full(n, ub if symbolic or not np.isfinite(ub) else ub / scale))
         self.count[name] = self.count.get(name, 0) + n
         self.blocks.append((name, n))
 
@@ -100,90 +73,152 @@ class Constraints:
         return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
 
 
-def assemble(x, J, constraints: Constraints, lbx, ubx, x0, decode, t_start: float, **info) -> Nlp:
-    """The :class:`Nlp` of decision vector ``x``, objective ``J`` (scaled by its value at ``x0``)
-    and ``constraints``; ``t_start`` (``time.perf_counter()``) dates the setup time, and ``info``
-    joins the constraint counts and the objective at the guess in ``Nlp.info``."""
-    g, lbg, ubg = constraints.build()
-    scale, J0 = objective_scale(x, J, x0)
-    return Nlp(x=x, f=scale * J, g=g, lbx=lbx, ubx=ubx, x0=x0, lbg=lbg, ubg=ubg, decode=decode,
-               objective_scale=scale, t_setup=time.perf_counter() - t_start,
-               info={"constraints": constraints.count, "constraint_blocks": constraints.blocks,
-                     "objective_at_guess": J0, **info})
-
-
-def objective_scale(x, J, x0) -> tuple[float, float]:
-    """``(scale, J0)``: the objective's value ``J0`` at the guess ``x0`` and ``1/J0`` (1 if J0 ≤ 0),
-    by which the NLP's objective is multiplied."""
-    J0 = float(ca.Function("J", [x], [J])(x0))
-    return (1.0 / J0 if J0 > 0 else 1.0), J0
-
-
 def bounds(pair, n: int):
     """``(lower, upper)`` with None as ±inf, as two arrays of shape (n,)."""
     lo, hi = pair
     return np.full(n, -np.inf if lo is None else lo), np.full(n, np.inf if hi is None else hi)
 
 
-def normalize_rows(nlp: Nlp, floor: float = 1e-8) -> None:
-    """Scale up every constraint row whose gradient at the guess has a norm below 1 to norm 1.
+def finish_template(x, p, views, layout, J, constraints: Constraints, normalize: bool, t_start: float,
+                    **info) -> NlpTemplate:
+    """The :class:`NlpTemplate` of decision vector ``x``, parameters ``p`` and objective ``J``.
 
-    Ipopt's gradient-based scaling only scales rows down; rows with tiny gradients (a base
-    attitude change over one interval, say) otherwise stall its restoration phase.
+    The objective is multiplied by the ``objective_scale`` parameter (``1/J`` at the guess, see
+    :func:`scale_values`); with ``normalize`` every constraint row by the ``row_scale``
+    parameter (:func:`scale_values`). ``t_start`` (``time.perf_counter()``) dates the build.
     """
-    J = ca.Function("jac_g", [nlp.x], [ca.jacobian(nlp.g, nlp.x)])(nlp.x0)
-    J = ca.sparsify(J)
-    norms = np.sqrt(np.asarray(ca.sum2(J * J)).ravel())
-    scale = 1.0 / np.clip(norms, floor, 1.0)
-    scale[norms == 0] = 1.0
-    nlp.g = nlp.g * ca.DM(scale)
-    nlp.lbg = nlp.lbg * scale
-    nlp.ubg = nlp.ubg * scale
-    nlp.info["rows_scaled_up"] = int(np.sum(scale > 1.0))
+    g, lbg, ubg = constraints.build()
+    g_raw = g
+    if normalize:  # one more parameter block, now that the number of rows is known
+        rows = ca.MX.sym("row_scale", g.numel())
+        p = ca.vertcat(p, rows)
+        layout = ParameterLayout(layout.blocks + [("row_scale", (g.numel(), 1))])
+        g = g * rows
+    tpl = NlpTemplate(x=x, p=p, f=views["objective_scale"] * J, g=g, lbg=lbg, ubg=ubg, layout=layout,
+                      info={"constraints": constraints.count, "constraint_blocks": constraints.blocks, **info})
+    tpl.data["J_expr"] = J
+    tpl.data["g_raw"] = g_raw
+    tpl.t_build = time.perf_counter() - t_start
+    return tpl
 
 
-def violation(nlp: Nlp, x: np.ndarray, g: np.ndarray) -> float:
+def scale_values(tpl: NlpTemplate, x0: np.ndarray, pvals: dict, normalize: bool, floor: float = 1e-8) -> dict:
+    """Fill the ``objective_scale`` (and ``row_scale``) blocks of ``pvals`` at the guess ``x0``.
+
+    ``objective_scale`` is ``1/J(x0)`` (1 if J ≤ 0). ``row_scale`` scales up every constraint row
+    whose gradient at the guess has a norm below 1 to norm 1 (Ipopt's gradient-based scaling only
+    scales rows down; rows with tiny gradients otherwise stall its restoration phase).
+
+    Returns
+    -------
+    pvals : dict
+        ``pvals`` with the scale blocks filled.
+    info : dict
+        ``{"objective_at_guess": J0, "rows_scaled_up": count}`` for the stats.
+    """
+    pvals = dict(pvals, objective_scale=1.0)
+    if normalize:
+        pvals["row_scale"] = np.ones(tpl.g.numel())
+    p0 = tpl.layout.pack(pvals)
+    J0 = float(tpl.objective_function(x0, p0))
+    out = {"objective_at_guess": J0}
+    pvals["objective_scale"] = 1.0 / J0 if J0 > 0 else 1.0
+    if normalize:
+        if "jac_g" not in tpl.data:
+            tpl.data["jac_g"] = ca.Function("jac_g", [tpl.x, tpl.p], [ca.jacobian(tpl.data["g_raw"], tpl.x)])
+        Jg = ca.sparsify(tpl.data["jac_g"](x0, p0))
+        norms = np.sqrt(np.asarray(ca.sum2(Jg * Jg)).ravel())
+        scale = 1.0 / np.clip(norms, floor, 1.0)
+        scale[norms == 0] = 1.0
+        pvals["row_scale"] = scale
+        out["rows_scaled_up"] = int(np.sum(scale > 1.0))
+    return pvals, out
+
+
+def violation(lbx, ubx, lbg, ubg, x: np.ndarray, g: np.ndarray) -> float:
     """Max violation of the bounds and constraints at ``x`` (scaled units)."""
-    vx = np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)
-    vg = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
+    vx = np.maximum(np.maximum(lbx - x, x - ubx), 0.0)
+    vg = np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
     return float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
 
 
-def solve_nlp(nlp: Nlp, ipopt_options: dict, expand: bool = True, label: str = "ocp") -> SolveOutcome:
-    """Solve ``nlp`` with Ipopt (MUMPS) and collect the statistics.
+def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str = "-O0"):
+    """The Ipopt solver of ``tpl`` for these options, built once per option set.
 
     Parameters
     ----------
-    nlp : Nlp
+    tpl : NlpTemplate
     ipopt_options : dict
         Passed to Ipopt as ``ipopt.<name>``.
+    compiled : bool
+        Generate C for the NLP's Functions and their derivatives, compile and cache it
+        (:mod:`rlocp.ocp.compiled`); falls back to the interpreted solver with one warning.
     expand : bool
-        Expand MX to SX before code evaluation (no effect on an SX NLP).
+        Interpreted solver: expand the MX NLP to SX first.
+    flags : str
+        Compiler optimization flags.
+
+    Returns
+    -------
+    solver : casadi.Function
+    reporter : IterationReporter
+        Its progress callback, rebound per solve.
+    info : dict
+        How the solver was obtained (``compiled``, ``cache``, build and compile times, s).
+    """
+    key = (repr(sorted(ipopt_options.items())), bool(compiled), bool(expand), flags)
+    if key in tpl.solvers:
+        solver, reporter, info = tpl.solvers[key]
+        return solver, reporter, dict(info, cache="process")
+    reporter = IterationReporter("ocp", int(tpl.x.numel()), int(tpl.g.numel()), tpl.lbg, tpl.ubg, 1.0, None, 5.0)
+    opts = {"print_time": False, "ipopt.sb": "yes", "error_on_fail": False, "iteration_callback": reporter}
+    opts.update({f"ipopt.{k}": v for k, v in ipopt_options.items()})
+    t0 = time.perf_counter()
+    solver, info = None, {"compiled": False, "cache": "off"}
+    if compiled:
+        from rlocp.ocp.compiled import compiled_solver  # noqa: PLC0415
+        solver, info = compiled_solver(tpl, opts, flags)
+    if solver is None:
+        nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
+        solver = ca.nlpsol("ocp", "ipopt", nlp, dict(opts, expand=expand))
+    info = dict(info, t_solver_build=time.perf_counter() - t0)
+    tpl.solvers[key] = (solver, reporter, info)
+    return solver, reporter, info
+
+
+def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, compiled: bool = False,
+                   expand: bool = True, flags: str = "-O0", label: str = "ocp") -> SolveOutcome:
+    """Solve ``tpl`` with the numbers ``values`` (Ipopt with MUMPS) and collect the statistics.
+
+    Parameters
+    ----------
+    tpl : NlpTemplate
+    values : NlpValues
+    ipopt_options, compiled, expand, flags
+        See :func:`solver_for`.
     label : str
         Name in the progress lines (:mod:`rlocp.ocp.progress`), written if a sink is set.
     """
-    opts = {"print_time": False, "ipopt.sb": "yes", "error_on_fail": False}
-    reporter = reporter_for(label, nlp)
-    if reporter is not None:
-        opts["iteration_callback"] = reporter
-    if isinstance(nlp.x, ca.MX):
-        opts["expand"] = expand
-    opts.update({f"ipopt.{k}": v for k, v in ipopt_options.items()})
+    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags)
+    scale = float(tpl.layout.unpack(values.p, "objective_scale")[0, 0])
+    rebind(reporter, label, scale)
     t0 = time.perf_counter()
-    solver = ca.nlpsol("ocp", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, opts)
-    t_build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sol = solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    sol = solver(x0=values.x0, p=values.p, lbx=values.lbx, ubx=values.ubx, lbg=tpl.lbg, ubg=tpl.ubg)
     t_solve = time.perf_counter() - t0
+    rebind(reporter, label, scale, sink=None)
     st = solver.stats()
     x = np.asarray(sol["x"]).ravel()
     g = np.asarray(sol["g"]).ravel()
     status = str(st.get("return_status", "unknown"))
     stats = {"return_status": status, "iterations": int(st.get("iter_count", -1)),
-             "t_solve": t_solve, "t_solver_build": t_build,
-             "constraint_violation": violation(nlp, x, g),
-             "objective": float(sol["f"]) / nlp.objective_scale,
-             "nx": int(nlp.x.numel()), "ng": int(nlp.g.numel())}
+             "t_solve": t_solve, "t_solver_build": info["t_solver_build"],
+             "compiled": info.get("compiled", False), "solver_cache": info.get("cache"),
+             "constraint_violation": violation(values.lbx, values.ubx, tpl.lbg, tpl.ubg, x, g),
+             "objective": float(sol["f"]) / scale,
+             "nx": int(tpl.x.numel()), "ng": int(tpl.g.numel()), "np": int(tpl.p.numel())}
+    for k in ("t_codegen", "t_compile", "library"):
+        if k in info:
+            stats[k] = info[k]
     for k, v in st.items():
         if k.startswith(("t_wall_", "t_proc_", "n_call_")) and isinstance(v, (int, float)):
             stats[k] = float(v) if k.startswith("t_") else int(v)

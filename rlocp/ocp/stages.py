@@ -17,7 +17,7 @@ import numpy as np
 
 from rlocp.dynamics.chart import RootChart
 from rlocp.errors import InputError
-from rlocp.dynamics.symbolic import SymbolicModel
+from rlocp.dynamics.symbolic import symbolic_model
 
 #: The classical RK4 Butcher tableau, as data: (A, b, c).
 RK4 = (((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0))
@@ -27,14 +27,6 @@ def _function(name, ins, outs, names_in, names_out) -> ca.Function:
     """An SX stage Function with common subexpressions eliminated (Pinocchio's expressions repeat
     many; the node constraints shrink from 3245 to 1517 instructions, and their Hessian halves)."""
     return ca.Function(name, ins, outs, names_in, names_out, {"cse": True})
-
-
-def _segment_margin(A, B, c, rmin: float):
-    """|closest point of [A, B] to c|² − rmin² (C¹: the closest point is clamped to the segment)."""
-    D = B - A
-    s = ca.fmin(ca.fmax(ca.dot(c - A, D) / ca.fmax(ca.dot(D, D), 1e-12), 0.0), 1.0)
-    e = A + s * D - c
-    return ca.dot(e, e) - rmin ** 2
 
 
 def resolve_bounds(settings, start_S: float, start_gjm: np.ndarray) -> tuple[float, np.ndarray]:
@@ -148,7 +140,7 @@ class OcpFunctions:
         self.problem, self.settings = problem, settings
         robot = problem.robot
         self.robot = robot
-        self.sym = SymbolicModel(robot, problem.independent)
+        self.sym = symbolic_model(robot, problem.independent)
         self.q0 = problem.q0
         self.com0 = np.asarray(self.sym["com"](self.q0)).ravel()
         dim = problem.target.dim
@@ -156,8 +148,7 @@ class OcpFunctions:
         nseg = sum(len(a.link_frames) - 1 for a in robot.arms)
         self.sizes = Sizes(nq=robot.nq, nv=robot.nv, nb=robot.nb, n=robot.n_phi, na=na,
                            n_arms=robot.n_arms, dim=dim, n_segments=nseg)
-        self.center = np.asarray(problem.target.center, dtype=float)
-        self.radius = float(problem.target.radius)
+        self.shape = problem.target.shape
         T = float(problem.T)
         self.goal_p = problem.target.grapple_positions(T, T)
         self.goal_v = problem.target.grapple_velocities(T, T)
@@ -180,28 +171,66 @@ class OcpFunctions:
         self.approach_axes = approach_axes(self.sym, robot, self.q0, settings.approach_axis)
         check_start(problem, settings, self)
         P = [np.asarray(self.sym[f"placement_{f}"](self.q0)[0]).ravel() for a in robot.arms for f in a.link_frames]
-        self._link_len = []
+        self.link_lengths = []
         i = 0
         for a in robot.arms:
             pts = P[i:i + len(a.link_frames)]
-            self._link_len.append([float(np.linalg.norm(pts[j + 1] - pts[j])) for j in range(len(pts) - 1)])
+            self.link_lengths.append([float(np.linalg.norm(pts[j + 1] - pts[j])) for j in range(len(pts) - 1)])
             i += len(a.link_frames)
 
     # --- kinematics --------------------------------------------------------------------
-    def phi_to_q(self) -> ca.Function:
-        """``q_of_phi(phi) -> q``: base attitude held at its start value and base position such
-        that the system CoM stays at its start value (the reduced model's configuration)."""
+    def phi_to_q_p(self) -> ca.Function:
+        """``q_of_phi(phi, base) -> q``: base attitude held at its start value and base position such
+        that the system CoM stays at its start value (the reduced model's configuration).
+
+        ``base`` = :meth:`base_values` layout: the start configuration's root coordinates
+        ``q0[:nqb]`` then the start CoM (3,), m; an NLP parameter.
+        """
         n, nqb = self.sizes.n, self.robot.nqb
-        phi = ca.SX.sym("phi", n)
-        qa = ca.vertcat(ca.DM(self.q0[:nqb]), phi)
+        phi, base = ca.SX.sym("phi", n), ca.SX.sym("base", nqb + 3)
+        qa = ca.vertcat(base[:nqb], phi)
         lin = list(range(len(self.robot.base_linear)))
         # the CoM is affine in the base translation coordinates (expressed in the root joint's
-        # parent frame): com = A·q_lin + f(attitude, φ), with A constant
+        # parent frame): com = A·q_lin + f(attitude, φ), with A constant (the model's)
         qs = ca.SX.sym("qs", self.robot.nq)
         A = np.asarray(ca.Function("dcom", [qs], [ca.jacobian(self.sym["com"](qs)[lin], qs[lin])])(self.q0))
-        shift = ca.DM(np.linalg.inv(A)) @ (ca.DM(self.com0[lin]) - self.sym["com"](qa)[lin])
-        base = ca.vertcat(qa[lin] + shift, qa[len(lin):nqb])
-        return _function("q_of_phi", [phi], [ca.vertcat(base, phi)], ["phi"], ["q"])
+        com0 = base[nqb:]
+        shift = ca.DM(np.linalg.inv(A)) @ (com0[lin] - self.sym["com"](qa)[lin])
+        q = ca.vertcat(qa[lin] + shift, qa[len(lin):nqb], phi)
+        return _function("q_of_phi", [phi, base], [q], ["phi", "base"], ["q"])
+
+    def phi_to_q(self) -> ca.Function:
+        """``q_of_phi(phi) -> q`` of :meth:`phi_to_q_p` at this problem's start."""
+        phi = ca.SX.sym("phi", self.sizes.n)
+        return _function("q_of_phi0", [phi], [self.phi_to_q_p()(phi, ca.DM(self.base_values()))], ["phi"], ["q"])
+
+    # --- parameter values (the NLP parameters of one problem) ------------------------------
+    def base_values(self) -> np.ndarray:
+        """``[q0[:nqb], com0]`` (nqb + 3,): the start's root coordinates and system CoM (m)."""
+        return np.concatenate([self.q0[:self.robot.nqb], self.com0])
+
+    def goal_values(self) -> np.ndarray:
+        """``[goal_p, goal_v, goal_n]`` (3·n_arms·dim,): grapple positions (m), velocities (m/s)
+        and outward normals at T, arm by arm."""
+        return np.concatenate([self.goal_p.ravel(), self.goal_v.ravel(), self.goal_n.ravel()])
+
+    @property
+    def n_node_values(self) -> int:
+        """Length of :meth:`node_values`."""
+        return 2 * (1 + self.sizes.n_arms) + 12 + self.shape.size_vector().size
+
+    def node_values(self, t) -> np.ndarray:
+        """Node parameters at the times ``t``, shape (n_node_values, len(t)): the signs of the
+        square singularity measures at the start (1 + n_arms), the bounds actually imposed
+        (1 + n_arms), the target's centre (3,), m, and rotation body → world (9, column-major)
+        at each time, and the shape's size vector (m)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        centers, rots = self.problem.target.poses(t, float(self.problem.T))
+        c3 = np.zeros((len(t), 3))
+        c3[:, :centers.shape[1]] = centers
+        fixed = np.concatenate([[self.sign_S], self.sign_gjm, [self.singularity_threshold], self.gjm_thresholds])
+        cols = [np.concatenate([fixed, c3[k], rots[k].ravel("F"), self.shape.size_vector()]) for k in range(len(t))]
+        return np.column_stack(cols)
 
     def reaction_map(self, q):
         """H̃bm(q) (na, n) of (3b) as the centroidal map's angular rows on the joint columns
@@ -235,90 +264,122 @@ class OcpFunctions:
         return _function("task_velocity", [q, v], [out], ["q", "v"], ["xh_dot"])
 
     # --- node constraints ----------------------------------------------------------------
-    def _clearance(self, q, final: bool):
-        """Squared-distance margins of every link capsule to the target ball, (n_segments + n_arms,)
-        or (n_segments,) at the final node.
+    def _node_parts(self, pn):
+        """Split a node parameter vector (:meth:`node_values` layout) into
+        ``(signs, thresholds, centre (3,), R (3, 3), size)``."""
+        k = 1 + self.sizes.n_arms
+        signs, thr = pn[:k], pn[k:2 * k]
+        c = pn[2 * k:2 * k + 3]
+        R = ca.reshape(pn[2 * k + 3:2 * k + 12], 3, 3)
+        return signs, thr, c, R, pn[2 * k + 12:]
 
-        A link of capsule radius r keeps ``r + R + clearance_margin`` between its segment and the
-        centre. The grasping tip of each arm's last link (its last ``Arm.tip_length`` m, at most
-        half the link, as in the simulator's metric) keeps only ``r + R`` and is not checked at
-        the final node, where it touches the grapple point; before T it keeps ``r + R`` plus half
-        the margin.
+    def _clearance(self, q, final: bool, pn):
+        """Clearance margins of every link capsule to the target's shape at the node's pose, m²,
+        each ``≥ 0`` (:meth:`rlocp.models.shapes.Shape.segment_margins`); ``pn`` the node
+        parameters.
+
+        A link of capsule radius r keeps ``r + clearance_margin`` from the surface. The grasping
+        tip of each arm's last link (its last ``Arm.tip_length`` m, at most half the link, as in
+        the simulator's metric) keeps only ``r`` and is not checked at the final node, where it
+        touches the grapple point; before T it keeps ``r`` plus half the margin.
         """
+        from rlocp.dynamics.quantities import CasadiOps  # noqa: PLC0415
         from rlocp.simulation.collision import tip_cut_fraction  # noqa: PLC0415
         d = self.sizes.dim
-        c = ca.DM(self.center)
+        _, _, c, R, size = self._node_parts(pn)
+        margin = self.settings.clearance_margin
+
+        def body(x):  # a world point (dim,) in the target's body frame (3,)
+            x3 = ca.vertcat(x, ca.SX.zeros(3 - d)) if d < 3 else x
+            return R.T @ (x3 - c)
+
         out = []
-        for a, lengths in zip(self.robot.arms, self._link_len):
-            touch = self.radius + a.link_radius
-            rmin = touch + self.settings.clearance_margin
-            pts = [self.sym[f"placement_{f}"](q)[0][:d] for f in a.link_frames]
+        for a, lengths in zip(self.robot.arms, self.link_lengths):
+            pts = [body(self.sym[f"placement_{f}"](q)[0][:d]) for f in a.link_frames]
             for j in range(len(pts) - 1):
                 A, B = pts[j], pts[j + 1]
+                need = a.link_radius + margin
                 if j == len(pts) - 2 and lengths[j] > 0:
                     Bm = A + (1.0 - tip_cut_fraction(lengths[j], a.tip_length)) * (B - A)
-                    out.append(_segment_margin(A, Bm, c, touch if final else rmin))
+                    out += self.shape.segment_margins(A, Bm, a.link_radius if final else need, CasadiOps, size=size)
                     if not final:  # half the margin: between the nodes the tip dipped 3e-5 m without it
-                        out.append(_segment_margin(Bm, B, c, touch + 0.5 * self.settings.clearance_margin))
+                        out += self.shape.segment_margins(Bm, B, a.link_radius + 0.5 * margin, CasadiOps, size=size)
                 else:
-                    out.append(_segment_margin(A, B, c, rmin))
+                    out += self.shape.segment_margins(A, B, need, CasadiOps, size=size)
         return ca.vertcat(*out)
 
-    def node_constraints(self, final: bool = False) -> ca.Function:
-        """``path(q, v) -> (reactionless, attitude, singular, clearance)``, all ``= 0`` or ``≥ 0``.
+    def node_constraints_p(self, final: bool = False) -> ca.Function:
+        """``path(q, v, node) -> (reactionless, singular, clearance)``, all ``= 0`` or ``≥ 0``;
+        ``node`` (n_node_values,) the node's parameters (:meth:`node_values`).
 
         Returns
         -------
         casadi.Function
             ``reactionless`` (na,) = H̃bm(q)·φ̇ in kg·m²/s (3b), ``= 0``;
-            ``attitude`` (na,): base attitude change from the start, rad, ``= 0``;
             ``singular`` (0–1 + n_arms,): smooth forms of S ≥ thr and GJM_i ≥ thr, ``≥ 0``;
-            ``clearance`` (n_segments + n_arms,) or (n_segments,) at the final node, or (0,):
-            |segment − centre|² − (r + margin)², m², ``≥ 0``; each arm's last link is split into
-            its body (margin, none at the final node) and its grasping tip (no margin; not
-            checked at the final node).
+            ``clearance`` (shape margins per link segment; fewer at the final node, or none), m²,
+            ``≥ 0``: each arm's last link is split into its body (margin, none at the final
+            node) and its grasping tip (half the margin; not checked at the final node).
         """
         st, q, v = self.settings, self._q, self._v
+        pn = ca.SX.sym("node", self.n_node_values)
+        signs, thr, _, _, _ = self._node_parts(pn)
         nb = self.sizes.nb
         react = self.reaction_map(q) @ v[nb:]
-        att = self.chart.error(ca.DM(self.q0), q)[list(self.robot.base_angular)]
         sing = []
         if st.singularity_bound:
-            sing.append(_barrier_measure(self.sym["H_bh_d"](q), self.sign_S, self.singularity_threshold))
+            sing.append(_barrier_measure(self.sym["H_bh_d"](q), signs[0], thr[0]))
         if st.gjm_bound:
             jg = self.sym["Jg"](q)
             k = self.robot.task_dim
             for i, s in enumerate(self.robot.arm_phi_slices):
                 blk = jg[i * k:(i + 1) * k, s.start:s.stop]
-                sing.append(_barrier_measure(blk, self.sign_gjm[i], float(self.gjm_thresholds[i])))
-        clear = self._clearance(q, final) if st.clearance else ca.SX(0, 1)
+                sing.append(_barrier_measure(blk, signs[1 + i], thr[1 + i]))
+        clear = self._clearance(q, final, pn) if st.clearance else ca.SX(0, 1)
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
-        return _function("path_final" if final else "path", [q, v], [react, att, sing, clear],
-                           ["q", "v"], ["reactionless", "attitude", "singular", "clearance"])
+        return _function("path_final" if final else "path", [q, v, pn], [react, sing, clear],
+                         ["q", "v", "node"], ["reactionless", "singular", "clearance"])
+
+    def node_constraints(self, final: bool = False, t: float | None = None) -> ca.Function:
+        """``path(q, v) -> (reactionless, singular, clearance)``: :meth:`node_constraints_p` with
+        this problem's node parameters at time ``t`` (default T)."""
+        pn = ca.DM(self.node_values(float(self.problem.T) if t is None else t)[:, 0])
+        q, v = self._q, self._v
+        return _function("path0", [q, v], list(self.node_constraints_p(final)(q, v, pn)),
+                         ["q", "v"], ["reactionless", "singular", "clearance"])
 
     def reactionless_constraint(self) -> ca.Function:
-        """``reactionless(q, v) -> H̃bm(q)·φ̇`` (na,), kg·m²/s: the (3b) output of
-        :meth:`node_constraints` alone (``ocp`` imposes it at every piece boundary)."""
+        """``reactionless(q, v) -> H̃bm(q)·φ̇`` (na,), kg·m²/s: (3b) alone (``ocp`` imposes it at
+        every piece boundary)."""
         q, v = self._q, self._v
         react = self.reaction_map(q) @ v[self.sizes.nb:]
         return _function("reactionless", [q, v], [react], ["q", "v"], ["reactionless"])
 
-    def terminal(self) -> ca.Function:
-        """``terminal(q, v) -> (position, velocity, orientation)``: EE position error to the
+    def terminal_p(self) -> ca.Function:
+        """``terminal(q, v, goal) -> (position, velocity, orientation)``: EE position error to the
         grapple points at T (m), EE velocity error to their velocities (m/s), both ``= 0``, and
-        ``cos(angle) − cos(tol)`` between approach axis and inward normal (``≥ 0``; empty if off)."""
+        ``cos(angle) − cos(tol)`` between approach axis and inward normal (``≥ 0``; empty if off);
+        ``goal`` in the :meth:`goal_values` layout (an NLP parameter)."""
         q, v = self._q, self._v
+        d, na = self.sizes.dim, self.sizes.n_arms
+        goal = ca.SX.sym("goal", 3 * na * d)
+        gp, gv, gn = goal[:na * d], goal[na * d:2 * na * d], goal[2 * na * d:]
         p, vel, ax = self.ee_state()(q, v)
-        perr = p - ca.DM(self.goal_p.ravel())
-        verr = vel - ca.DM(self.goal_v.ravel())
         tol = self.settings.orientation_tolerance
         if tol is None:
             ori = ca.SX(0, 1)
         else:
-            d = self.sizes.dim
-            ori = ca.vertcat(*[ca.dot(ax[i * d:(i + 1) * d], -ca.DM(self.goal_n[i])) - np.cos(tol)
-                               for i in range(self.sizes.n_arms)])
-        return _function("terminal", [q, v], [perr, verr, ori], ["q", "v"], ["position", "velocity", "orientation"])
+            ori = ca.vertcat(*[ca.dot(ax[i * d:(i + 1) * d], -gn[i * d:(i + 1) * d]) - np.cos(tol)
+                               for i in range(na)])
+        return _function("terminal", [q, v, goal], [p - gp, vel - gv, ori], ["q", "v", "goal"],
+                         ["position", "velocity", "orientation"])
+
+    def terminal(self) -> ca.Function:
+        """``terminal(q, v) -> (position, velocity, orientation)``: :meth:`terminal_p` with this
+        problem's grapple points."""
+        q, v = self._q, self._v
+        return _function("terminal0", [q, v], list(self.terminal_p()(q, v, ca.DM(self.goal_values()))),
+                         ["q", "v"], ["position", "velocity", "orientation"])
 
     def singularity_indices(self) -> ca.Function:
         """``indices(q) -> (S, gjm)``: S of H̃bh^d (14) and each arm's GJM index, for the plan."""

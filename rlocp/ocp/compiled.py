@@ -1,0 +1,179 @@
+"""Compiled solvers: C code for an NLP template's Functions, compiled once and cached on disk.
+
+CasADi generates C for the NLP's objective, constraints and their derivatives (gradient,
+constraint Jacobian, Hessian of the Lagrangian) with ``nlpsol.generate_dependencies``; the C
+compiler builds a shared library, and ``nlpsol(name, "ipopt", library)`` loads it.
+
+The cache
+---------
+One folder per entry, ``<cache>/<key>/``, with ``nlp.so`` and ``meta.json``. The key is a hash of
+the template's serialized NLP Function (:meth:`NlpTemplate.fingerprint`), the CasADi version, the
+compiler's identity and the flags, so a second run with the same robot and settings loads the
+library instead of compiling it. The folder is ``$RLOCP_CACHE_DIR`` if set, else
+``$XDG_CACHE_HOME/rlocp`` or ``~/.cache/rlocp``. ``meta.json`` holds the library's SHA-256: an
+entry whose library is missing, differs or fails to load is rebuilt, never used. Entries are
+written to a temporary folder and renamed into place, so a crash leaves no half entry.
+
+Without a compiler, or when compiling fails, :func:`compiled_solver` warns in one line and
+returns None: the caller then uses the interpreted solver.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import casadi as ca
+
+#: Version of the cache layout; part of every key.
+CACHE_FORMAT = 1
+
+
+class CompileWarning(UserWarning):
+    """The NLP could not be compiled; the interpreted solver is used."""
+
+
+def cache_dir() -> Path:
+    """The cache folder: ``$RLOCP_CACHE_DIR``, else ``$XDG_CACHE_HOME/rlocp``, else
+    ``~/.cache/rlocp``."""
+    env = os.environ.get("RLOCP_CACHE_DIR")
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "rlocp"
+
+
+def compiler() -> str | None:
+    """The C compiler: ``$CC`` if set (a name on PATH or a path), else ``cc`` or ``gcc`` on PATH
+    (the toolchain that built the bridge); None if there is none."""
+    cc = os.environ.get("CC")
+    if cc is not None:
+        return shutil.which(cc)
+    return shutil.which("cc") or shutil.which("gcc")
+
+
+def _compiler_id(cc: str) -> str:
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        return out.stdout.splitlines()[0] if out.stdout else cc
+    except (OSError, subprocess.SubprocessError):
+        return cc
+
+
+def cache_key(tpl, cc: str, flags: str) -> str:
+    """Hex key of a template's compiled library (module docstring: what it covers)."""
+    h = hashlib.sha256()
+    for part in (str(CACHE_FORMAT), tpl.fingerprint(), ca.__version__, _compiler_id(cc), flags, sys.platform):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:32]
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _valid_entry(folder: Path) -> bool:
+    """Whether ``folder`` holds a library that matches its recorded checksum."""
+    lib, meta = folder / "nlp.so", folder / "meta.json"
+    try:
+        recorded = json.loads(meta.read_text())["sha256"]
+        return lib.is_file() and _sha256(lib) == recorded
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path) -> dict:
+    """Generate, compile and install the entry ``folder``; return its timings."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=folder.name + ".tmp-", dir=folder.parent))
+    try:
+        nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
+        plain = {k: v for k, v in opts.items() if k != "iteration_callback"}
+        gen = ca.nlpsol("ocp", "ipopt", nlp, dict(plain, expand=False))
+        t0 = time.perf_counter()
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            gen.generate_dependencies("nlp.c")
+        finally:
+            os.chdir(cwd)
+        t_gen = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        cmd = [cc, "-shared", "-fPIC", *flags.split(), str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        if out.returncode != 0:
+            first = (out.stderr.strip().splitlines() or ["no output"])[0]
+            raise RuntimeError(f"{Path(cc).name} exited with {out.returncode}: {first}")
+        t_cc = time.perf_counter() - t0
+        (tmp / "nlp.c").unlink()
+        meta = {"sha256": _sha256(tmp / "nlp.so"), "casadi": ca.__version__, "compiler": _compiler_id(cc),
+                "flags": flags, "fingerprint": tpl.fingerprint(), "t_codegen": t_gen, "t_compile": t_cc,
+                "nx": int(tpl.x.numel()), "np": int(tpl.p.numel()), "ng": int(tpl.g.numel())}
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
+        if folder.exists():  # a corrupt entry being replaced
+            shutil.rmtree(folder, ignore_errors=True)
+        try:
+            os.replace(tmp, folder)
+        except OSError:  # another process installed the same entry first
+            if not _valid_entry(folder):
+                raise
+        return {"t_codegen": t_gen, "t_compile": t_cc}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
+    """The template's Ipopt solver from a compiled library: from the cache, else compiled now.
+
+    Parameters
+    ----------
+    tpl : NlpTemplate
+    opts : dict
+        nlpsol options (Ipopt's as ``ipopt.<name>``).
+    flags : str
+        Compiler flags besides ``-shared -fPIC``.
+
+    Returns
+    -------
+    solver : casadi.Function or None
+        None if there is no compiler or compiling failed (after one :class:`CompileWarning`).
+    info : dict
+        ``compiled``, ``cache`` ("hit", "miss" or "rebuilt": a corrupt entry), ``library``,
+        and on a miss ``t_codegen`` and ``t_compile`` in s.
+    """
+    cc = compiler()
+    if cc is None:
+        warnings.warn("no C compiler found (set CC); the OCP uses the interpreted solver", CompileWarning,
+                      stacklevel=2)
+        return None, {"compiled": False, "cache": "no-compiler"}
+    folder = cache_dir() / cache_key(tpl, cc, flags)
+    info = {"compiled": True, "library": str(folder / "nlp.so")}
+    if _valid_entry(folder):
+        try:
+            return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")
+        except RuntimeError:
+            pass  # a library that does not load is rebuilt below
+        state = "rebuilt"
+    else:
+        state = "rebuilt" if folder.exists() else "miss"
+    try:
+        info.update(_build_entry(tpl, opts, cc, flags, folder))
+        return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache=state)
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        warnings.warn(f"compiling the OCP failed ({msg}); it uses the interpreted solver", CompileWarning,
+                      stacklevel=2)
+        return None, {"compiled": False, "cache": "compile-failed"}
