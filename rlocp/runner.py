@@ -111,7 +111,10 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
     earlier : dict of str to PlanResult, optional
         Plans already made in this run. A method whose ``warm_start`` names one of them that
         succeeded starts from it instead of planning it again (the same method with the same
-        settings gives the same plan).
+        settings gives the same plan). If that plan failed, the method starts without the warm
+        start (its settings' ``warm_start`` set to None) rather than running the failed method
+        again inside, and the log says so; a warm start the method runs itself (one not in
+        ``earlier``) is announced.
     """
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
