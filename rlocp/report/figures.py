@@ -7,8 +7,14 @@ for one method. matplotlib is imported inside the functions, and only its object
 ``Figure`` is used (no pyplot state, no backend switching), so this works headless.
 
 Figures of the paper that they reproduce: X–Y motion with arm snapshots (Figs 2, 8, 11, 12, 15,
-19), end-effector velocities (Figs 4, 9, 13, 20), base angular velocity (Figs 3, 10, 14, 21),
-singularity indices (Figs 6, 16, 17, 22), joint torques (Figs 7, 18) and momenta (Fig. 5).
+19; a 3-D view for a spatial robot), end-effector velocities (Figs 4, 9, 13, 20), base angular
+velocity (Figs 3, 10, 14, 21), singularity indices (Figs 6, 16, 17, 22), joint torques (Figs 7,
+18) and momenta (Fig. 5).
+
+Sizes: every panel is :data:`PANEL` inches at :data:`DPI`, so a figure of ``c`` panels across is
+``c × 4 × 110`` px wide. The report (:mod:`rlocp.report.html`) lays figures out in rows by their
+aspect at a content width of about 1300 px, which shows their text at 0.8–1.3 × its drawn size
+(the 8–10 pt fonts here as 12–20 px).
 """
 
 from __future__ import annotations
@@ -18,14 +24,25 @@ from typing import Sequence
 
 import numpy as np
 
+from rlocp.report.geometry import arm_points, base_outline, equal_limits, scene_bounds, target_outline
+
 #: File names written by :func:`write_figures`, in order.
 FIGURE_FILES = ("xy_motion.png", "ee_velocities.png", "base_angular_velocity.png", "singularity.png",
                 "joint_torques.png", "momenta.png")
+#: Written beside the comparison figures when the target's angular velocity varies over [0, T].
+TARGET_FIGURE = "target_angular_velocity.png"
+#: Resolution of the PNG files, dots per inch.
+DPI = 110
+#: Width and height of one panel, inches.
+PANEL = (4.0, 3.0)
+#: Number of windows of the |ω_base| envelope over [0, T].
+ENVELOPE_WINDOWS = 150
 
-_DPI = 110
+_LINESTYLES = ("-", "--", "-.", ":")
+_MARKERS = ("o", "s", "^", "D", "v", "P")
 
 
-def _figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 4.0, **kw):
+def _figure(nrows: int = 1, ncols: int = 1, width: float = PANEL[0], height: float = PANEL[1], **kw):
     from matplotlib.figure import Figure  # noqa: PLC0415
     fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
@@ -35,7 +52,7 @@ def _figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 
 def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=DPI)
     return path
 
 
@@ -43,6 +60,24 @@ def _colors(n: int) -> list:
     from matplotlib import colormaps  # noqa: PLC0415
     cmap = colormaps["tab10"]
     return [cmap(i % 10) for i in range(n)]
+
+
+def run_styles(n: int) -> list[dict]:
+    """Line properties of ``n`` overlaid runs: a colour, a line style and (for n > 1) a marker each,
+    the markers staggered along the line so that one run's never hide another's.
+
+    Returns
+    -------
+    list of dict
+        Keyword arguments for ``Axes.plot``.
+    """
+    styles = []
+    for i, c in enumerate(_colors(n)):
+        s = {"color": c, "ls": _LINESTYLES[i % len(_LINESTYLES)]}
+        if n > 1:
+            s.update(marker=_MARKERS[i % len(_MARKERS)], ms=4, markevery=(0.1 * i / n, 0.1))
+        styles.append(s)
+    return styles
 
 
 def _mark_failure(ax, plan) -> None:
@@ -54,34 +89,19 @@ def _empty(sim) -> bool:
     return len(sim.t) == 0
 
 
-def arm_points(problem, q: np.ndarray) -> list[np.ndarray]:
-    """World positions of each arm's link frames at ``q``: a list of arrays, shape (n_points, 3), m."""
-    from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
-    nm = NumericModel(problem.robot)
-    return [nm.frame_positions(q, arm.link_frames) for arm in problem.robot.arms]
-
-
-def _base_square(problem, q: np.ndarray, size: float) -> np.ndarray:
-    """Corners (closed) of a square base of side ``size`` in the base frame's x–y plane, (5, 2), m."""
-    import pinocchio as pin  # noqa: PLC0415
-
-    from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
-    model = problem.robot.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
-    M = data.oMf[model.getFrameId(BASE_FRAME)]
-    h = size / 2
-    corners = np.array([[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0], [-h, -h, 0]], dtype=float)
-    return (corners @ M.rotation.T + M.translation)[:, :2]
+def _snapshot_indices(sim, snapshots: int) -> np.ndarray:
+    return np.unique(np.linspace(0, len(sim.t) - 1, max(snapshots, 2)).round().astype(int))
 
 
 def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequence[int] | None = None,
                    base_size: float = 1.0) -> Path:
-    """Motion in the world X–Y plane, one panel per run (paper Figs 2, 8, 11, 12, 15, 19).
+    """Motion in the world X–Y plane (planar robots) or in a 3-D view (spatial robots), one panel
+    per run (paper Figs 2, 8, 11, 12, 15, 19).
 
     Draws the end-effector paths (dotted), snapshots of the arms (darker with time, the last one
-    solid), the base at the start and the end, the target disc and the grapple points at T (with
-    their path over [0, T] for a spinning target) and the start points.
+    thicker), the base at the start and the end, the target's outline at T (its shape posed by
+    ``target.pose``; at t = 0 too, faint, when it moves), the grapple points at T with their path
+    over [0, T], and the start points. The axes hold the robot and the target over the whole motion.
 
     Parameters
     ----------
@@ -96,93 +116,160 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
     base_size : float
         Side of the square drawn for the base, m.
     """
-    from matplotlib.patches import Circle  # noqa: PLC0415
-    fig, axes = _figure(1, len(runs), width=5.2, height=5.2)
+    spatial = not runs[0][1].robot.planar
+    fig, axes = _figure(1, len(runs), width=5.0, height=5.0,
+                        subplot_kw={"projection": "3d"} if spatial else {})
+    dims = (0, 1, 2) if spatial else (0, 1)
     for ax, (label, problem, plan, sim) in zip(axes[0], runs):
         robot, target = problem.robot, problem.target
         cols = _colors(robot.n_arms)
         T = float(problem.T)
-        ax.add_patch(Circle(tuple(target.center[:2]), target.radius, fc="0.85", ec="0.3", lw=1, zorder=0,
-                            label="target"))
+
+        def line(pts, *args, **kw):
+            pts = np.asarray(pts)
+            return ax.plot(*(pts[:, d] for d in dims), *args, **kw)
+
         ts = np.linspace(0.0, T, 200)
+        for t, alpha in ((0.0, 0.3), (T, 1.0)):
+            for j, poly in enumerate(target_outline(target, t, T)):
+                line(poly, color="0.3", lw=1.0 if alpha == 1.0 else 0.7, alpha=alpha, zorder=0,
+                     label="target at T" if (t == T and j == 0) else None)
+        if not spatial:
+            from matplotlib.patches import Circle  # noqa: PLC0415
+            center, _ = target.pose(T, T)
+            ax.add_patch(Circle(tuple(center[:2]), target.shape.bounding_radius, fc="0.9", ec="none", zorder=-1))
         track = np.array([target.grapple_positions(t, T) for t in ts])
         goals = target.grapple_positions(T, T)
         for k in range(robot.n_arms):
-            if np.ptp(track[:, k, 0]) + np.ptp(track[:, k, 1]) > 1e-9:
-                ax.plot(track[:, k, 0], track[:, k, 1], color=cols[k], lw=0.6, ls="--", alpha=0.6)
-            ax.plot(*goals[k, :2], marker="*", ms=12, color=cols[k], mec="k", ls="none", zorder=5,
-                    label=f"grapple point {k + 1} at T")
+            if np.ptp(track[:, k], axis=0).sum() > 1e-9:
+                line(track[:, k], color=cols[k], lw=0.6, ls="--", alpha=0.6)
+            line(goals[k][None], marker="*", ms=12, color=cols[k], mec="k", ls="none", zorder=5,
+                 label=f"grapple point {k + 1} at T")
+        qs = []
         if not _empty(sim):
             show = range(robot.n_arms) if arms is None else arms
-            idx = np.unique(np.linspace(0, len(sim.t) - 1, max(snapshots, 2)).round().astype(int))
+            idx = _snapshot_indices(sim, snapshots)
+            qs = [sim.q[i] for i in idx]
             for j, i in enumerate(idx):
                 pts = arm_points(problem, sim.q[i])
                 shade = 0.25 + 0.75 * j / max(len(idx) - 1, 1)
                 for k in show:
-                    ax.plot(pts[k][:, 0], pts[k][:, 1], "-o", color=cols[k], alpha=shade, ms=2.5,
-                            lw=2.0 if i == idx[-1] else 1.0)
+                    line(pts[k], "-o", color=cols[k], alpha=shade, ms=2.5, lw=2.0 if i == idx[-1] else 1.0)
             for i, ls in ((0, ":"), (-1, "-")):
-                sq = _base_square(problem, sim.q[i], base_size)
-                ax.plot(sq[:, 0], sq[:, 1], color="k", ls=ls, lw=1)
+                line(base_outline(problem, sim.q[i], base_size), color="k", ls=ls, lw=1)
             for k in range(robot.n_arms):
-                ax.plot(sim.ee_positions[:, k, 0], sim.ee_positions[:, k, 1], ":", color=cols[k], lw=1.5,
-                        label=f"EE{k + 1} path")
-                ax.plot(*sim.ee_positions[0, k, :2], "o", mfc="w", color=cols[k], ls="none")
-        ax.set_aspect("equal", adjustable="datalim")
+                line(sim.ee_positions[:, k], ":", color=cols[k], lw=1.5, label=f"EE{k + 1} path")
+                line(sim.ee_positions[:1, k], "o", mfc="w", color=cols[k], ls="none")
+        lo, hi = scene_bounds(problem, qs, (0.0, T), base_size)
+        if not _empty(sim):
+            ee = sim.ee_positions.reshape(-1, sim.ee_positions.shape[-1])
+            lo[: ee.shape[1]] = np.minimum(lo[: ee.shape[1]], ee.min(axis=0))
+            hi[: ee.shape[1]] = np.maximum(hi[: ee.shape[1]], ee.max(axis=0))
+        limits = equal_limits(lo, hi, dims)
+        ax.set_xlim(*limits[0])
+        ax.set_ylim(*limits[1])
         ax.set_xlabel("X (m)")
         ax.set_ylabel("Y (m)")
-        ax.set_title(f"{label}: motion in the X–Y plane")
-        ax.grid(True, lw=0.3)
+        if spatial:
+            ax.set_zlim(*limits[2])
+            ax.set_zlabel("Z (m)")
+            ax.set_box_aspect((1.0, 1.0, 1.0))
+            ax.set_title(f"{label}: motion (3-D view)")
+        else:
+            ax.set_aspect("equal")
+            ax.set_title(f"{label}: motion in the X–Y plane")
+            ax.grid(True, lw=0.3)
         ax.legend(fontsize=7, loc="best")
     return _save(fig, path)
 
 
 def plot_ee_velocities(runs: Sequence[tuple], path) -> Path:
     """End-effector task velocities against time, with the grapple points' velocities at T
-    (paper Figs 4, 9, 13, 20): one row per arm, one column per component."""
-    problem0 = runs[0][1]
-    robot = problem0.robot
+    (paper Figs 4, 9, 13, 20): three panels across, the rows per arm (a spatial arm's linear
+    components on one row, its angular ones on the next)."""
+    robot = runs[0][1].robot
     names = robot.task_names
     d = robot.task_dim
-    fig, axes = _figure(robot.n_arms, d, width=3.6, height=2.6, sharex=True)
-    cols = _colors(len(runs))
-    for c, (label, problem, plan, sim) in zip(cols, runs):
+    ncols = min(d, 3)
+    rows_per_arm = -(-d // ncols)
+    fig, axes = _figure(robot.n_arms * rows_per_arm, ncols, height=2.6, sharex=True)
+    n_lin = 2 if robot.planar else 3
+
+    def panel(k, j):
+        return axes[k * rows_per_arm + j // ncols, j % ncols]
+
+    for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         T = float(problem.T)
         gv = problem.target.grapple_velocities(T, T)
         for k in range(robot.n_arms):
             for j in range(d):
-                ax = axes[k, j]
+                ax = panel(k, j)
                 if not _empty(sim):
-                    ax.plot(sim.t, sim.ee_velocities[:, k, j], color=c, lw=1.2, label=label)
+                    ax.plot(sim.t, sim.ee_velocities[:, k, j], lw=1.2, label=label, **style)
                 if j < gv.shape[1]:
-                    ax.plot(T, gv[k, j], marker="*", ms=10, color=c, mec="k", ls="none")
+                    ax.plot(T, gv[k, j], marker="*", ms=10, color=style["color"], mec="k", ls="none")
                 _mark_failure(ax, plan)
     for k in range(robot.n_arms):
         for j in range(d):
-            unit = "m/s" if j < (2 if robot.planar else 3) else "rad/s"
-            axes[k, j].set_title(f"{names[k * d + j]} ({unit})", fontsize=9)
-            axes[k, j].grid(True, lw=0.3)
+            unit = "m/s" if j < n_lin else "rad/s"
+            panel(k, j).set_title(f"{names[k * d + j]} ({unit})", fontsize=10)
+            panel(k, j).grid(True, lw=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
-    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].legend(fontsize=8)
     fig.suptitle("End-effector velocities (★: grapple point at T)")
     return _save(fig, path)
 
 
+def rate_envelope(t: np.ndarray, w: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Upper envelope of a sampled rate: its largest value over each window of ``width`` seconds.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Sample times, s (increasing).
+    w : ndarray, shape (K,)
+        Non-negative values at ``t`` (|ω_base|, rad/s).
+    width : float
+        Window width, s; the windows start at ``t[0]`` and the last one holds ``t[-1]``.
+
+    Returns
+    -------
+    edges : ndarray, shape (n + 1,)
+        Window edges, s.
+    peak : ndarray, shape (n,)
+        max of ``w`` over the samples in each window (NaN for a window without samples).
+    """
+    t, w = np.asarray(t, dtype=float), np.asarray(w, dtype=float)
+    n = max(1, int(np.ceil((t[-1] - t[0]) / width - 1e-9)))
+    edges = t[0] + width * np.arange(n + 1)
+    which = np.clip(np.floor((t - t[0]) / width + 1e-9).astype(int), 0, n - 1)
+    peak = np.full(n, np.nan)
+    np.fmax.at(peak, which, w)
+    return edges, peak
+
+
 def plot_base_angular_velocity(runs: Sequence[tuple], path) -> Path:
-    """|ω_base| against time on a log scale (paper Figs 3, 10, 14, 21)."""
-    fig, axes = _figure(1, 1, width=7.0, height=3.6)
+    """|ω_base| against time on a log scale (paper Figs 3, 10, 14, 21), as its envelope: the
+    largest simulated value in each window of T / :data:`ENVELOPE_WINDOWS` (the rate of a
+    reactionless plan crosses zero many times, which a line through the samples would draw as a
+    solid band down to the axis floor)."""
+    fig, axes = _figure(1, 1, width=8.0, height=3.4)
     ax = axes[0, 0]
-    for c, (label, problem, plan, sim) in zip(_colors(len(runs)), runs):
+    width = float(runs[0][1].T) / ENVELOPE_WINDOWS
+    for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         if _empty(sim):
             continue
         w = np.linalg.norm(sim.base_twist[:, list(problem.robot.base_angular)], axis=1)
+        edges, peak = rate_envelope(sim.t, w, width)
         floor = max(float(np.nanmax(w)) * 1e-6, 1e-300)  # the exact zero at a start at rest would rule the axis
-        ax.semilogy(sim.t, np.maximum(w, floor), color=c, lw=1.2, label=f"{label} (max {np.nanmax(w):.1e} rad/s)")
+        y = np.maximum(np.append(peak, peak[-1]), floor)
+        ax.step(edges, y, where="post", lw=1.3, label=f"{label} (max {np.nanmax(w):.1e} rad/s)", **style)
         _mark_failure(ax, plan)
+    ax.set_yscale("log")
     ax.set_xlabel("t (s)")
     ax.set_ylabel(r"$|\omega_{base}|$ (rad/s)")
-    ax.set_title("Angular velocity of the base")
+    ax.set_title(f"Angular velocity of the base (largest value in each {width:.2g} s window)", fontsize=10)
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
@@ -192,20 +279,21 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
                      gjm_bound: float | None = None) -> Path:
     """S (14) of H̃bh^d (log axis) and the GJM index of each arm against time (paper Figs 6, 16, 17, 22).
 
-    The simulated indices are solid, the plan's S dashed; ``s_bound`` and ``gjm_bound`` are drawn
-    as horizontal lines when given (the OCP's bounds when an OCP is among the runs).
+    The simulated indices are drawn with each run's style, the plan's S thin and dotted in the
+    run's colour; ``s_bound`` and ``gjm_bound`` are drawn as horizontal lines when given (the OCP's
+    bounds when an OCP is among the runs).
     """
     robot = runs[0][1].robot
-    fig, axes = _figure(1, 1 + robot.n_arms, width=4.2, height=3.4, sharex=True)
-    cols = _colors(len(runs))
-    for c, (label, problem, plan, sim) in zip(cols, runs):
+    fig, axes = _figure(1, 1 + robot.n_arms, sharex=True)
+    for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         ax = axes[0, 0]
         if plan.singularity_index is not None and len(plan.t) == len(np.ravel(plan.singularity_index)):
-            ax.plot(plan.t, np.abs(np.ravel(plan.singularity_index)), color=c, ls="--", lw=0.8, alpha=0.8)
+            ax.plot(plan.t, np.abs(np.ravel(plan.singularity_index)), color=style["color"], ls=":", lw=0.8,
+                    alpha=0.8)
         if not _empty(sim):
-            ax.plot(sim.t, sim.singularity_index, color=c, lw=1.2, label=label)
+            ax.plot(sim.t, sim.singularity_index, lw=1.2, label=label, **style)
             for k in range(robot.n_arms):
-                axes[0, 1 + k].plot(sim.t, sim.gjm_index[:, k], color=c, lw=1.2, label=label)
+                axes[0, 1 + k].plot(sim.t, sim.gjm_index[:, k], lw=1.2, label=label, **style)
         for ax in axes[0]:
             _mark_failure(ax, plan)
     if s_bound is not None:
@@ -213,9 +301,9 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
     if gjm_bound is not None:
         for k in range(robot.n_arms):
             axes[0, 1 + k].axhline(gjm_bound, color="r", lw=1, ls="-.", label=f"OCP bound {gjm_bound:g}")
-    axes[0, 0].set_title(r"$S(\tilde{H}_{bh}^{d})$ (solid: simulated, dashed: plan)", fontsize=9)
+    axes[0, 0].set_title(r"$S(\tilde{H}_{bh}^{d})$ (dotted: plan)", fontsize=10)
     for k in range(robot.n_arms):
-        axes[0, 1 + k].set_title(rf"$S(J_{{g{k + 1}}})$, GJM of arm {k + 1}", fontsize=9)
+        axes[0, 1 + k].set_title(rf"$S(J_{{g{k + 1}}})$, GJM of arm {k + 1}", fontsize=10)
     for ax in axes[0]:
         ax.set_xlabel("t (s)")
         ax.grid(True, lw=0.3)
@@ -225,26 +313,25 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
     # the singularity): a log axis shows the bound and the approach to zero alike
     axes[0, 0].set_yscale("log")
     axes[0, 0].set_ylim(bottom=1e-3)
-    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].legend(fontsize=8)
     return _save(fig, path)
 
 
 def plot_joint_torques(runs: Sequence[tuple], path) -> Path:
-    """Applied joint torques against time, one panel per arm (paper Figs 7, 18)."""
+    """Applied joint torques against time, one panel per arm (paper Figs 7, 18): a colour per
+    joint, and per run a line style (and markers when several runs are overlaid)."""
     robot = runs[0][1].robot
-    fig, axes = _figure(1, robot.n_arms, width=5.0, height=3.4, sharex=True)
-    styles = ("-", "--", ":", "-.")
-    for r, (label, problem, plan, sim) in enumerate(runs):
+    fig, axes = _figure(1, robot.n_arms, width=5.0, sharex=True)
+    for r, (style, (label, problem, plan, sim)) in enumerate(zip(run_styles(len(runs)), runs)):
         if _empty(sim):
             continue
         for k, sl in enumerate(robot.arm_phi_slices):
-            cols = _colors(sl.stop - sl.start)
-            for j, c in zip(range(sl.start, sl.stop), cols):
-                axes[0, k].plot(sim.t, sim.tau[:, j], color=c, ls=styles[r % len(styles)], lw=1.1,
-                                label=f"τ{j + 1}" + (f" {label}" if len(runs) > 1 else ""))
+            for j, c in zip(range(sl.start, sl.stop), _colors(sl.stop - sl.start)):
+                axes[0, k].plot(sim.t, sim.tau[:, j], lw=1.1, label=f"τ{j + 1}" + (f" {label}" if len(runs) > 1 else ""),
+                                **{**style, "color": c})
             _mark_failure(axes[0, k], plan)
     for k in range(robot.n_arms):
-        axes[0, k].set_title(f"Joint torques of arm {k + 1}", fontsize=9)
+        axes[0, k].set_title(f"Joint torques of arm {k + 1}", fontsize=10)
         axes[0, k].set_xlabel("t (s)")
         axes[0, k].set_ylabel("τ (N·m)")
         axes[0, k].grid(True, lw=0.3)
@@ -253,28 +340,60 @@ def plot_joint_torques(runs: Sequence[tuple], path) -> Path:
 
 
 def plot_momenta(runs: Sequence[tuple], path) -> Path:
-    """Change of the linear and angular momentum from t = 0 against time (paper Fig. 5)."""
-    fig, axes = _figure(1, 2, width=5.0, height=3.4, sharex=True)
+    """Change of the linear and angular momentum from t = 0 against time (paper Fig. 5): a
+    line style per component, and per run a colour (and markers when several runs are overlaid)."""
+    fig, axes = _figure(1, 2, width=5.0, sharex=True)
     comps = ("x", "y", "z")
-    for c, (label, problem, plan, sim) in zip(_colors(len(runs)), runs):
+    for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         if _empty(sim):
             continue
         dh = sim.momentum - sim.momentum[0]
         planar = problem.robot.planar
         lin = (0, 1) if planar else (0, 1, 2)
         ang = (5,) if planar else (3, 4, 5)
-        styles = ("-", "--", ":")
-        for s, i in zip(styles, lin):
-            axes[0, 0].plot(sim.t, dh[:, i], color=c, ls=s, lw=1.1, label=f"Δp{comps[i]} {label}")
-        for s, i in zip(styles, ang):
-            axes[0, 1].plot(sim.t, dh[:, i], color=c, ls=s, lw=1.1, label=f"ΔL{comps[i - 3]} {label}")
-    axes[0, 0].set_title("Linear momentum change (N·s)", fontsize=9)
-    axes[0, 1].set_title("Angular momentum change about the CoM (N·m·s)", fontsize=9)
+        for s, i in zip(_LINESTYLES, lin):
+            axes[0, 0].plot(sim.t, dh[:, i], lw=1.1, label=f"Δp{comps[i]} {label}", **{**style, "ls": s})
+        for s, i in zip(_LINESTYLES, ang):
+            axes[0, 1].plot(sim.t, dh[:, i], lw=1.1, label=f"ΔL{comps[i - 3]} {label}", **{**style, "ls": s})
+    axes[0, 0].set_title("Linear momentum change (N·s)", fontsize=10)
+    axes[0, 1].set_title("Angular momentum change about the CoM (N·m·s)", fontsize=10)
     for ax in axes[0]:
         ax.set_xlabel("t (s)")
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    return _save(fig, path)
+
+
+def target_rates(problem, n: int = 300) -> tuple[np.ndarray, np.ndarray]:
+    """The target's angular velocity ``target.angular_velocity(t, T)`` at ``n`` times over [0, T].
+
+    Returns
+    -------
+    t : ndarray, shape (n,)
+        s.
+    omega : ndarray, shape (n, 3)
+        World components, rad/s.
+    """
+    T = float(problem.T)
+    t = np.linspace(0.0, T, n)
+    return t, np.array([np.asarray(problem.target.angular_velocity(tk, T), dtype=float) for tk in t])
+
+
+def plot_target_angular_velocity(problem, path) -> Path:
+    """The components and the magnitude of the target's angular velocity over [0, T] (a tumbling
+    target's ω turns; a constant spin's would be three flat lines)."""
+    t, w = target_rates(problem)
+    fig, axes = _figure(1, 1, width=6.0)
+    ax = axes[0, 0]
+    for i, (name, ls) in enumerate(zip("xyz", _LINESTYLES)):
+        ax.plot(t, w[:, i], ls=ls, lw=1.3, label=rf"$\omega_{name}$")
+    ax.plot(t, np.linalg.norm(w, axis=1), color="k", lw=0.8, label=r"$|\omega|$")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("rad/s (world axes)")
+    ax.set_title("Angular velocity of the target", fontsize=10)
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8, ncol=4)
     return _save(fig, path)
 
 
@@ -323,7 +442,8 @@ def _time_series_figures(out: Path, runs) -> list[Path]:
 
 
 def write_comparison_figures(out_dir, runs: Sequence[tuple]) -> list[Path]:
-    """Overlay every method in the figures where that reads well (all but the X–Y motion).
+    """Overlay every method in the figures where that reads well (all but the X–Y motion), and
+    draw the target's angular velocity when it varies over [0, T] (a tumbling target).
 
     Parameters
     ----------
@@ -334,8 +454,14 @@ def write_comparison_figures(out_dir, runs: Sequence[tuple]) -> list[Path]:
     Returns
     -------
     list of Path
-        The PNG files, named as in :data:`FIGURE_FILES` (without the X–Y motion).
+        The PNG files, named as in :data:`FIGURE_FILES` (without the X–Y motion), then
+        :data:`TARGET_FIGURE` when written.
     """
     out = Path(out_dir)
+    paths = []
+    if runs:
+        _, w = target_rates(runs[0][1], n=60)
+        if float(np.ptp(w, axis=0).max()) > 1e-12:
+            paths.append(plot_target_angular_velocity(runs[0][1], out / TARGET_FIGURE))
     runs = [r for r in runs if not _empty(r[3])]
-    return _time_series_figures(out, runs) if runs else []
+    return (_time_series_figures(out, runs) if runs else []) + paths

@@ -1,8 +1,14 @@
 """Self-contained comparison report (``report.html`` and ``report.md``) from stored results.
 
 The report reads only what ``rlocp solve`` wrote: ``run.json``, each ``<method>/metrics.json``,
-``solver.json`` and the PNG figures, embedded as base64. It never solves anything, so
-``rlocp report DIR`` regenerates it at any time.
+``solver.json``, the PNG figures and the GIF animations, all embedded as base64 data URIs (the
+page needs no other file). It never solves anything, so ``rlocp report DIR`` regenerates it at any
+time.
+
+Figures are laid out in rows by their aspect (:func:`layout_rows`): images of one row share one
+height, a row fills the content width, and no image is shown above :data:`MAX_ZOOM` times its own
+pixel size. The figures are drawn for this (:mod:`rlocp.report.figures`), so their text is shown
+at roughly the size it was drawn.
 """
 
 from __future__ import annotations
@@ -10,8 +16,19 @@ from __future__ import annotations
 import base64
 import html
 import json
-import os
+import struct
 from pathlib import Path
+
+from rlocp.report.figures import FIGURE_FILES
+
+#: Width of the report's content, px (a 1400 px window less the page margins).
+CONTENT_WIDTH = 1320
+#: Largest summed aspect (width / height) of the images in one row.
+ROW_ASPECT = 2.6
+#: Largest enlargement of an image beyond its own pixel size.
+MAX_ZOOM = 1.3
+#: Space between the images of a row, px.
+GAP = 8
 
 #: Table columns: (metrics key, header, format).
 COLUMNS = (
@@ -54,7 +71,7 @@ def load_results(folder: str | Path) -> dict:
         solver = sub / "solver.json"
         methods.append({"name": name, "metrics": json.loads((sub / "metrics.json").read_text()),
                         "solver": json.loads(solver.read_text()) if solver.is_file() else None,
-                        "figures": sorted(sub.glob("*.png")),
+                        "figures": sorted(sub.glob("*.png"), key=_figure_order),
                         "animation": next(iter(sorted(sub.glob("*.gif"))), None)})
     return {"run": run, "methods": methods, "folder": folder}
 
@@ -102,9 +119,76 @@ def row_class(metrics: dict) -> str:
     return "collision" if metrics.get("status") == "collision" else "fail"
 
 
-def _img(path: Path) -> str:
+def _figure_order(path: Path) -> tuple:
+    """Sort key: the figures in the order of :data:`FIGURE_FILES`, then any other by name."""
+    return (FIGURE_FILES.index(path.name) if path.name in FIGURE_FILES else len(FIGURE_FILES), path.name)
+
+
+def image_size(path: str | Path) -> tuple[int, int]:
+    """Pixel size (width, height) of a PNG or GIF file, read from its header."""
+    head = Path(path).read_bytes()[:32]
+    if head[:8] == b"\x89PNG\r\n\x1a\n":
+        return struct.unpack(">II", head[16:24])
+    if head[:4] == b"GIF8":
+        return struct.unpack("<HH", head[6:10])
+    raise ValueError(f"{path} is neither a PNG nor a GIF file")
+
+
+def layout_rows(paths, width: int = CONTENT_WIDTH, row_aspect: float = ROW_ASPECT,
+                max_zoom: float = MAX_ZOOM, gap: int = GAP) -> list[list[tuple[Path, int]]]:
+    """Arrange images in rows by their aspect, in order.
+
+    Consecutive images join a row while the row's summed aspect stays within ``row_aspect``
+    (a wide multi-panel figure gets a row of its own, two square ones share one). The images of a
+    row get one height, chosen so the row fills ``width`` unless that would enlarge one beyond
+    ``max_zoom`` times its own size.
+
+    Parameters
+    ----------
+    paths : sequence of Path
+        PNG or GIF files.
+    width : int
+        Content width, px.
+    row_aspect : float
+        Largest summed aspect (width / height) of a row.
+    max_zoom : float
+        Largest display size over pixel size.
+    gap : int
+        Space between images, px.
+
+    Returns
+    -------
+    list of list of (Path, int)
+        Rows of (image, display width in px).
+    """
+    rows, row = [], []
+    for p in paths:
+        w, h = image_size(p)
+        if row and sum(a for _, a, _ in row) + w / h > row_aspect:
+            rows.append(row)
+            row = []
+        row.append((Path(p), w / h, h))
+    if row:
+        rows.append(row)
+    out = []
+    for row in rows:
+        height = (width - gap * (len(row) - 1)) / sum(a for _, a, _ in row)
+        height = min(height, max_zoom * min(h for _, _, h in row))
+        out.append([(p, int(a * height)) for p, a, _ in row])
+    return out
+
+
+def _img(path: Path, width: int | None = None) -> str:
     data = base64.b64encode(path.read_bytes()).decode("ascii")
-    return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}">'
+    mime = "image/gif" if path.suffix.lower() == ".gif" else "image/png"
+    style = f' style="width: {width}px"' if width else ""
+    return f'<img alt="{html.escape(path.stem)}"{style} src="data:{mime};base64,{data}">'
+
+
+def _gallery(paths) -> str:
+    """The images laid out by :func:`layout_rows`, each row a flex box."""
+    return "".join('<div class="row">' + "".join(_img(p, w) for p, w in row) + "</div>"
+                   for row in layout_rows(paths))
 
 
 def render_html(results: dict) -> str:
@@ -124,12 +208,12 @@ def render_html(results: dict) -> str:
     reasons = "".join(f"<li><b>{e(m['name'])}</b>: {e(m['metrics']['message'])}</li>" for m in methods)
     figs = []
     for m in methods:
-        imgs = "".join(_img(p) for p in m["figures"])
-        anim = (f'<p><a href="{e(os.path.relpath(m["animation"], m["animation"].parents[1]))}">'
-                "animation of the capture</a></p>") if m["animation"] else ""
-        figs.append(f'<section><h3>{e(m["name"])}</h3>{anim}<div class="figs">{imgs}</div></section>')
-    comparison = sorted((results["folder"] / "comparison").glob("*.png")) if results.get("folder") else []
-    overlay = (f'<h3>All methods overlaid</h3><div class="figs">{"".join(_img(p) for p in comparison)}</div>'
+        # the animation beside the motion figure, both about square
+        shown = m["figures"][:1] + ([m["animation"]] if m["animation"] else []) + m["figures"][1:]
+        figs.append(f'<section><h3>{e(m["name"])}</h3><div class="figs">{_gallery(shown)}</div></section>')
+    comparison = (sorted((results["folder"] / "comparison").glob("*.png"), key=_figure_order)
+                  if results.get("folder") else [])
+    overlay = (f'<h3>All methods overlaid</h3><div class="figs">{_gallery(comparison)}</div>'
                if comparison else "")
     ocps = [m for m in methods if m["solver"] and "return_status" in m["solver"]]
     solver_table = ""
@@ -151,7 +235,8 @@ body {{ font-family: sans-serif; margin: 2em; color: #222; }}
 table {{ border-collapse: collapse; font-size: 0.9em; }}
 td, th {{ border: 1px solid #bbb; padding: 0.3em 0.5em; text-align: right; }}
 tr.fail {{ background: #fde8e8; }} tr.ok {{ background: #e8f6e8; }} tr.collision {{ background: #fff0c2; }}
-.figs img {{ max-width: 48%; margin: 0.5%; border: 1px solid #ddd; }}
+.figs .row {{ display: flex; gap: {GAP}px; margin: {GAP}px 0; align-items: flex-start; }}
+.figs img {{ max-width: 100%; height: auto; min-width: 0; border: 1px solid #ddd; box-sizing: border-box; }}
 pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
 </style></head><body>
 <h1>rlocp report: {e(run.get('problem', ''))}</h1>
