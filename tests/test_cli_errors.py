@@ -35,18 +35,32 @@ def _no_leftovers(folder: Path) -> None:
     assert not hidden, hidden
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder (the case under "
-                    "a regular file, below, covers an unwritable --out for root)")
-def test_unwritable_out_is_one_line(tmp_path):
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o500)
+def _as_unprivileged_user() -> list[str]:
+    """The command prefix that runs rlocp as a non-root user: none for a non-root user; as root,
+    ``setpriv`` to nobody (root may write into a read-only folder); the test is skipped without it."""
+    if os.geteuid() != 0:
+        return []
+    import shutil  # noqa: PLC0415
+    if shutil.which("setpriv") is None:
+        pytest.skip("running as root without setpriv: root may write into a read-only folder (the case "
+                    "under a regular file covers an unwritable --out for root)")
+    return ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+
+
+def test_unwritable_out_is_one_line():
+    """A read-only folder as the parent of --out: one line, exit 2, nothing written."""
+    prefix = _as_unprivileged_user()
+    locked = Path(tempfile.mkdtemp(prefix="rlocp-locked-"))  # in the world-traversable temp folder
+    locked.chmod(0o555)
     try:
-        proc = run_cli("solve", STATIONARY, "--methods", "task-level", "--out", str(locked / "res"))
+        proc = subprocess.run([*prefix, sys.executable, "-m", "rlocp", "solve", STATIONARY, "--methods", "task-level",
+                               "--out", str(locked / "res")], capture_output=True, text=True,
+                              cwd=tempfile.gettempdir(), env=dict(os.environ, MPLBACKEND="Agg"), timeout=600)
         assert_one_line_error(proc, "cannot write results folder", "permission")
         assert list(locked.iterdir()) == []
     finally:
         locked.chmod(0o700)
+        locked.rmdir()
 
 
 def test_out_below_a_regular_file_is_one_line(tmp_path):
