@@ -51,7 +51,8 @@ COLUMNS = (
 
 
 def load_results(folder: str | Path) -> dict:
-    """Read ``run.json`` and every method's ``metrics.json``/``solver.json`` from a results folder.
+    """Read ``run.json`` and every method's ``metrics.json``/``solver.json`` from a results folder
+    (:func:`rlocp.store.load_results`, which owns the layout), the figures in report order.
 
     Returns
     -------
@@ -59,21 +60,8 @@ def load_results(folder: str | Path) -> dict:
         ``{"run": run.json, "methods": [{"name", "metrics", "solver", "figures": [paths]}, ...]}``
         in the order of ``run.json``'s ``methods``.
     """
-    folder = Path(folder)
-    run_file = folder / "run.json"
-    if not run_file.is_file():
-        from rlocp.errors import InputError  # noqa: PLC0415
-        raise InputError(f"{folder} is not an rlocp results folder (no run.json)")
-    run = json.loads(run_file.read_text())
-    methods = []
-    for name in run["methods"]:
-        sub = folder / name
-        solver = sub / "solver.json"
-        methods.append({"name": name, "metrics": json.loads((sub / "metrics.json").read_text()),
-                        "solver": json.loads(solver.read_text()) if solver.is_file() else None,
-                        "figures": sorted(sub.glob("*.png"), key=_figure_order),
-                        "animation": next(iter(sorted(sub.glob("*.gif"))), None)})
-    return {"run": run, "methods": methods, "folder": folder}
+    from rlocp.store import load_results as load  # noqa: PLC0415
+    return load(folder, figure_key=_figure_order)
 
 
 def _share(st: dict) -> str:
