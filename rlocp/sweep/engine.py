@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -96,8 +98,7 @@ def empty_row(params: Mapping[str, Any], method: str, outcome: str, message: str
     ``status`` and ``outcome`` the given outcome."""
     from rlocp.simulation.metrics import METRIC_KEYS  # noqa: PLC0415
     row: dict[str, Any] = {k: None for k in METRIC_KEYS}
-    row.update(method=method, success=False, status=outcome, message=message, T=T,
-               collision=False, joint_limits_ok=None)
+    row.update(method=method, success=False, status=outcome, message=message, T=T)
     row.update({f"param.{k}": v for k, v in params.items()}, key=cell_key(params, method), outcome=outcome,
                plan_status=None, plan_message=None, solver_return_status=None, solver_iterations=None,
                cell_time=None, worker=None, finished=datetime.now(timezone.utc).isoformat())
@@ -171,9 +172,17 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR,
-                           scheduler_kwargs={"allowed_failures": 1})
+    # the worker processes inherit an ignored SIGINT, so a Ctrl-C reaches only this process, which
+    # cancels the cells and closes the cluster (a worker the nanny restarts later does not inherit it)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    try:
+        cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR,
+                               scheduler_kwargs={"allowed_failures": 1})
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)
     client = Client(cluster)
     try:
         yield client
