@@ -128,7 +128,8 @@ def test_frames_epochs_and_linear_velocity():
     fd = (moving.grapple_positions(4.0 + h, 9.0) - moving.grapple_positions(4.0 - h, 9.0)) / (2 * h)
     assert np.abs(moving.grapple_velocities(4.0, 9.0) - fd).max() < 1e-9
     n = moving.grapple_normals(4.0, 9.0)
-    assert np.allclose(np.linalg.norm(n, axis=1), 1.0) and np.allclose(n, np.array(tg.normals) @ moving.pose(4.0, 9.0)[1].T)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    assert np.allclose(n, np.array(tg.normals) @ moving.pose(4.0, 9.0)[1].T)
 
 
 def _bad(**changes):
@@ -227,5 +228,6 @@ def test_heuristics_run_on_the_tumbling_problem_through_the_runner(tumbling_prob
     assert run.plan.success and run.metrics["captured"], run.metrics["message"]
     goal = p.target.grapple_positions(p.T, p.T)
     assert np.abs(run.sim.ee_positions[-1] - goal).max() < p.tolerances.position
-    assert np.abs(run.sim.ee_velocities[-1][:, :3] - p.target.grapple_velocities(p.T, p.T)).max() < p.tolerances.velocity
+    v_goal = p.target.grapple_velocities(p.T, p.T)
+    assert np.abs(run.sim.ee_velocities[-1][:, :3] - v_goal).max() < p.tolerances.velocity
     assert run.metrics["min_target_clearance"] > 0

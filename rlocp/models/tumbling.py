@@ -353,7 +353,8 @@ class TumblingTarget:
             raise InputError("target.inertia must be a symmetric positive-definite matrix (kg·m²)")
         J = np.linalg.eigvalsh(I)
         if J[0] <= 0:
-            raise InputError(f"target.inertia is not positive definite (principal moments {np.round(J, 6).tolist()} kg·m²)")
+            raise InputError("target.inertia is not positive definite "
+                             f"(principal moments {np.round(J, 6).tolist()} kg·m²)")
         if J[0] + J[1] < J[2] * (1 - 1e-9):
             raise InputError(f"target.inertia's principal moments {np.round(J, 6).tolist()} kg·m² violate the "
                              "triangle inequality of a rigid body")
