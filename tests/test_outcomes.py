@@ -206,3 +206,30 @@ def test_model_info_names_a_urdf_robot():
     assert model_info(problem)["robot"] == problem.robot.name != ""
     unnamed = dataclasses.replace(problem, robot=dataclasses.replace(problem.robot, name=""))
     assert model_info(unnamed)["robot"] not in ("", None)
+
+
+# --- OCP progress lines: one label per grid, counts that agree ----------------------------------------
+@pytest.mark.parametrize("bounds, restoration", [((-10.0, 10.0), False), ((-2.0, -1.0), True)])
+def test_progress_lines_are_labelled_per_grid_and_close_with_ipopts_count(bounds, restoration):
+    """Rosenbrock with x1² + x2² in the bounds (the second case is infeasible, through Ipopt's
+    restoration phase): every line carries the grid's label, the lines count 0, 1, ..., and the
+    closing line gives Ipopt's own count, with the number of calls when the two differ."""
+    import casadi as ca  # noqa: PLC0415
+
+    from rlocp.ocp.progress import IterationReporter, finish, rebind, solve_label  # noqa: PLC0415
+    x = ca.SX.sym("x", 2)
+    nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, "g": x[0] ** 2 + x[1] ** 2}
+    lines: list[str] = []
+    rep = IterationReporter("ocp", 2, 1, [bounds[0]], [bounds[1]], 1.0, None, 0.0)
+    solver = ca.nlpsol("s", "ipopt", nlp, {"iteration_callback": rep, "print_time": False, "ipopt.sb": "yes",
+                                          "ipopt.print_level": 0})
+    rebind(rep, solve_label("ocp", 25), 1.0, sink=lines.append)
+    solver(x0=[-1.2, 1.0], lbg=bounds[0], ubg=bounds[1])
+    st = solver.stats()
+    closing = finish(rep, st["return_status"], st["iter_count"])
+    assert all(ln.startswith("[ocp, N = 25] ") for ln in lines) and closing == lines[-1]
+    counted = [int(re.search(r"iteration (\d+):", ln).group(1)) for ln in lines[:-1]]
+    assert counted == list(range(len(counted)))
+    assert f"{st['return_status']} after {st['iter_count']} iterations" in closing
+    assert (counted[-1] != st["iter_count"]) == restoration
+    assert ("calls back" in closing) == restoration and (f"numbered 0 to {counted[-1]}" in closing) == restoration

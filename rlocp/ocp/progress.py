@@ -4,12 +4,20 @@ Ipopt's own output is off by default (``print_level`` 0). Instead :func:`report_
 sink (``print``, a logger) for the solves run inside it; each of them then writes a line at most
 every ``every`` seconds of wall time, and one when it ends:
 
-``[ocp] iteration 40: objective 0.0102, constraint violation 3.1e-06, 12 s``
+``[ocp, N = 25] iteration 40: objective 0.0102, constraint violation 3.1e-06, 12 s``
+``[ocp, N = 25] Solve_Succeeded after 61 iterations, 19 s``
+
+Each solve of a grid continuation has its own label (:func:`solve_label`), so a count that
+restarts at 0 says which grid it belongs to, and :func:`finish` closes each solve's lines with
+Ipopt's own iteration count. The lines count Ipopt's calls back (the first one is iteration 0);
+in its restoration phase Ipopt calls back more often than it counts iterations, and the closing
+line then says so, so that the two numbers never silently disagree.
 """
 
 from __future__ import annotations
 
 import contextlib
+import re
 import time
 from contextvars import ContextVar
 from typing import Callable, Iterator
@@ -71,7 +79,8 @@ class IterationReporter(ca.Callback):
         self.iteration, self.t0, self.t_last = 0, time.perf_counter(), -np.inf
         names = [ca.nlpsol_out(i) for i in range(ca.nlpsol_n_out())]
         self._f, self._g = names.index("f"), names.index("g")
-        self.construct("progress_" + "".join(ch if ch.isalnum() else "_" for ch in label).strip("_"), {})
+        # a CasADi name: letters, digits and single underscores
+        self.construct("progress_" + re.sub(r"[^0-9A-Za-z]+", "_", label).strip("_"), {})
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -125,3 +134,33 @@ def rebind(reporter: IterationReporter, label: str, objective_scale: float, sink
         reporter.every = every
     reporter.label, reporter.scale, reporter.sink = label, objective_scale, sink
     reporter.iteration, reporter.t0, reporter.t_last = 0, time.perf_counter(), -np.inf
+
+
+def solve_label(method: str, N: int | None = None) -> str:
+    """The label of one solve's progress lines: ``"ocp, N = 25"`` (the method and its grid), or the
+    method alone without a grid."""
+    return method if N is None else f"{method}, N = {int(N)}"
+
+
+def finish(reporter: IterationReporter | None, return_status: str, iterations: int) -> str | None:
+    """Close a solve's progress lines: ``[label] <status> after <n> iterations, <t> s``.
+
+    Call it after the solve and before :func:`rebind` silences the reporter. ``iterations`` is
+    Ipopt's ``iter_count``; when the reporter saw another number of calls (Ipopt's restoration
+    phase), the line gives both.
+
+    Returns
+    -------
+    str or None
+        The line written, or None when no sink is set.
+    """
+    if reporter is None or reporter.sink is None:
+        return None
+    calls = reporter.iteration
+    line = (f"[{reporter.label}] {return_status} after {iterations} iterations, "
+            f"{time.perf_counter() - reporter.t0:.0f} s")
+    if calls != iterations + 1:
+        line += (f" (the progress lines counted {calls} calls back, numbered 0 to {calls - 1}: Ipopt calls back "
+                 f"more often than it counts iterations in its restoration phase)")
+    reporter.sink(line)
+    return line
