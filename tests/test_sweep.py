@@ -17,7 +17,7 @@ from rlocp.cli import main
 from rlocp.errors import InputError
 from rlocp.problem import load_problem
 from rlocp.simulation.metrics import METRIC_KEYS
-from rlocp.sweep.driver import run_sweep
+from rlocp.sweep.driver import plan_sweep, run_sweep
 from rlocp.sweep.engine import ProblemSource, run_cell
 from rlocp.sweep.spec import grid, parse_all, parse_vary
 from rlocp.sweep.table import read_rows, write_row
@@ -120,12 +120,27 @@ def test_unreachable_variant_is_a_recorded_row(base):
     with pytest.raises(VariantError) as info:
         make_variant(base, {"grapple.dx": 5.0})
     assert info.value.status == STATUS_UNREACHABLE and "reach" in str(info.value)
-    source = ProblemSource(path=str(SPINNING), sha256=hashlib.sha256(SPINNING.read_bytes()).hexdigest(),
-                           text=SPINNING.read_text())
+    # a worker that does not see the file (another machine) loads it from the text sent with the cell
+    source = ProblemSource(path=str(SPINNING.parent / "not-on-this-worker.py"),
+                           sha256=hashlib.sha256(SPINNING.read_bytes()).hexdigest(), text=SPINNING.read_text())
     row = run_cell(source, {"grapple.dx": 5.0}, "task-level")
     assert row["outcome"] == STATUS_UNREACHABLE and row["success"] is False
     assert "out of arm1's reach" in row["message"]
     assert set(METRIC_KEYS) <= set(row)
+
+
+def test_phi0_indexes_the_problem_files_poses(tmp_path, base):
+    start = tuple(float(x) for x in base.phi0)
+    pose = tuple(x + 0.05 for x in start)
+    f = tmp_path / "poses.py"
+    f.write_text(SPINNING.read_text() + f"\nPHI0_POSES = [{start!r}, {pose!r}]\n")
+    plan = plan_sweep(f, ["phi0=0,1"], methods="task-level")
+    assert [c.params for c in plan.cells] == [{"phi0": 0}, {"phi0": 1}]
+    assert plan.base.poses[1] == pytest.approx(pose)
+    v = make_variant(plan.base.problem, {"phi0": 1}, plan.base.poses)
+    assert v.phi0 == pytest.approx(pose) and v.robot is plan.base.problem.robot
+    with pytest.raises(InputError, match="beyond the problem file's PHI0_POSES"):
+        plan_sweep(f, ["phi0=0:2:3"], methods="task-level")
 
 
 # --- table ------------------------------------------------------------------------------------
@@ -197,12 +212,22 @@ def test_ctrl_c_keeps_finished_cells_and_resume_runs_the_rest(tmp_path):
     assert s1.interrupted and s1.written == 1 and s1.total == 4
     assert len(read_rows(out / "table")) == 1
     lines.clear()
-    s2 = run_sweep(SPINNING, vary, methods="task-level", out=out, workers=2, progress=False, log=lines.append)
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        # the resume goes to a running scheduler (--scheduler ADDRESS)
+        s2 = run_sweep(SPINNING, vary, methods="task-level", out=out, scheduler=cluster.scheduler_address,
+                       progress=False, log=lines.append)
     assert not s2.interrupted and s2.skipped == 1 and s2.written == 3
     assert any("resuming: 1 of 4 cells are already done" in ln for ln in lines), lines
     rows = read_rows(out / "table")
     assert len(rows) == 4
     assert sorted(r["outcome"] for r in rows if r["param.grapple.dx"] == 5.0) == [STATUS_UNREACHABLE] * 2
+
+
+def read_rows_of(f: Path) -> tuple:
+    import pyarrow.parquet as pq
+    r = pq.read_table(f).to_pylist()[0]
+    return r["key"], r["outcome"], r["worker"]
 
 
 def test_killed_worker_loses_no_finished_cell(tmp_path):
@@ -224,11 +249,15 @@ def test_killed_worker_loses_no_finished_cell(tmp_path):
         os.kill(pid, signal.SIGKILL)
         killed.update(addr=addr, keys=list(keys))
 
-    s = run_sweep(SPINNING, ["spin=0:0.06:7"], methods="task-level,strategy-a", out=out, workers=2,
+    s = run_sweep(SPINNING, ["spin=0:0.06:5"], methods="task-level,strategy-a", out=out, workers=2,
                   progress=False, log=lambda _: None, on_row=kill_busy_worker)
     assert killed, "no busy worker was found to kill"
     rows = read_rows(out / "table")
-    assert s.total == 14 and len(rows) == 14  # every cell has its row, the killed one included
+    assert s.total == 10 and len(rows) == 10  # every cell has its row
+    for key in killed["keys"]:  # the killed cell's row included (task keys are rlocp-cell-<cell id>)
+        f = out / "table" / f"{str(key).removeprefix('rlocp-cell-')}.parquet"
+        assert f.is_file()
+        print("killed cell:", read_rows_of(f))
     for name, data in snapshot.items():  # rows written before the kill are untouched
         assert (out / "table" / name).read_bytes() == data
     lost = [r for r in rows if r["outcome"] == "worker-lost"]
