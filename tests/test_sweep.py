@@ -82,6 +82,17 @@ def test_bad_vary_is_one_line_exit_2(spec, needle, capsys, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_out_must_be_a_sweep_folder(tmp_path, capsys):
+    (tmp_path / "solve").mkdir()
+    (tmp_path / "solve" / "run.json").write_text("{}")
+    (tmp_path / "file").write_text("")
+    for out, needle in ((tmp_path / "solve", "not a sweep folder"), (tmp_path / "file", "is a file")):
+        assert main(["sweep", str(SPINNING), "--vary", "spin=0,0.01", "--out", str(out), "--no-progress"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], err
+    assert sorted(p.name for p in (tmp_path / "solve").iterdir()) == ["run.json"]
+
+
 def test_specs_and_grid():
     s = parse_vary("spin=0:0.06:13")
     assert len(s.values) == 13 and s.values[0] == 0.0 and s.values[-1] == pytest.approx(0.06)

@@ -138,6 +138,19 @@ def _sweep_record(out: Path, plan: SweepPlan, argv: Sequence[str] | None) -> dic
     return record
 
 
+def _check_out(out: Path) -> None:
+    """Create the sweep folder, or accept an existing sweep folder or an empty one; else
+    :class:`InputError`."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} is a file, not a folder")
+    if out.is_dir() and not is_sweep_folder(out) and any(out.iterdir()):
+        raise InputError(f"--out {out} exists and is not a sweep folder (no {SWEEP_FILE}); choose another")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the sweep folder {out}: {exc.strerror or exc}") from None
+
+
 def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None = None,
               out: str | Path | None = None, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, report: bool = True, argv: Sequence[str] | None = None,
@@ -178,8 +191,8 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
     t0 = time.perf_counter()
     plan = plan_sweep(problem_path, vary, methods)
     out = Path(out) if out is not None else Path("results") / f"sweep-{Path(problem_path).stem}"
+    _check_out(out)
     record = _sweep_record(out, plan, argv)
-    out.mkdir(parents=True, exist_ok=True)
     table_dir = out / TABLE_DIR
     done = done_keys(table_dir)
     todo = [c for c in plan.cells if c.key not in done]
