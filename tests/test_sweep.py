@@ -97,6 +97,7 @@ def test_specs_and_grid():
     s = parse_vary("spin=0:0.06:13")
     assert len(s.values) == 13 and s.values[0] == 0.0 and s.values[-1] == pytest.approx(0.06)
     assert np.allclose(np.diff(s.values), 0.005)
+    assert parse_vary("spin=0.02:0.06:3").values == (0.02, 0.04, 0.06)  # as typed in a list
     specs = parse_all(["spin=0,0.02", "T=60,90,120"])
     g = grid(specs)
     assert len(g) == 6 and g[0] == {"spin": 0.0, "T": 60.0} and g[-1] == {"spin": 0.02, "T": 120.0}

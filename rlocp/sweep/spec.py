@@ -1,7 +1,7 @@
 """Parse ``--vary NAME=SPEC`` options into the parameter grid of a sweep.
 
 A SPEC is either a range ``start:stop:count`` (``count`` values from ``start`` to ``stop``, both
-included, as :func:`numpy.linspace`) or a comma-separated list ``a,b,c``. The names:
+included, as :func:`numpy.linspace`, rounded to 12 significant digits) or a comma-separated list ``a,b,c``. The names:
 
 ``spin``
     The target's spin rate, rad/s. Planar: the scalar rate about z. Spatial: the magnitude,
@@ -102,7 +102,9 @@ def _range(spec: str, where: str) -> tuple[float, ...]:
         raise InputError(f"--vary {where}: count must be at least 1, got {count}")
     if count > 1 and start == stop:
         raise InputError(f"--vary {where}: empty range (start = stop = {start:g} with {count} values)")
-    return tuple(float(x) for x in np.linspace(start, stop, count))
+    # 12 significant digits: 0.02:0.06:3 gives 0.04, not 0.039999999999999994, so a value typed in a
+    # list later (a resumed sweep) is the same cell
+    return tuple(float(f"{x:.12g}") for x in np.linspace(start, stop, count))
 
 
 def _points(item: str, where: str, n_coords: int | None) -> str:
