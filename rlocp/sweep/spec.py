@@ -1,7 +1,8 @@
 """Parse ``--vary NAME=SPEC`` options into the parameter grid of a sweep.
 
 A SPEC is either a range ``start:stop:count`` (``count`` values from ``start`` to ``stop``, both
-included, as :func:`numpy.linspace`, rounded to 12 significant digits) or a comma-separated list ``a,b,c``. The names:
+included, as :func:`numpy.linspace`, rounded to 12 significant digits) or a comma-separated list
+``a,b,c``. The names:
 
 ``spin``
     The target's spin rate, rad/s. Planar: the scalar rate about z. Spatial: the magnitude,
