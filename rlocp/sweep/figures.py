@@ -137,7 +137,8 @@ def plot_method(g: Grid, params: Sequence[str], method: str, path) -> Path:
             ax_o.scatter(xs[m], np.zeros(m.sum()), color=OUTCOME_COLORS.get(o, "#999999"), s=60, label=o)
         ax_o.set_yticks([])
     ax_s.set_title(f"{method}: captured", fontsize=9)
-    ax_o.set_title(f"{method}: outcome", fontsize=9)
+    missing = int(sum(r is None for r in g.rows.ravel()))
+    ax_o.set_title(f"{method}: outcome" + (f" (blank: {missing} not run)" if missing else ""), fontsize=9)
     _outcome_legend(ax_o, present)
     for ax in (ax_s, ax_o):
         _ticks(ax, g, px, py)
@@ -164,13 +165,13 @@ def plot_method(g: Grid, params: Sequence[str], method: str, path) -> Path:
 
 def boundary(g: Grid) -> list[tuple[Any, Any, Any]]:
     """Per y value: (y, the largest x with a capture or None, the largest x up to which every x
-    was captured or None)."""
+    that ran was captured or None). Grid points without a row (not run) are left out."""
     out = []
     for i, yv in enumerate(g.y):
-        ok = [bool(r is not None and r.get("success")) for r in g.rows[i]]
-        largest = max((x for x, s in zip(g.x, ok) if s), default=None)
+        ran = [(x, bool(r.get("success"))) for x, r in zip(g.x, g.rows[i]) if r is not None]
+        largest = max((x for x, s in ran if s), default=None)
         upto = None
-        for x, s in zip(g.x, ok):
+        for x, s in ran:
             if not s:
                 break
             upto = x
