@@ -205,3 +205,37 @@ def test_exact_box_margin_is_the_squared_segment_distance():
             lo = box.segment_margins((x0 - e_j)[:3], (x0 - e_j)[3:], 0.05, NumpyOps, n_points=None)[0]
             fd.append((hi - lo) / (2 * h))
         assert np.abs(jac - np.array(fd)).max() < 1e-6
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+@pytest.mark.parametrize("shape", SHAPES[1:], ids=IDS[1:])
+def test_base_box_clearance_against_a_dense_grid(shape):
+    """The start check's box–shape clearance (min over the base box of the shape's signed
+    distance) against a dense grid of the base box's points, at random poses, apart and
+    overlapping."""
+    from rlocp.simulation.collision import box_shape_clearance  # noqa: PLC0415
+    rng = np.random.default_rng(8)
+    h = np.array([0.3, 0.2, 0.25])
+    g = np.linspace(-1.0, 1.0, 41)
+    grid = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3) * h
+    step = float(np.linalg.norm(2 * h / 40)) / 2  # every box point is this close to a grid point
+    signs = []
+    for _ in range(8):
+        Rb, R = _random_rotation(rng), _random_rotation(rng)
+        pb, c = rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3) + rng.choice([0.0, 0.9]) * rng.normal(size=3)
+        got = box_shape_clearance(h, pb, Rb, shape, c, R)
+        brute = float(np.min(shape.surface_distance((pb + grid @ Rb.T - c) @ R)))
+        if brute > 0:  # apart: exact (L-BFGS-B on a C¹ convex function)
+            assert got <= brute + 1e-9 and brute - got <= step
+        else:  # overlapping: the depth to about 1e-4 m (derivative-free refinement)
+            assert got < 0 and abs(got - brute) <= step + 1e-4
+        signs.append(got > 0)
+    assert any(signs) and not all(signs)

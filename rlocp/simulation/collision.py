@@ -275,7 +275,8 @@ def box_shape_clearance(half_extents: np.ndarray, box_center: np.ndarray, box_R:
     when they are apart, minus the depth of the box's deepest point inside the shape when they
     overlap. For a sphere it is exact (the box point nearest to the centre); otherwise the
     convex minimum is found by L-BFGS-B over the box (the distance to a convex shape is C¹
-    outside it), to about 1e-8 m when apart.
+    outside it), to about 1e-8 m when apart, and refined by Nelder–Mead when they overlap (the
+    depth to about 1e-4 m; the sign is what the start check needs).
 
     Parameters
     ----------
@@ -312,9 +313,17 @@ def box_shape_clearance(half_extents: np.ndarray, box_center: np.ndarray, box_R:
 
     corners = np.array(np.meshgrid(*[(-x, x) for x in h], indexing="ij")).reshape(3, -1).T
     best = min(f(u) for u in corners)
+    u_best = None
     for u0 in (np.zeros(3), np.clip(local, -h, h)):
         res = minimize(f, u0, method="L-BFGS-B", bounds=list(zip(-h, h)), options={"ftol": 1e-15, "gtol": 1e-12})
-        best = min(best, float(res.fun), f(np.clip(res.x, -h, h)))
+        u = np.clip(res.x, -h, h)
+        if u_best is None or f(u) < f(u_best):
+            u_best = u
+    best = min(best, f(u_best))
+    if best < 0:  # overlap: the signed distance has kinks inside, refine the depth without gradients
+        res = minimize(f, u_best, method="Nelder-Mead", bounds=list(zip(-h, h)),
+                       options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})
+        best = min(best, f(np.clip(res.x, -h, h)))
     return best
 
 
