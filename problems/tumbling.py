@@ -7,7 +7,8 @@ capture time T = 60 s (an estimate propagated to the capture, ``state_at="captur
 1.1 m ahead of the base and 0.25 m up, body axes along the world axes, and an angular velocity
 of 0.03 rad/s (1.7 deg/s) off the principal axes, so it nutates. The grapple points are the
 centres of its ±y faces, (1.1, ±0.2, 0.25) m at T as in ur5_pair, and the start pose is
-ur5_pair's pre-grasp.
+ur5_pair's pre-grasp. Measured (docs/targets.md): strategy A captures; task-level meets a
+singularity at t = 34.6 s, as on ur5_pair; ocp-reduced captures.
 """
 
 import numpy as np
@@ -17,6 +18,7 @@ from rlocp import Problem, dual_arm_from_urdf
 from rlocp.models import Box, TumblingTarget
 from rlocp.models.urdf import example_robot_urdf
 from rlocp.ocp import OcpReducedSettings, OcpSettings
+from rlocp.planners import StrategyASettings, TaskLevelSettings
 
 _MOUNTS = tuple(pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([0.5, y, 0.0])) for y in (0.4, -0.4))
 _HALF = (0.25, 0.2, 0.12)
@@ -32,5 +34,11 @@ problem = Problem(
                           normals=((0.0, 1.0, 0.0), (0.0, -1.0, 0.0)), shape=Box(_HALF), state_at="capture"),
     phi0=(1.9502, 4.8419, 0.9529, 0.4884, -1.1914, 0.0, 1.1914, -1.7003, -0.9529, 2.6532, 1.1914, 0.0),
     T=60.0,
-    methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
+    methods=(
+        # the heuristics with their defaults (strategies B and C without waypoints or stages are A)
+        TaskLevelSettings(),
+        StrategyASettings(),
+        OcpReducedSettings(N=25, substeps=4),
+        OcpSettings(N=25, substeps=4),
+    ),
 )
