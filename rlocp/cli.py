@@ -1,7 +1,8 @@
 """Command-line interface: ``rlocp info``, ``rlocp solve`` and ``rlocp report``.
 
 Bad input raises :class:`rlocp.errors.RlocpError`; :func:`main` prints it as one line on stderr
-and returns exit code 2. Nothing else is caught, so a bug still shows its traceback.
+and returns exit code 2. A failed OCP exits 3, an interrupt 130, and a closed stdout (``| head``)
+141 without a traceback. Nothing else is caught, so a bug still shows its traceback.
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--methods", help="comma-separated method names, run in the order given (listed "
                        "below; default: every heuristic the problem configures, then ocp-reduced and ocp)")
     solve.add_argument("--out", help="results folder (default: results/<problem file stem>/)")
-    solve.add_argument("--force", action="store_true", help="overwrite an existing results folder")
+    solve.add_argument("--force", action="store_true", help="replace an existing results folder (only one "
+                       "that rlocp wrote: it holds run.json)")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     report = sub.add_parser("report", help="regenerate report.html and report.md from stored results")
     report.add_argument("folder", help="results folder written by `rlocp solve` or `rlocp sweep`")
