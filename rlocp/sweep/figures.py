@@ -92,7 +92,7 @@ def _label(v: Any) -> str:
 
 
 def _ticks(ax, g: Grid, px: str, py: str | None) -> None:
-    step_x = max(1, len(g.x) // 12)
+    step_x = max(1, -(-len(g.x) // 7))  # at most 7 labels
     ax.set_xticks(range(0, len(g.x), step_x), [_label(v) for v in g.x[::step_x]], rotation=45)
     ax.set_xlabel(px)
     if py:
@@ -131,12 +131,12 @@ def plot_method(g: Grid, params: Sequence[str], method: str, path) -> Path:
         xs = np.arange(len(g.x))
         ax_s.step(xs, succ[0], where="mid", color="k")
         ax_s.set_ylim(-0.1, 1.1)
-        ax_s.set_yticks([0, 1], ["failed", "captured"])
+        ax_s.set_yticks([0, 1], ["failed", "success"])
         for o in present:
             m = outcomes[0] == o
             ax_o.scatter(xs[m], np.zeros(m.sum()), color=OUTCOME_COLORS.get(o, "#999999"), s=60, label=o)
         ax_o.set_yticks([])
-    ax_s.set_title(f"{method}: captured", fontsize=9)
+    ax_s.set_title(f"{method}: success (green; captured without collision)", fontsize=9)
     missing = int(sum(r is None for r in g.rows.ravel()))
     ax_o.set_title(f"{method}: outcome" + (f" (blank: {missing} not run)" if missing else ""), fontsize=9)
     _outcome_legend(ax_o, present)
@@ -163,12 +163,13 @@ def plot_method(g: Grid, params: Sequence[str], method: str, path) -> Path:
     return path
 
 
-def boundary(g: Grid) -> list[tuple[Any, Any, Any]]:
-    """Per y value: (y, the largest x with a capture or None, the largest x up to which every x
-    that ran was captured or None). Grid points without a row (not run) are left out."""
+def boundary(g: Grid, column: str = "success") -> list[tuple[Any, Any, Any]]:
+    """Per y value: (y, the largest x where ``column`` is true or None, the largest x up to which
+    it is true at every x that ran, or None). Grid points without a row (not run) are left out.
+    ``column`` is ``"success"`` (captured without collision) or ``"captured"`` (docs/metrics.md)."""
     out = []
     for i, yv in enumerate(g.y):
-        ran = [(x, bool(r.get("success"))) for x, r in zip(g.x, g.rows[i]) if r is not None]
+        ran = [(x, bool(r.get(column))) for x, r in zip(g.x, g.rows[i]) if r is not None]
         largest = max((x for x, s in ran if s), default=None)
         upto = None
         for x, s in ran:
@@ -183,7 +184,9 @@ def plot_boundary(grids: dict[str, Grid], params: Sequence[str], path) -> Path:
     """The success boundary of every method in one figure.
 
     Two parameters: for each method and each value of ``params[1]``, the largest value of
-    ``params[0]`` at which it captures. One parameter: each method's outcome along it.
+    ``params[0]`` at which it succeeds (solid), and at which it reaches the grapple points,
+    collision or not (``captured``, dashed, when the table has that column). One parameter: each
+    method's outcome along it.
     """
     px, py = params[0], (params[1] if len(params) > 1 else None)
     fig, axes = _figure(1, 1, 6.4, 4.0)
@@ -192,11 +195,16 @@ def plot_boundary(grids: dict[str, Grid], params: Sequence[str], path) -> Path:
     colors = colormaps["tab10"]
     for k, (method, g) in enumerate(grids.items()):
         if py:
-            b = boundary(g)
-            ys = [float(y) if isinstance(y, (int, float)) else j for j, (y, _, _) in enumerate(b)]
-            xs = [np.nan if largest is None else float(largest) for _, largest, _ in b]
-            ax.plot(xs, ys, "o-", color=colors(k % 10), label=method, alpha=0.85,
-                    markersize=8 - 1.5 * k, lw=2)
+            has_captured = any(r is not None and "captured" in r for r in g.rows.ravel())
+            for column, style in (("success", "o-"), ("captured", "s--")):
+                if column == "captured" and not has_captured:
+                    continue
+                b = boundary(g, column)
+                ys = [float(y) if isinstance(y, (int, float)) else j for j, (y, _, _) in enumerate(b)]
+                xs = [np.nan if largest is None else float(largest) for _, largest, _ in b]
+                label = method if column == "success" else f"{method}: reached (collision or not)"
+                ax.plot(xs, ys, style, color=colors(k % 10), label=label, alpha=0.85,
+                        markersize=8 - 1.5 * k, lw=2 if column == "success" else 1.2)
         else:
             outcomes = g.outcomes()[0]
             for j, (x, o) in enumerate(zip(g.x, outcomes)):
@@ -208,10 +216,10 @@ def plot_boundary(grids: dict[str, Grid], params: Sequence[str], path) -> Path:
         if xs_all:
             pad = 0.05 * (max(xs_all) - min(xs_all) or 1.0)
             ax.set_xlim(min(xs_all) - pad, max(xs_all) + pad)
-        ax.set_xlabel(f"largest {px} captured")
+        ax.set_xlabel(f"largest {px} captured (solid: success; dashed: reached the grapple points)")
         ax.set_ylabel(py)
         ax.legend(fontsize=8)
-        ax.set_title("success boundary (no marker: nothing captured at that value)", fontsize=9)
+        ax.set_title(f"success boundary (no marker: no capture at that {py})", fontsize=9)
     else:
         ax.set_yticks(range(len(grids)), list(grids))
         ax.set_xlabel(px)

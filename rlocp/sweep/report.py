@@ -119,11 +119,15 @@ def _summary_table(rows: list[dict], methods: list[str]) -> str:
 
 def _boundary_table(grids: dict, params: list[str]) -> str:
     px, py = params[0], params[1]
-    head = (f"<tr><th>method</th><th>{html.escape(py)}</th><th>largest {html.escape(px)} captured</th>"
-            f"<th>captured at every {html.escape(px)} up to</th></tr>")
-    body = "".join(f"<tr><td>{html.escape(m)}</td><td>{_fmt(y, '{:g}')}</td><td>{_fmt(largest, '{:g}')}</td>"
-                   f"<td>{_fmt(upto, '{:g}')}</td></tr>" for m, g in grids.items() for y, largest, upto in boundary(g))
-    return f"<table>{head}{body}</table>"
+    head = (f"<tr><th>method</th><th>{html.escape(py)}</th><th>largest {html.escape(px)} with success</th>"
+            f"<th>success at every {html.escape(px)} up to</th><th>largest {html.escape(px)} reaching the "
+            f"grapple points (collision or not)</th></tr>")
+    body = []
+    for m, g in grids.items():
+        for (y, largest, upto), (_, reached, _) in zip(boundary(g), boundary(g, "captured")):
+            body.append(f"<tr><td>{html.escape(m)}</td><td>{_fmt(y, '{:g}')}</td><td>{_fmt(largest, '{:g}')}</td>"
+                        f"<td>{_fmt(upto, '{:g}')}</td><td>{_fmt(reached, '{:g}')}</td></tr>")
+    return f"<table>{head}{''.join(body)}</table>"
 
 
 def _rows_table(rows: list[dict], params: list[str]) -> str:
