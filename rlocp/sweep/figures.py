@@ -136,7 +136,7 @@ def plot_method(g: Grid, params: Sequence[str], method: str, path) -> Path:
             m = outcomes[0] == o
             ax_o.scatter(xs[m], np.zeros(m.sum()), color=OUTCOME_COLORS.get(o, "#999999"), s=60, label=o)
         ax_o.set_yticks([])
-    ax_s.set_title(f"{method}: success (green; captured without collision)", fontsize=9)
+    ax_s.set_title(f"{method}: success (no collision)", fontsize=9)
     missing = int(sum(r is None for r in g.rows.ravel()))
     ax_o.set_title(f"{method}: outcome" + (f" (blank: {missing} not run)" if missing else ""), fontsize=9)
     _outcome_legend(ax_o, present)
