@@ -11,8 +11,8 @@ from rlocp.errors import InputError
 EXIT_INTERRUPTED = 130
 
 
-def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``sweep`` to the CLI's subparsers and return its parser."""
+def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``sweep`` to the CLI's subparsers (``ArgumentParser.add_subparsers()``) and return its parser."""
     p = subparsers.add_parser("sweep", help="run a grid of problem variants × methods on Dask (capture envelopes)")
     p.add_argument("problem", help="base problem file (.py defining `problem`)")
     p.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC",
