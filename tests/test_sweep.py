@@ -18,7 +18,7 @@ from rlocp.errors import InputError
 from rlocp.problem import load_problem
 from rlocp.simulation.metrics import METRIC_KEYS
 from rlocp.sweep.driver import plan_sweep, run_sweep
-from rlocp.sweep.engine import ProblemSource, run_cell
+from rlocp.sweep.engine import Cell, ProblemSource, run_cell, run_cells
 from rlocp.sweep.spec import grid, parse_all, parse_vary
 from rlocp.sweep.table import read_rows, write_row
 from rlocp.sweep.variants import STATUS_UNREACHABLE, VariantError, make_variant
@@ -224,11 +224,20 @@ def test_ctrl_c_keeps_finished_cells_and_resume_runs_the_rest(tmp_path):
     assert s1.interrupted and s1.written == 1 and s1.total == 4
     assert len(read_rows(out / "table")) == 1
     lines.clear()
-    from distributed import LocalCluster
+    from distributed import Client, LocalCluster
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         # the resume goes to a running scheduler (--scheduler ADDRESS)
         s2 = run_sweep(SPINNING, vary, methods="task-level", out=out, scheduler=cluster.scheduler_address,
                        progress=False, log=lines.append)
+        # an exception inside a cell (here an unknown method, which the CLI would have refused) is
+        # retried once, then recorded as an error row; the engine goes on
+        source = ProblemSource(path=str(SPINNING), sha256=hashlib.sha256(SPINNING.read_bytes()).hexdigest(),
+                               text=SPINNING.read_text())
+        with Client(cluster) as client:
+            res = run_cells(client, source, [Cell({"spin": 0.01}, "no-such-method")], tmp_path / "t2", progress=False)
+        (err,) = read_rows(tmp_path / "t2")
+        assert res.written == 1 and res.failed == 1
+        assert err["outcome"] == "error" and "InputError: unknown method 'no-such-method'" in err["message"]
     assert not s2.interrupted and s2.skipped == 1 and s2.written == 3
     assert any("resuming: 1 of 4 cells are already done" in ln for ln in lines), lines
     rows = read_rows(out / "table")
