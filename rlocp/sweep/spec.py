@@ -41,9 +41,6 @@ import numpy as np
 
 from rlocp.errors import InputError
 
-#: The names ``--vary`` accepts (``grapple`` point lists apart, each value is one float).
-SCALAR_NAMES = ("spin", "T", "center.x", "center.y", "center.z", "grapple.angle",
-                "grapple.dx", "grapple.dy", "grapple.dz")
 #: Every name ``--vary`` accepts, in the order :func:`rlocp.sweep.variants.make_variant` applies them.
 NAMES = ("center.x", "center.y", "center.z", "grapple", "grapple.dx", "grapple.dy", "grapple.dz",
          "grapple.angle", "spin", "T", "phi0")
