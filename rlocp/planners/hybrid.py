@@ -93,12 +93,22 @@ class JointStage:
     so its rates are continuous and it follows the at-rest profile from t0 + w on."""
 
 
-def blend_weight(s):
-    """Weight of the previous stage's end rates in a blend window, at s = (t − t0)/w ∈ [0, 1].
+def blend_weight(s: float | np.ndarray) -> np.ndarray:
+    """Weight of the previous stage's end rates in a blend window.
 
     ``g(s) = 1 − 18 s² + 32 s³ − 15 s⁴`` (0 beyond s = 1): g(0) = 1, g(1) = 0, g'(0) = g'(1) = 0 and
     ∫₀¹ g ds = 0, so the blended rates are continuous with continuous derivatives at both ends of
     the window and add no net displacement over it.
+
+    Parameters
+    ----------
+    s : float or ndarray
+        Normalized time (t − t0)/w in the window (dimensionless); clipped to [0, 1].
+
+    Returns
+    -------
+    ndarray, shape of ``s``
+        g(s), dimensionless.
     """
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
     return np.where(s < 1.0, 1.0 - 18.0 * s**2 + 32.0 * s**3 - 15.0 * s**4, 0.0)
