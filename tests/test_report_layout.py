@@ -200,3 +200,18 @@ def test_screenshot_holds_the_whole_page(report, tmp_path):
     out = tmp_path / "shot.png"
     assert mod.main([str(folder), "--out", str(out)]) == 0
     assert _pixel_size(out.read_bytes()) == (1400, height)
+
+
+def test_only_an_ocp_bound_is_drawn_on_S(stationary_run, monkeypatch):
+    """A planner's singularity threshold is on the normalized index: it is not drawn as a bound on S."""
+    import dataclasses
+    problem, plan, sim = stationary_run
+    drawn = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig) or path)
+    for stats in ({"singularity_threshold": 0.01},
+                  {"singularity_threshold": 0.5, "gjm_thresholds": [0.05, 0.05], "return_status": "Solve_Succeeded"}):
+        runs = [("x", problem, dataclasses.replace(plan, stats=stats), sim)]
+        figures.plot_singularity(runs, "unused.png", **figures._ocp_bounds(runs))
+    labels = [[ln.get_label() for ln in fig.axes[0].get_lines()] for fig in drawn]
+    assert not any(lb.startswith("OCP bound") for lb in labels[0])
+    assert "OCP bound 0.5" in labels[1]

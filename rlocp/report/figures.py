@@ -428,7 +428,9 @@ def _ocp_bounds(runs) -> dict:
     from its solver statistics, for the S figure."""
     for label, problem, plan, sim in runs:
         stats = plan.stats or {}
-        if "singularity_threshold" in stats:
+        # only an OCP's (its Ipopt status is in its stats): a planner's threshold is on the
+        # normalized index, not on S
+        if "singularity_threshold" in stats and "return_status" in stats:
             g = stats.get("gjm_thresholds")
             return {"s_bound": stats["singularity_threshold"],
                     "gjm_bound": min(g) if g else None}
