@@ -26,7 +26,7 @@ import numpy as np
 
 from rlocp.ocp.guess import initial_guess, plan_guess
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.progress import note
+from rlocp.ocp.progress import note, solve_label
 from rlocp.ocp.solve import SUCCESS_STATUSES, solve_template
 from rlocp.ocp.template import NlpTemplate, NlpValues, template_for
 from rlocp.ocp.stages import OcpFunctions
@@ -106,8 +106,8 @@ class OcpMethod:
         values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
         out = solve_template(tpl, values, st.ipopt(warm=guess.source != "interpolation"),
-                             compiled=st.use_compiled(), expand=st.expand, flags=st.compiler_flags,
-                             label=self.name)
+                             compiled=st.use_compiled(problem), expand=st.expand, flags=st.compiler_flags,
+                             label=solve_label(self.name, st.N))
         plan = values.decode(out.x)
         S, gjm = self._indices(fns, plan["q"])
         xh = self._task_velocities(fns, plan["q"], plan["v"])

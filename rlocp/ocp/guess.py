@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.errors import RlocpError
+from rlocp.ocp.progress import note
 
 
 @dataclass
@@ -158,6 +159,7 @@ def initial_guess(fns, t: np.ndarray) -> Guess:
         if settings is None:
             settings = cls.default_settings(fns.problem) if hasattr(cls, "default_settings") else None
         method = cls(settings) if settings is not None else cls()
+        note(f"[{fns.settings.method}] warm start: running {name} first (its plan is the initial guess)")
         return plan_guess(fns, t, method.run(fns.problem))
     except (RlocpError, ValueError) as exc:
         g = interpolation_guess(fns, t)

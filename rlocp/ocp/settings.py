@@ -142,8 +142,10 @@ class OcpSettings:
     compiled: bool | None = None
     """Generate C for the NLP and its derivatives, compile it and cache the library on disk
     (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
-    compiles unless the environment sets ``RLOCP_COMPILE=0``; without a working compiler the
-    interpreted solver is used after one warning."""
+    compiles planar robots unless the environment sets ``RLOCP_COMPILE=0``, and does not compile
+    spatial ones: there the C of the singularity bounds' Hessians was 155 MB on the UR5 pair, more
+    than the compiler could build in 10 minutes and 7.5 GB (docs/ocp.md). Without a working
+    compiler the interpreted solver is used after one warning."""
     compiler_flags: str = "-O0"
     """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). -O0: on the planar
     spinning problem -O1 compiled 5× longer (150 s against 28 s) for no measurable gain per
@@ -161,12 +163,15 @@ class OcpSettings:
             return {self.objective: 1.0}
         return dict(self.objective)
 
-    def use_compiled(self) -> bool:
-        """Whether to compile: ``compiled``, or for None, unless ``$RLOCP_COMPILE`` is ``0``."""
+    def use_compiled(self, problem=None) -> bool:
+        """Whether to compile: ``compiled``; for None, a planar ``problem``'s robot unless
+        ``$RLOCP_COMPILE`` is ``0`` (see ``compiled``)."""
         if self.compiled is not None:
             return bool(self.compiled)
         import os  # noqa: PLC0415
-        return os.environ.get("RLOCP_COMPILE", "1").strip() not in ("0", "false", "no", "off")
+        if os.environ.get("RLOCP_COMPILE", "1").strip().lower() in ("0", "false", "no", "off"):
+            return False
+        return problem is not None and bool(problem.robot.planar)
 
     def ipopt(self, warm: bool = False) -> dict[str, Any]:
         """The Ipopt options to pass: defaults (and, for a ``warm`` start,

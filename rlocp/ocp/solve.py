@@ -10,7 +10,7 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from rlocp.ocp.progress import IterationReporter, rebind
+from rlocp.ocp.progress import IterationReporter, finish, rebind
 from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 
 #: Ipopt return statuses that count as success.
@@ -205,8 +205,9 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     t0 = time.perf_counter()
     sol = solver(x0=values.x0, p=values.p, lbx=values.lbx, ubx=values.ubx, lbg=tpl.lbg, ubg=tpl.ubg)
     t_solve = time.perf_counter() - t0
-    rebind(reporter, label, scale, sink=None)
     st = solver.stats()
+    finish(reporter, str(st.get("return_status", "unknown")), int(st.get("iter_count", -1)))
+    rebind(reporter, label, scale, sink=None)
     x = np.asarray(sol["x"]).ravel()
     g = np.asarray(sol["g"]).ravel()
     status = str(st.get("return_status", "unknown"))

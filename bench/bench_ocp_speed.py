@@ -1,0 +1,220 @@
+"""Speed of the capture OCPs (issue 10): cold and warm wall times, the naive baseline, scaling.
+
+It prints four tables, all measured in this one run (the machine is shared: compare ratios):
+
+1. **cold / warm** for each problem and method at the problem's settings: ``cold`` with an empty
+   solver cache and no template in the process (build, code generation and compiling included);
+   ``warm (disk)`` a new template whose compiled library is loaded from the cache, as a second
+   process would; ``warm (process)`` the same template and solver again, as a sweep's worker
+   runs its cells. ``ocp`` includes its warm start (an ``ocp-reduced`` run) in every column.
+2. **per iteration against the naive baseline** on the planar spinning problem at N = 100:
+   ``naive`` is the same reduced NLP written with ``casadi.Opti`` and MX symbols, the bridge's
+   Functions called once per piece and node (no stage Function, no map, no expand, no compiled
+   code), from the same guess, with Ipopt's default options and at most ``--naive-iterations``
+   iterations.
+3. **N scaling**: ``ocp-reduced`` on the planar problem at N = 50 … 400 (two pieces each), the
+   time per iteration warm (process).
+4. **joint scaling**: ``ocp-reduced`` per iteration on the planar pair (6 joints), the UR5 pair
+   (12) and the xArm7 pair (14) at N = 25.
+
+Usage::
+
+    python bench/bench_ocp_speed.py [--tables 1 2 3 4] [--problems spinning ur5_pair]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from rlocp.ocp import FullOcp, OcpReducedSettings, ReducedOcp
+from rlocp.ocp.guess import initial_guess
+from rlocp.ocp.kinematic import KinematicReduced
+from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.template import clear_templates
+from rlocp.problem import load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+METHODS = {"ocp-reduced": ReducedOcp, "ocp": FullOcp}
+
+
+def settings(problem, method: str, **changes):
+    cls = METHODS[method]
+    st = problem.settings_for(method) or cls.settings_class()
+    return replace(st, **changes)
+
+
+def timed(cls, st, problem) -> dict:
+    t0 = time.perf_counter()
+    plan = cls(st).run(problem)
+    s = plan.stats
+    return {"wall": time.perf_counter() - t0, "status": s["return_status"], "iterations": s["iterations"],
+            "t_solve": s["t_solve"], "ms_per_it": 1e3 * s["t_solve"] / max(s["iterations"], 1),
+            "compiled": s.get("compiled"), "cache": s.get("solver_cache"), "objective": s["objective"]}
+
+
+def table_cold_warm(problems) -> None:
+    print("\n1. cold / warm wall time, s (problem settings; 'ocp' includes its ocp-reduced warm start)")
+    print(f"{'problem':<12} {'method':<12} {'compiled':<9} {'cold':>8} {'warm disk':>10} {'warm proc':>10} "
+          f"{'iter':>5} {'ms/iter':>8} status")
+    for name in problems:
+        problem = load_problem(ROOT / "problems" / f"{name}.py")
+        for method in ("ocp-reduced", "ocp"):
+            with tempfile.TemporaryDirectory() as cache:
+                os.environ["RLOCP_CACHE_DIR"] = cache
+                clear_templates()
+                st = settings(problem, method)
+                cold = timed(METHODS[method], st, problem)
+                clear_templates()
+                disk = timed(METHODS[method], st, problem)
+                proc = timed(METHODS[method], st, problem)
+            print(f"{name:<12} {method:<12} {str(cold['compiled']):<9} {cold['wall']:>8.1f} {disk['wall']:>10.1f} "
+                  f"{proc['wall']:>10.1f} {proc['iterations']:>5} {proc['ms_per_it']:>8.1f} {proc['status']}",
+                  flush=True)
+
+
+def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
+    """The naive baseline of table 2 (module docstring)."""
+    st = OcpReducedSettings(N=N, substeps=substeps, warm_start=None, coarse_N=None, compiled=False)
+    fns = OcpFunctions(problem, st)
+    kin = KinematicReduced(fns)
+    n, nb, M = fns.sizes.n, fns.sizes.nb, N * substeps
+    T = float(problem.T)
+    hp = T / M
+    q_of_phi, rnea, cmap = fns.phi_to_q(), fns.sym["rnea"], fns.sym["centroidal_map"]
+    term = fns.terminal()
+    t0 = time.perf_counter()
+    opti = ca.Opti()
+    PHI, DP, U, AB = (opti.variable(n, M + 1), opti.variable(n, M + 1), opti.variable(n, M),
+                      opti.variable(nb, M))
+    lin, cols = kin.lin_rows, kin.lin_cols
+
+    def velocity(q, dphi):
+        Ag = cmap(q)
+        vlin = -ca.solve(Ag[lin, cols], Ag[lin, nb:] @ dphi)
+        return ca.vertcat(vlin, ca.MX.zeros(nb - len(cols)), dphi)
+
+    cost = 0
+    opti.subject_to(PHI[:, 0] == np.asarray(problem.phi0))
+    opti.subject_to(DP[:, 0] == 0)
+    times = np.linspace(0.0, T, N + 1)
+    for i in range(M):
+        phi, dphi, u = PHI[:, i], DP[:, i], U[:, i]
+        qm = q_of_phi(phi + 0.5 * hp * dphi + 0.125 * hp ** 2 * u)
+        r = rnea(qm, velocity(qm, dphi + 0.5 * hp * u), ca.vertcat(AB[:, i], u))
+        opti.subject_to(r[:nb] == 0)
+        cost = cost + hp * ca.sumsqr(r[nb:])
+        opti.subject_to(PHI[:, i + 1] == phi + hp * dphi + 0.5 * hp ** 2 * u)
+        opti.subject_to(DP[:, i + 1] == dphi + hp * u)
+        q1 = q_of_phi(PHI[:, i + 1])
+        v1 = ca.vertcat(ca.MX.zeros(nb), DP[:, i + 1])
+        if (i + 1) % substeps == 0:
+            k = (i + 1) // substeps
+            react, sing, clear = fns.node_constraints(k == N, times[k])(q1, v1)
+            opti.subject_to(sing >= 0)
+            opti.subject_to(clear >= 0)
+        else:
+            react = fns.reactionless_constraint()(q1, v1)
+        opti.subject_to(react == 0)
+    perr, verr, _ = term(q_of_phi(PHI[:, M]), velocity(q_of_phi(PHI[:, M]), DP[:, M]))
+    opti.subject_to(perr == 0)
+    opti.subject_to(verr == 0)
+    lo, hi = fns.robot.phi_limits
+    opti.subject_to(opti.bounded(lo[:, None] @ np.ones((1, M + 1)), PHI, hi[:, None] @ np.ones((1, M + 1))))
+    opti.minimize(cost)
+    g = initial_guess(fns, times)
+    tp = np.linspace(0.0, T, M + 1)
+    phi_p = np.column_stack([np.interp(tp, g.t, g.phi[:, j]) for j in range(n)])
+    dphi_p = np.column_stack([np.interp(tp, g.t, g.dphi[:, j]) for j in range(n)])
+    opti.set_initial(PHI, phi_p.T)
+    opti.set_initial(DP, dphi_p.T)
+    opti.set_initial(U, (np.diff(dphi_p, axis=0) / hp).T)
+    opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
+                {"print_level": 0, "sb": "yes", "max_iter": max_iter})
+    t_setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    try:
+        sol = opti.solve_limited()
+    except RuntimeError:
+        sol = opti.debug
+    t_solve = time.perf_counter() - t0
+    it = int(sol.stats()["iter_count"])
+    return {"t_setup": t_setup, "t_solve": t_solve, "iterations": it, "ms_per_it": 1e3 * t_solve / max(it, 1),
+            "status": sol.stats()["return_status"]}
+
+
+def table_naive(N: int, max_iter: int) -> None:
+    print(f"\n2. per Ipopt iteration at N = {N} on problems/spinning.py (ocp-reduced's NLP, 2 pieces)")
+    problem = load_problem(ROOT / "problems" / "spinning.py")
+    base = settings(problem, "ocp-reduced", N=N, substeps=2, warm_start=None, coarse_N=None)
+    rows = []
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["RLOCP_CACHE_DIR"] = cache
+        for label, comp in (("rlocp compiled", True), ("rlocp interpreted", False)):
+            clear_templates()
+            st = replace(base, compiled=comp)
+            timed(ReducedOcp, st, problem)  # build (and compile) once
+            r = timed(ReducedOcp, st, problem)
+            rows.append((label, r["iterations"], r["t_solve"], r["ms_per_it"], r["status"]))
+    nv = naive_reduced(problem, N, 2, max_iter)
+    rows.append(("naive Opti/MX", nv["iterations"], nv["t_solve"], nv["ms_per_it"], nv["status"]))
+    print(f"{'solver':<18} {'iter':>5} {'solve s':>8} {'ms/iter':>8}  naive/this  status")
+    for label, it, ts, ms, status in rows:
+        print(f"{label:<18} {it:>5} {ts:>8.2f} {ms:>8.1f}  {nv['ms_per_it'] / ms:>9.1f}x  {status}", flush=True)
+
+
+def table_n_scaling(Ns) -> None:
+    print("\n3. ocp-reduced per iteration against N (problems/spinning.py, 2 pieces, warm in the process)")
+    problem = load_problem(ROOT / "problems" / "spinning.py")
+    print(f"{'N':>5} {'iter':>5} {'solve s':>8} {'ms/iter':>8} {'ms/iter/N':>10} status")
+    for N in Ns:
+        st = settings(problem, "ocp-reduced", N=N, substeps=2, warm_start=None, coarse_N=None)
+        timed(ReducedOcp, st, problem)
+        r = timed(ReducedOcp, st, problem)
+        print(f"{N:>5} {r['iterations']:>5} {r['t_solve']:>8.2f} {r['ms_per_it']:>8.1f} {r['ms_per_it'] / N:>10.3f} "
+              f"{r['status']}", flush=True)
+
+
+def table_joint_scaling(names) -> None:
+    print("\n4. ocp-reduced per iteration against the number of joints (N = 25, 2 pieces, warm in the process)")
+    print(f"{'problem':<12} {'joints':>6} {'iter':>5} {'ms/iter':>8} {'compiled':<9} status")
+    for name in names:
+        problem = load_problem(ROOT / "problems" / f"{name}.py")
+        st = settings(problem, "ocp-reduced", N=25, substeps=2, coarse_N=None)
+        timed(ReducedOcp, st, problem)
+        r = timed(ReducedOcp, st, problem)
+        print(f"{name:<12} {problem.robot.n_phi:>6} {r['iterations']:>5} {r['ms_per_it']:>8.1f} {str(r['compiled']):<9} "
+              f"{r['status']}", flush=True)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tables", type=int, nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--problems", nargs="+", default=["spinning", "ur5_pair"])
+    ap.add_argument("--naive-N", type=int, default=100)
+    ap.add_argument("--naive-iterations", type=int, default=30)
+    ap.add_argument("--N", type=int, nargs="+", default=[50, 100, 200, 400])
+    ap.add_argument("--joint-problems", nargs="+", default=["spinning", "ur5_pair", "xarm7_pair"])
+    args = ap.parse_args(argv)
+    print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)")
+    if 1 in args.tables:
+        table_cold_warm(args.problems)
+    if 2 in args.tables:
+        table_naive(args.naive_N, args.naive_iterations)
+    if 3 in args.tables:
+        table_n_scaling(args.N)
+    if 4 in args.tables:
+        table_joint_scaling(args.joint_problems)
+    print(f"\nload average at the end: {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

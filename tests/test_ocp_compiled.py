@@ -1,0 +1,176 @@
+"""Issue 10: the parametrized NLP template, its compiled solver and the on-disk cache.
+
+Small grids (N = 8, two pieces) keep the compile times of these tests to seconds; the cache of
+each test is its own folder, so the session cache of ``conftest.py`` does not hide a miss.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rlocp.ocp import OcpReducedSettings, OcpSettings, FullOcp, ReducedOcp
+from rlocp.ocp.compiled import CompileWarning, cache_dir
+from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.template import clear_templates
+from rlocp.problem import load_problem
+
+from conftest import PROBLEMS
+
+SMALL = dict(N=8, substeps=2, coarse_N=None, warm_start=None)
+
+
+@pytest.fixture()
+def cache(tmp_path, monkeypatch):
+    """A fresh cache folder and no templates kept from earlier tests."""
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("RLOCP_CACHE_DIR", str(folder))
+    monkeypatch.delenv("CC", raising=False)
+    clear_templates()
+    yield folder
+    clear_templates()
+
+
+@pytest.fixture(scope="module")
+def spinning():
+    return load_problem(PROBLEMS / "spinning.py")
+
+
+def rotated_target(problem, angle: float, spin: float, T: float):
+    """``problem`` with its grapple points turned by ``angle`` (rad) about the centre, another
+    spin rate (rad/s) and capture time (s)."""
+    c = np.asarray(problem.target.center)
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    pts = tuple(tuple(c + R @ (np.asarray(p) - c)) for p in problem.target.grapple_points)
+    return replace(problem, target=replace(problem.target, grapple_points=pts, spin=spin), T=T)
+
+
+def solve(problem, cls=ReducedOcp, **changes):
+    settings = replace(cls.settings_class(), **{**SMALL, **changes})
+    return cls(settings).run(problem)
+
+
+def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("RLOCP_CACHE_DIR", str(tmp_path / "x"))
+    assert cache_dir() == tmp_path / "x"
+    monkeypatch.delenv("RLOCP_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "rlocp"
+
+
+def test_miss_then_hit_then_corrupt_entry_is_rebuilt(cache, spinning):
+    first = solve(spinning, compiled=True)
+    assert first.success, first.message
+    assert first.stats["compiled"] and first.stats["solver_cache"] == "miss"
+    entries = [p for p in cache.iterdir() if p.is_dir()]
+    assert len(entries) == 1 and (entries[0] / "nlp.so").is_file() and (entries[0] / "meta.json").is_file()
+
+    clear_templates()  # as a new process would: build the template again, load the library
+    second = solve(spinning, compiled=True)
+    assert second.stats["solver_cache"] == "hit" and "t_compile" not in second.stats
+    np.testing.assert_array_equal(second.q, first.q)
+
+    lib = entries[0] / "nlp.so"
+    bad = entries[0] / "bad.so"  # a new file, renamed over the library (which this process has mapped)
+    bad.write_bytes(b"not a shared library" + lib.read_bytes()[:100])
+    os.replace(bad, lib)
+    clear_templates()
+    third = solve(spinning, compiled=True)
+    assert third.stats["solver_cache"] == "rebuilt", third.stats["solver_cache"]
+    assert third.success
+    np.testing.assert_allclose(third.q, first.q, atol=1e-10)
+
+
+def test_second_process_hits_the_cache(cache, spinning):
+    """The cache key (the serialized NLP's hash) is the same in a new process."""
+    assert solve(spinning, compiled=True).stats["solver_cache"] == "miss"
+    code = ("from dataclasses import replace\n"
+            "from rlocp.problem import load_problem\n"
+            "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
+            f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
+            f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
+            "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                         env=dict(os.environ, RLOCP_CACHE_DIR=str(cache)))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "hit"
+
+
+def test_compiled_and_interpreted_solvers_agree(cache, spinning):
+    """The compiled library evaluates the same MX graph as the interpreted MX solver (same
+    iterates up to round-off); the SX-expanded solver takes another path to the same optimum."""
+    a = solve(spinning, compiled=True)
+    b = solve(spinning, compiled=False, expand=False)
+    c = solve(spinning, compiled=False, expand=True)
+    assert a.success and b.success and c.success
+    assert a.stats["iterations"] == b.stats["iterations"]
+    np.testing.assert_allclose(a.stats["objective"], b.stats["objective"], rtol=1e-8)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-7)
+    np.testing.assert_allclose(a.stats["objective"], c.stats["objective"], rtol=1e-5)
+
+
+def test_no_compiler_falls_back_with_one_warning(cache, spinning, monkeypatch):
+    monkeypatch.setenv("CC", str(cache / "no-such-compiler"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plan = solve(spinning, compiled=True)
+    mine = [w for w in caught if issubclass(w.category, CompileWarning)]
+    assert len(mine) == 1 and "no C compiler" in str(mine[0].message)
+    assert plan.success and plan.stats["compiled"] is False and plan.stats["solver_cache"] == "no-compiler"
+
+
+def test_failing_compiler_falls_back_and_leaves_no_entry(cache, spinning, monkeypatch, tmp_path):
+    cc = tmp_path / "bad-cc"
+    cc.write_text("#!/bin/sh\necho 'bad-cc: internal error' >&2\nexit 1\n")
+    cc.chmod(cc.stat().st_mode | stat.S_IXUSR)
+    monkeypatch.setenv("CC", str(cc))
+    with pytest.warns(CompileWarning, match="compiling the OCP failed"):
+        plan = solve(spinning, compiled=True)
+    assert plan.success and plan.stats["solver_cache"] == "compile-failed"
+    assert not any(p.is_dir() and (p / "nlp.so").exists() for p in cache.iterdir()) if cache.exists() else True
+
+
+@pytest.mark.parametrize("cls", [ReducedOcp, FullOcp])
+def test_one_built_solver_serves_two_targets(cache, spinning, cls):
+    """One template and compiled library solve two targets (other grapple points, spin and T);
+    each plan equals that of a solver built for its target alone (interpreted MX: the SX-expanded
+    solver may take another path to another local optimum). ``ocp`` starts from the reduced plan
+    of each target."""
+    variants = [rotated_target(spinning, 0.0, 0.02, 120.0), rotated_target(spinning, 0.15, 0.03, 100.0)]
+    starts = [solve(v, ReducedOcp, compiled=True) if cls is FullOcp else None for v in variants]
+
+    def run(v, start, **kw):
+        st = replace(cls.settings_class(), **{**SMALL, **kw})
+        return cls(st).run(v, initial_plan=start)
+
+    shared = [run(v, s0, compiled=True) for v, s0 in zip(variants, starts)]
+    assert not shared[0].stats["template_reused"] and shared[1].stats["template_reused"]
+    assert shared[1].stats["solver_cache"] == "process"
+    for v, s0, plan in zip(variants, starts, shared):
+        clear_templates()
+        alone = run(v, s0, compiled=False, expand=False)
+        assert plan.success and alone.success, (plan.message, alone.message)
+        np.testing.assert_allclose(plan.stats["objective"], alone.stats["objective"], rtol=1e-6)
+        np.testing.assert_allclose(plan.q, alone.q, atol=1e-6)
+        assert abs(plan.t[-1] - v.T) < 1e-9
+    # the two targets really differ
+    assert abs(shared[0].stats["objective"] - shared[1].stats["objective"]) > 1e-3 * shared[0].stats["objective"]
+
+
+def test_node_parameters_carry_the_target_pose(spinning):
+    """The node parameters hold the target's pose at each node time (a rotating frame)."""
+    fns = OcpFunctions(spinning, OcpSettings(**SMALL))
+    t = np.linspace(0.0, spinning.T, 5)
+    vals = fns.node_values(t)
+    k = 1 + spinning.robot.n_arms
+    for j, tj in enumerate(t):
+        c, R = spinning.target.pose(tj, spinning.T)
+        np.testing.assert_allclose(vals[2 * k:2 * k + 2, j], c)
+        np.testing.assert_allclose(vals[2 * k + 3:2 * k + 12, j].reshape(3, 3, order="F"), R)
