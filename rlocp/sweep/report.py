@@ -94,7 +94,8 @@ def write_sweep_report(folder: str | Path) -> Path:
         parts.append("<h2>Runs</h2><ul>" + "".join(
             f"<li>{html.escape(str(r.get('started')))}: {r.get('written', '?')} cells written, "
             f"{r.get('skipped', 0)} skipped as done, on {r.get('workers', '?')} workers, "
-            f"{r.get('wall_time', float('nan')):.1f} s{' (interrupted)' if r.get('interrupted') else ''}</li>"
+            + (f"{r['wall_time']:.1f} s" if r.get("wall_time") is not None else "no end recorded (the process was killed)")
+            + f"{' (interrupted)' if r.get('interrupted') else ''}</li>"
             for r in runs) + "</ul>")
     style = ("body{font-family:sans-serif;max-width:1500px;margin:auto}table{border-collapse:collapse;"
              "font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}img{max-width:100%}")
