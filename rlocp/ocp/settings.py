@@ -134,10 +134,9 @@ class OcpSettings:
     it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
     did not converge in 150 s (docs/ocp.md)."""
     expand: bool = True
-    """Expand the MX NLP into one SX graph before solving (Ipopt then gets SX derivatives). On
-    the inverse-dynamics transcriptions this is cheap to build and about 1.5× faster per
-    iteration; and the MX form did not converge where the SX form did (problems/spinning.py
-    reduced at N = 25: 1000 iterations against 185; docs/ocp.md)."""
+    """Interpreted solver (``compiled`` off): expand the MX NLP into one SX graph before solving.
+    Slower to build, faster per iteration; both reach the same optimum by different round-off
+    paths (docs/ocp.md)."""
 
     compiled: bool | None = None
     """Generate C for the NLP and its derivatives, compile it and cache the library on disk
