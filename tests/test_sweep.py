@@ -93,6 +93,15 @@ def test_out_must_be_a_sweep_folder(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "solve").iterdir()) == ["run.json"]
 
 
+def test_unreachable_scheduler_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("rlocp.sweep.engine.CONNECT_TIMEOUT", 1)
+    for address in ("tcp://127.0.0.1:1", "not-an-address"):
+        code = main(["sweep", str(SPINNING), "--vary", "spin=0,0.01", "--methods", "task-level",
+                     "--scheduler", address, "--out", str(tmp_path / "o"), "--no-progress", "--no-report"])
+        err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+        assert code == 2 and len(err) == 1 and "cannot connect to the Dask scheduler" in err[0], err
+
+
 def test_specs_and_grid():
     s = parse_vary("spin=0:0.06:13")
     assert len(s.values) == 13 and s.values[0] == 0.0 and s.values[-1] == pytest.approx(0.06)

@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from rlocp.errors import InputError
+from rlocp.errors import InputError, RlocpError
 from rlocp.sweep.engine import Cell, ProblemSource, open_client, run_cells
 from rlocp.sweep.spec import VarySpec, grid, parse_all
 from rlocp.sweep.table import done_keys
@@ -217,6 +217,10 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
                 run_info["engine_wall_time"] = res.wall_time
         except KeyboardInterrupt:  # during the cluster's start or shutdown
             interrupted = True
+        except RlocpError as exc:  # no scheduler at --scheduler ADDRESS
+            run_info.update(finished=datetime.now(timezone.utc).isoformat(), written=0, error=str(exc))
+            _write_json_atomic(out / SWEEP_FILE, record)
+            raise
     run_info.update(finished=datetime.now(timezone.utc).isoformat(), written=written, failed=failed,
                     interrupted=interrupted, wall_time=time.perf_counter() - t0)
     _write_json_atomic(out / SWEEP_FILE, record)

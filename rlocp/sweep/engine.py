@@ -30,8 +30,12 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
+from rlocp.errors import RlocpError
 from rlocp.sweep.table import cell_id, cell_key, write_row
 from rlocp.sweep.variants import VariantError, load_base, make_variant
+
+#: Seconds to wait for ``--scheduler ADDRESS`` to answer.
+CONNECT_TIMEOUT = 20
 
 #: Outcomes of cells that did not finish on a worker.
 OUTCOME_ERROR = "error"
@@ -166,7 +170,11 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     from distributed import Client, LocalCluster  # noqa: PLC0415
 
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, ValueError) as exc:  # unreachable, or not an address
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise RlocpError(f"cannot connect to the Dask scheduler at {scheduler}: {first}") from None
         try:
             yield client
         finally:
