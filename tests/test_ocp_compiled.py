@@ -174,3 +174,22 @@ def test_node_parameters_carry_the_target_pose(spinning):
         c, R = spinning.target.pose(tj, spinning.T)
         np.testing.assert_allclose(vals[2 * k:2 * k + 2, j], c)
         np.testing.assert_allclose(vals[2 * k + 3:2 * k + 12, j].reshape(3, 3, order="F"), R)
+
+
+def test_spatial_problem_through_the_compiled_path(cache):
+    """The UR5 pair through compiled code (a coarse grid, without the singularity bounds, whose
+    Hessians make the C too large to compile in CI: docs/ocp.md): the library's solve equals the
+    interpreted MX solve, and a second template loads the library from the cache."""
+    p = load_problem(PROBLEMS / "ur5_pair.py")
+    st = replace(OcpReducedSettings(), N=4, substeps=1, coarse_N=None, warm_start=None,
+                 singularity_bound=False, gjm_bound=False)
+    a = ReducedOcp(replace(st, compiled=True)).run(p)
+    assert a.stats["compiled"] and a.stats["solver_cache"] == "miss"
+    b = ReducedOcp(replace(st, compiled=False, expand=False)).run(p)
+    assert a.success and b.success, (a.message, b.message)
+    assert a.stats["iterations"] == b.stats["iterations"]
+    np.testing.assert_allclose(a.q, b.q, atol=1e-7)
+    clear_templates()
+    c = ReducedOcp(replace(st, compiled=True)).run(p)
+    assert c.stats["solver_cache"] == "hit"
+    np.testing.assert_array_equal(c.q, a.q)
