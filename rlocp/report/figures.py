@@ -179,7 +179,7 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
             ax.set_aspect("equal")
             ax.set_title(f"{label}: motion in the X–Y plane")
             ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=7, loc="upper left" if spatial else "best")  # 3-D: clear of the z axis
     return _save(fig, path)
 
 
