@@ -11,7 +11,10 @@ the methods (default: the two heuristics, 12 spins × 2 methods = 24 cells). It 
 - the serial wall time (one process, :func:`rlocp.sweep.engine.run_cell` in a loop, the base
   problem loaded once, as a worker does);
 - the cluster's start time and its wall time from the first submit to the last row written;
-- the speed-up (serial / cluster, cluster start excluded), against the ideal of ``--workers``;
+- the speed-up (serial / cluster, cluster start excluded), against the ideal of ``--workers``,
+  and the CPU share each run got (Σ CPU time of the cells / wall time × cores): on a machine that
+  other processes load, the speed-up per core obtained (speed-up × serial share / cluster share)
+  tells the engine's scaling apart from the competition for the cores;
 - the scheduler's overhead per cell, two ways: the round trip of a no-op task (submit to
   result, 200 of them), and (workers × cluster wall − Σ cell time on the workers) / cells,
   which also counts idle workers at the end of the queue;
@@ -62,8 +65,9 @@ def main() -> None:
     t0 = time.perf_counter()
     serial_rows = [run_cell(source, c.params, c.method) for c in cells]
     serial = time.perf_counter() - t0
+    serial_cpu = sum(r["cell_cpu_time"] for r in serial_rows)
     print(f"serial, one process: {serial:.1f} s ({serial / len(cells):.2f} s per cell, "
-          f"Σ cell time {sum(r['cell_time'] for r in serial_rows):.1f} s)")
+          f"Σ cell time {sum(r['cell_time'] for r in serial_rows):.1f} s, Σ CPU time {serial_cpu:.1f} s)")
 
     t0 = time.perf_counter()
     with open_client(workers=args.workers) as client:
@@ -82,7 +86,13 @@ def main() -> None:
     busy = sum(r["cell_time"] for r in rows)
     print(f"LocalCluster({args.workers} workers): start {start:.1f} s; cells {wall:.1f} s "
           f"({wall / len(cells):.2f} s per cell, Σ cell time on the workers {busy:.1f} s)")
-    print(f"speed-up {serial / wall:.2f} (ideal {args.workers})")
+    cpu = sum(r["cell_cpu_time"] for r in rows)
+    print(f"Σ CPU time on the workers {cpu:.1f} s; the workers got {cpu / (args.workers * wall):.0%} of "
+          f"{args.workers} cores (the rest went to other processes on the machine, or to idling)")
+    share_serial = serial_cpu / serial
+    share = cpu / (args.workers * wall)
+    print(f"speed-up {serial / wall:.2f} (ideal {args.workers}); the serial run got {share_serial:.0%} of one core; "
+          f"per core obtained, {serial / wall * share_serial / share:.2f}")
     print(f"scheduler overhead per cell: no-op round trip median {1e3 * statistics.median(rtt):.1f} ms; "
           f"(workers × wall − Σ cell time) / cells = {1e3 * (args.workers * wall - busy) / len(cells):.0f} ms")
     same = sum(a["outcome"] == b["outcome"] for a, b in zip(sorted(serial_rows, key=lambda r: r["key"]), rows))

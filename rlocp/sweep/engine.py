@@ -105,7 +105,7 @@ def empty_row(params: Mapping[str, Any], method: str, outcome: str, message: str
     row.update(method=method, success=False, status=outcome, message=message, T=T)
     row.update({f"param.{k}": v for k, v in params.items()}, key=cell_key(params, method), outcome=outcome,
                plan_status=None, plan_message=None, solver_return_status=None, solver_iterations=None,
-               cell_time=None, worker=None, finished=datetime.now(timezone.utc).isoformat())
+               cell_time=None, cell_cpu_time=None, worker=None, finished=datetime.now(timezone.utc).isoformat())
     return row
 
 
@@ -125,17 +125,17 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
     -------
     dict
         A table row (:mod:`rlocp.sweep.table`): ``param.*``, every metrics key, the outcome,
-        the plan's and solver's status, ``cell_time`` in s and the worker's name.
+        the plan's and solver's status, ``cell_time`` and ``cell_cpu_time`` in s and the worker's name.
     """
     from rlocp.runner import run_method  # noqa: PLC0415
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     base = load_base(source.path, source.text, source.sha256, with_poses=source.with_poses)
     try:
         problem = make_variant(base.problem, params, base.poses)
     except VariantError as exc:
         row = empty_row(params, method, exc.status, str(exc), float(params.get("T", base.problem.T)))
-        row.update(cell_time=time.perf_counter() - t0, worker=_worker_name())
+        row.update(cell_time=time.perf_counter() - t0, cell_cpu_time=time.process_time() - c0, worker=_worker_name())
         return row
     run = run_method(problem, method, log=lambda _line: None)
     stats = run.plan.stats or {}
@@ -146,7 +146,7 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
                plan_message=str(run.plan.message),
                solver_return_status=None if stats.get("return_status") is None else str(stats["return_status"]),
                solver_iterations=None if iters is None else float(iters),
-               cell_time=time.perf_counter() - t0, worker=_worker_name(),
+               cell_time=time.perf_counter() - t0, cell_cpu_time=time.process_time() - c0, worker=_worker_name(),
                finished=datetime.now(timezone.utc).isoformat())
     return row
 

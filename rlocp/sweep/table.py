@@ -9,7 +9,8 @@ file together with pyarrow. The columns (docs/sweep.md):
 - ``param.<name>`` for every varied parameter (``param.spin``, ``param.T``, ...);
 - every key of ``metrics.json`` (:data:`rlocp.simulation.metrics.METRIC_KEYS`);
 - the bookkeeping of :data:`EXTRA_TYPES`: ``outcome``, ``plan_status``, ``plan_message``,
-  ``solver_return_status``, ``solver_iterations``, ``cell_time``, ``worker``, ``finished``.
+  ``solver_return_status``, ``solver_iterations``, ``cell_time``, ``cell_cpu_time``, ``worker``,
+  ``finished``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ EXTRA_TYPES = {
     "plan_status": "string", "plan_message": "string",
     "solver_return_status": "string",  # Ipopt's return status (OCP methods), else null
     "solver_iterations": "float",
-    "cell_time": "float",  # s: variant, plan, simulation and metrics of the cell on its worker
+    "cell_time": "float",  # s: variant, plan, simulation and metrics of the cell on its worker (wall clock)
+    "cell_cpu_time": "float",  # s: the worker process's CPU time over the same span (one thread per worker)
     "worker": "string",  # the Dask worker's address or name
     "finished": "string",  # ISO 8601 UTC
 }
