@@ -219,18 +219,21 @@ def test_failed_solve_is_a_failed_result(spinning):
 
 def test_progress_lines_from_the_iterations(spinning):
     """Inside report_progress, a solve writes one line per iteration (throttle 0 s) naming the
-    method, the iteration, the objective and the constraint violation; outside, none."""
+    method and its grid, the iteration, the objective and the constraint violation, then a
+    closing line with Ipopt's status and iteration count; outside, none (the solver and its
+    reporter are reused by the second run)."""
     import re
     from rlocp.ocp.progress import report_progress
     st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 3})
     lines = []
     with report_progress(lines.append, every=0.0):
         ReducedOcp(st).run(spinning)
-    assert len(lines) == 4, lines  # iterations 0..3
-    pat = re.compile(r"^\[ocp-reduced\] iteration (\d+): objective \S+, constraint violation \S+, \d+ s$")
-    assert [int(pat.match(x).group(1)) for x in lines] == [0, 1, 2, 3]
+    assert len(lines) == 5, lines  # iterations 0..3 and the closing line
+    pat = re.compile(r"^\[ocp-reduced, N = 5\] iteration (\d+): objective \S+, constraint violation \S+, \d+ s$")
+    assert [int(pat.match(x).group(1)) for x in lines[:4]] == [0, 1, 2, 3]
+    assert re.match(r"^\[ocp-reduced, N = 5\] Maximum_Iterations_Exceeded after 3 iterations, \d+ s$", lines[4]), lines[4]
     ReducedOcp(st).run(spinning)
-    assert len(lines) == 4
+    assert len(lines) == 5
 
 
 def test_infeasible_torque_bound_is_reported(stationary):
