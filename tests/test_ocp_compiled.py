@@ -97,8 +97,10 @@ def test_second_process_hits_the_cache(cache, spinning):
             f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
             f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
             "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+    # run outside the checkout: ``python -c`` puts the working folder first on sys.path, and the
+    # checkout's rlocp has no compiled bridge in a non-editable install
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                         env=dict(os.environ, RLOCP_CACHE_DIR=str(cache)))
+                         env=dict(os.environ, RLOCP_CACHE_DIR=str(cache)), cwd=str(cache))
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "hit"
 
