@@ -80,3 +80,12 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> N
     assert "Traceback" not in proc.stderr
     for n in needles:
         assert n.lower() in lines[0].lower(), lines[0]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _forget_ocp_templates():
+    """Each test module starts without the OCP templates of the previous ones (they hold built
+    solvers: several GB over the whole suite)."""
+    yield
+    from rlocp.ocp.template import clear_templates
+    clear_templates()
