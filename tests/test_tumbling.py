@@ -168,7 +168,8 @@ def test_bad_problem_file_exits_2_with_one_line(tmp_path):
     bad = tmp_path / "bad_tumbling.py"
     bad.write_text(text.replace("attitude=(0.0, 0.0, 0.0, 1.0)", "attitude=(0.0, 0.0, 0.0, 1.1)"))
     for args in (["info", str(bad)], ["solve", str(bad), "--methods", "task-level", "--out", str(tmp_path / "out")]):
-        out = subprocess.run([sys.executable, "-m", "rlocp", *args], capture_output=True, text=True, timeout=300)
+        out = subprocess.run([sys.executable, "-m", "rlocp", *args], capture_output=True, text=True, timeout=300,
+                             cwd=str(tmp_path))  # outside the checkout: a non-editable install
         assert out.returncode == 2, args
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and "unit norm" in lines[0], args
