@@ -195,3 +195,21 @@ def test_spatial_problem_through_the_compiled_path(cache):
     c = ReducedOcp(replace(st, compiled=True)).run(p)
     assert c.stats["solver_cache"] == "hit"
     np.testing.assert_array_equal(c.q, a.q)
+
+
+def test_two_processes_compile_one_library(cache, spinning):
+    """Two processes that need the same library at once: one compiles it, the other waits for it
+    and loads it (a sweep's workers)."""
+    code = ("from dataclasses import replace\n"
+            "from rlocp.problem import load_problem\n"
+            "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
+            f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
+            f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
+            "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+    env = dict(os.environ, RLOCP_CACHE_DIR=str(cache))
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, env=env, cwd=str(cache.parent)) for _ in range(2)]
+    outs = [p.communicate(timeout=900) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
+    states = sorted(o[0].strip().splitlines()[-1] for o in outs)
+    assert states == ["hit", "miss"], states

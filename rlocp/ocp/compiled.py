@@ -12,7 +12,8 @@ compiler's identity and the flags, so a second run with the same robot and setti
 library instead of compiling it. The folder is ``$RLOCP_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/rlocp`` or ``~/.cache/rlocp``. ``meta.json`` holds the library's SHA-256: an
 entry whose library is missing, differs or fails to load is rebuilt, never used. Entries are
-written to a temporary folder and renamed into place, so a crash leaves no half entry.
+written to a temporary folder and renamed into place, so a crash leaves no half entry, and a lock
+file per entry makes concurrent processes (a sweep's workers) compile it once.
 
 Without a compiler, or when compiling fails, :func:`compiled_solver` warns in one line and
 returns None: the caller then uses the interpreted solver.
@@ -20,6 +21,7 @@ returns None: the caller then uses the interpreted solver.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -135,6 +137,24 @@ def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path) -> dict:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def _entry_lock(folder: Path):
+    """An exclusive lock on ``<folder>.lock`` (POSIX ``flock``; none where it is missing), so two
+    processes that need the same library (a sweep's workers) compile it once."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    with open(folder.parent / (folder.name + ".lock"), "w") as f:
+        try:
+            import fcntl  # noqa: PLC0415
+        except ImportError:  # pragma: no cover - not POSIX
+            yield
+            return
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
     """The template's Ipopt solver from a compiled library: from the cache, else compiled now.
 
@@ -170,7 +190,10 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
     else:
         state = "rebuilt" if folder.exists() else "miss"
     try:
-        info.update(_build_entry(tpl, opts, cc, flags, folder))
+        with _entry_lock(folder):  # one process compiles; the others wait, then load its library
+            if state == "miss" and _valid_entry(folder):
+                return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")
+            info.update(_build_entry(tpl, opts, cc, flags, folder))
         return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache=state)
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
