@@ -26,6 +26,14 @@ from conftest import PROBLEMS
 
 SMALL = dict(N=8, substeps=2, coarse_N=None, warm_start=None)
 
+#: A new process's small compiled solve of spinning.py; it prints how the solver was obtained.
+SOLVE_AND_PRINT_CACHE = ("from dataclasses import replace\n"
+                         "from rlocp.problem import load_problem\n"
+                         "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
+                         f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
+                         f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
+                         "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+
 
 @pytest.fixture()
 def cache(tmp_path, monkeypatch):
@@ -91,12 +99,7 @@ def test_miss_then_hit_then_corrupt_entry_is_rebuilt(cache, spinning):
 def test_second_process_hits_the_cache(cache, spinning):
     """The cache key (the serialized NLP's hash) is the same in a new process."""
     assert solve(spinning, compiled=True).stats["solver_cache"] == "miss"
-    code = ("from dataclasses import replace\n"
-            "from rlocp.problem import load_problem\n"
-            "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
-            f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
-            f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
-            "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+    code = SOLVE_AND_PRINT_CACHE
     # run outside the checkout: ``python -c`` puts the working folder first on sys.path, and the
     # checkout's rlocp has no compiled bridge in a non-editable install
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
@@ -200,12 +203,7 @@ def test_spatial_problem_through_the_compiled_path(cache):
 def test_two_processes_compile_one_library(cache, spinning):
     """Two processes that need the same library at once: one compiles it, the other waits for it
     and loads it (a sweep's workers)."""
-    code = ("from dataclasses import replace\n"
-            "from rlocp.problem import load_problem\n"
-            "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
-            f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
-            f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
-            "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+    code = SOLVE_AND_PRINT_CACHE
     env = dict(os.environ, RLOCP_CACHE_DIR=str(cache))
     procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, env=env, cwd=str(cache.parent)) for _ in range(2)]

@@ -40,13 +40,8 @@ def closest_point_on_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.
         ``a + s (b − a)`` with ``s`` in [0, 1] the clamped projection parameter. A degenerate
         segment (a = b) returns a.
     """
-    p, a, b = (np.asarray(x, dtype=float) for x in (p, a, b))
-    d = b - a
-    dd = np.sum(d * d, axis=-1)
-    num = np.sum((p - a) * d, axis=-1)
-    s = np.divide(num, dd, out=np.zeros(np.broadcast(num, dd).shape), where=dd > 0)
-    s = np.clip(s, 0.0, 1.0)
-    return a + s[..., None] * d
+    from rlocp.models.shapes import _closest_on_segment  # noqa: PLC0415  (one definition)
+    return _closest_on_segment(*(np.asarray(x, dtype=float) for x in (p, a, b)))
 
 
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
