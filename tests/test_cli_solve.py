@@ -110,7 +110,7 @@ def test_solve_writes_results_and_is_reproducible(tmp_path):
 
 
 def _check_report_table(folder: Path) -> None:
-    from rlocp.report.html import COLUMNS, format_value, load_results  # noqa: PLC0415
+    from rlocp.report.html import COLUMNS, format_value, load_results, row_class  # noqa: PLC0415
     import re  # noqa: PLC0415
     html = (folder / "report.html").read_text()
     table = html.split('<table id="metrics">')[1].split("</table>")[0]
@@ -119,7 +119,9 @@ def _check_report_table(folder: Path) -> None:
     assert {r[0] for r in rows} == set(stored)
     for name, cells in rows:
         values = re.findall(r"<td>(.*?)</td>", cells)
-        expected = [format_value(k, stored[name].get(k), f) for k, _, f in COLUMNS]
+        met = stored[name]
+        outcome = {"ok": "ok", "collision": "COLLISION", "fail": "FAILED"}[row_class(met)]
+        expected = [outcome if k == "success" else format_value(k, met.get(k), f) for k, _, f in COLUMNS]
         import html as _h  # noqa: PLC0415
         assert [_h.unescape(v) for v in values] == expected
     # regenerate without solving: same table

@@ -233,3 +233,13 @@ def test_progress_lines_are_labelled_per_grid_and_close_with_ipopts_count(bounds
     assert f"{st['return_status']} after {st['iter_count']} iterations" in closing
     assert (counted[-1] != st["iter_count"]) == restoration
     assert ("calls back" in closing) == restoration and (f"numbered 0 to {counted[-1]}" in closing) == restoration
+
+
+def test_report_table_says_collision_in_its_success_column():
+    """A captured plan that penetrates reads COLLISION in the table's success column, as in the
+    summary line; a success reads ok and a failure FAILED."""
+    from rlocp.report.html import COLUMNS, table_cells
+    col = [k for k, _, _ in COLUMNS].index("success")
+    assert table_cells({"success": False, "status": "collision"})[col] == "COLLISION"
+    assert table_cells({"success": True, "status": "success"})[col] == "ok"
+    assert table_cells({"success": False, "status": "singular"})[col] == "FAILED"

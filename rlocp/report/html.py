@@ -95,6 +95,14 @@ def format_value(key: str, value, fmt: str | None) -> str:
     return fmt.format(value)
 
 
+def table_cells(metrics: dict) -> list[str]:
+    """The metrics table's cells of one method, in :data:`COLUMNS` order; the success column says
+    ``ok``, ``COLLISION`` (captured, but a link entered the target) or ``FAILED``, as the summary
+    line does."""
+    outcome = {"ok": "ok", "collision": "COLLISION", "fail": "FAILED"}[row_class(metrics)]
+    return [outcome if k == "success" else format_value(k, metrics.get(k), f) for k, _, f in COLUMNS]
+
+
 #: Mark of each row class in report.md, which has no colours (the HTML colours the rows).
 ROW_MARKS = {"ok": "✅", "collision": "⚠️", "fail": "❌"}
 
@@ -187,7 +195,7 @@ def render_html(results: dict) -> str:
     for m in methods:
         met = m["metrics"]
         cls = row_class(met)
-        cells = "".join(f"<td>{e(format_value(k, met.get(k), f))}</td>" for k, _, f in COLUMNS)
+        cells = "".join(f"<td>{e(c)}</td>" for c in table_cells(met))
         flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
         if met.get("joint_limits_ok") is False:
             flag += " ⚠ joint limit"
@@ -248,7 +256,7 @@ def render_markdown(results: dict) -> str:
     for m in methods:
         met = m["metrics"]
         flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
-        lines.append(f"| {ROW_MARKS[row_class(met)]} {m['name']}{flag} | " + " | ".join(format_value(k, met.get(k), f) for k, _, f in COLUMNS) + " |")
+        lines.append(f"| {ROW_MARKS[row_class(met)]} {m['name']}{flag} | " + " | ".join(table_cells(met)) + " |")
     lines += ["", "## Outcome of each method", ""]
     lines += [f"- **{m['name']}**: {m['metrics']['message']}" for m in methods]
     return "\n".join(lines) + "\n"
