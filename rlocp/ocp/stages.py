@@ -19,9 +19,6 @@ from rlocp.dynamics.chart import RootChart
 from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import symbolic_model
 
-#: The classical RK4 Butcher tableau, as data: (A, b, c).
-RK4 = (((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0))
-
 
 def _function(name, ins, outs, names_in, names_out) -> ca.Function:
     """An SX stage Function with common subexpressions eliminated (Pinocchio's expressions repeat
@@ -385,17 +382,6 @@ class OcpFunctions:
         """``indices(q) -> (S, gjm)``: S of H̃bh^d (14) and each arm's GJM index, for the plan."""
         q = self._q
         return _function("indices", [q], [self.sym["S"](q), self.sym["gjm_index"](q)], ["q"], ["S", "gjm"])
-
-    # --- full dynamics --------------------------------------------------------------------
-    def actuation(self, tau):
-        """Generalized force ``[0_base; τ]``: the base is unactuated."""
-        return ca.vertcat(ca.SX.zeros(self.sizes.nb), tau)
-
-    def joint_acceleration(self) -> ca.Function:
-        """``ddphi(q, v, tau) -> ddphi`` (n,): joint accelerations of the free-floating system."""
-        q, v, tau = self._q, self._v, ca.SX.sym("tau", self.sizes.n)
-        a = self.sym["aba"](q, v, self.actuation(tau))
-        return _function("ddphi", [q, v, tau], [a[self.sizes.nb:]], ["q", "v", "tau"], ["ddphi"])
 
     # --- momentum-reduced dynamics ----------------------------------------------------------
     def reduced_point(self) -> ca.Function:

@@ -12,7 +12,7 @@ compiled (:mod:`rlocp.ocp.compiled`), then serves every problem with the same ro
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any, Callable
 
 import casadi as ca
@@ -175,9 +175,3 @@ def template_for(method: str, fns, build: Callable[[], NlpTemplate]) -> tuple[Nl
 def clear_templates() -> None:
     """Forget the templates (and their solvers) of this process."""
     _TEMPLATES.clear()
-
-
-def settings_for_structure(settings):
-    """``settings`` with the non-structural fields at their defaults (for keys and tests)."""
-    defaults = type(settings)()
-    return replace(settings, **{n: getattr(defaults, n) for n in NON_STRUCTURAL if hasattr(settings, n)})
