@@ -88,19 +88,13 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
     n, nb, M = fns.sizes.n, fns.sizes.nb, N * substeps
     T = float(problem.T)
     hp = T / M
-    q_of_phi, rnea, cmap = fns.phi_to_q(), fns.sym["rnea"], fns.sym["centroidal_map"]
+    q_of_phi, rnea = fns.phi_to_q(), fns.sym["rnea"]
     term = fns.terminal()
     t0 = time.perf_counter()
     opti = ca.Opti()
     PHI, DP, U, AB = (opti.variable(n, M + 1), opti.variable(n, M + 1), opti.variable(n, M),
                       opti.variable(nb, M))
-    lin, cols = kin.lin_rows, kin.lin_cols
-
-    def velocity(q, dphi):
-        Ag = cmap(q)
-        vlin = -ca.solve(Ag[lin, cols], Ag[lin, nb:] @ dphi)
-        return ca.vertcat(vlin, ca.MX.zeros(nb - len(cols)), dphi)
-
+    velocity = kin.velocity
     cost = 0
     opti.subject_to(PHI[:, 0] == np.asarray(problem.phi0))
     opti.subject_to(DP[:, 0] == 0)

@@ -94,9 +94,7 @@ class FullOcp(OcpMethod):
         st, sz = self.settings, fns.sizes
         nv, nb, N, P = sz.nv, sz.nb, st.N, st.substeps
         M = N * P
-        layout = ParameterLayout([("qref", (sz.nq, M + 1)), ("goal", (fns.goal_values().size, 1)),
-                                  ("node", (fns.n_node_values, N)), ("T", (1, 1)), ("torque_scale", (1, 1)),
-                                  ("reaction_scale", (1, 1)), ("objective_scale", (1, 1))])
+        layout = ParameterLayout([("qref", (sz.nq, M + 1)), *fns.problem_blocks(N)])
         p, par = layout.symbols()
         T = par["T"]
         hp, sv, sa = T / M, 1.0 / T, 1.0 / T ** 2
@@ -115,10 +113,7 @@ class FullOcp(OcpMethod):
         qn, vn, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
         c.add("continuity", ca.vec(error.map(M)(Q[:, 1:], qn)), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
-        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, par["torque_scale"])
-        tlo, thi = st.torque_bounds
-        if tlo is not None or thi is not None:
-            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+        c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
         nodes = list(range(P, M, P))
         NODE = par["node"]
         _, sing, clear = path.map(N - 1)(Q[:, nodes], V[:, nodes], NODE[:, :N - 1])
@@ -170,9 +165,7 @@ class FullOcp(OcpMethod):
         lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])
         ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), free])
         x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
-        pvals = {"qref": Qref, "goal": fns.goal_values(), "node": fns.node_values(np.linspace(0.0, T, N + 1)[1:]),
-                 "T": T, "torque_scale": stau,
-                 "reaction_scale": float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))}
+        pvals = {"qref": Qref, **fns.problem_values(N, stau)}
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
                          decode=lambda xs: self._decode(fns, F, xs, Qref, hp, sv, sa), info=dict(info, torque_scale=stau))

@@ -57,10 +57,10 @@ class KinematicReduced:
 
     def velocity(self, q, dphi):
         """Generalized velocity (nv,) with ω_b = 0 and zero linear momentum (the base's linear
-        block of the centroidal map, m·R_b, solved at q)."""
+        block of the centroidal map, m·R_b, solved at q); SX or MX."""
         Ag = self.fns.sym["centroidal_map"](q)
         vlin = -ca.solve(Ag[self.lin_rows, self.lin_cols], Ag[self.lin_rows, self.nb:] @ dphi)
-        return ca.vertcat(vlin, ca.SX.zeros(self.nb - len(self.lin_cols)), dphi)
+        return ca.vertcat(vlin, ca.DM.zeros(self.nb - len(self.lin_cols)), dphi)
 
     def interval(self) -> ca.Function:
         """One shooting piece with a constant joint acceleration ``u`` (exact quadratic φ).

@@ -54,9 +54,7 @@ class ReducedOcp(OcpMethod):
         n, nb, N, P = sz.n, sz.nb, st.N, st.substeps
         M = N * P
         kin = KinematicReduced(fns)
-        layout = ParameterLayout([("base", (kin.n_base, 1)), ("goal", (fns.goal_values().size, 1)),
-                                  ("node", (fns.n_node_values, N)), ("T", (1, 1)), ("torque_scale", (1, 1)),
-                                  ("reaction_scale", (1, 1)), ("objective_scale", (1, 1))])
+        layout = ParameterLayout([("base", (kin.n_base, 1)), *fns.problem_blocks(N)])
         p, par = layout.symbols()
         T, base = par["T"], par["base"]
         hp, sv, su = T / M, 1.0 / T, 1.0 / T ** 2
@@ -74,10 +72,7 @@ class ReducedOcp(OcpMethod):
         phn, dpn, BASE, TAU, cost = F.map(M)(PHI[:, :M], DP[:, :M], U, AB, hp, base)
         c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
         c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
-        c.add("base_dynamics", ca.vec(BASE), 0.0, 0.0, par["torque_scale"])
-        tlo, thi = st.torque_bounds
-        if tlo is not None or thi is not None:
-            c.add("torque", ca.vec(TAU), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+        c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
         nodes = list(range(P, M, P))
         inner = [i for i in range(1, M) if i % P]
         NODE = par["node"]
@@ -126,9 +121,7 @@ class ReducedOcp(OcpMethod):
         ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free_u, free_ab])
         x0 = np.concatenate([phi_p.ravel(), (dphi_p / sv).ravel(), (ug / su).ravel(),
                              (np.asarray(ab_g) / su).ravel("F")])
-        pvals = {"base": base, "goal": fns.goal_values(), "node": fns.node_values(np.linspace(0.0, T, N + 1)[1:]),
-                 "T": T, "torque_scale": stau,
-                 "reaction_scale": float(np.linalg.norm(np.asarray(fns.reaction_map(fns.q0))))}
+        pvals = {"base": base, **fns.problem_values(N, stau)}
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
                          decode=lambda xs: self._decode(fns, kin, xs, hp, sv, su), info=dict(info, torque_scale=stau))

@@ -61,7 +61,16 @@ class Constraints:
         self.count[name] = self.count.get(name, 0) + n
         self.blocks.append((name, n))
 
-    def add_terminal(self, terminal_outputs, velocity_scale: float) -> None:
+    def add_dynamics(self, base_rows, tau, torque_scale, torque_bounds) -> None:
+        """The inverse-dynamics blocks of both transcriptions: RNEA's base rows ``= 0`` (divided
+        by ``torque_scale``), and the joint torques within ``torque_bounds`` (lower, upper; None
+        is unbounded) when either is set."""
+        self.add("base_dynamics", ca.vec(base_rows), 0.0, 0.0, torque_scale)
+        tlo, thi = torque_bounds
+        if tlo is not None or thi is not None:
+            self.add("torque", ca.vec(tau), -np.inf if tlo is None else tlo, np.inf if thi is None else thi)
+
+    def add_terminal(self, terminal_outputs, velocity_scale) -> None:
         """The terminal blocks from ``OcpFunctions.terminal()`` outputs: position and velocity
         errors ``= 0`` (the velocity rows divided by ``velocity_scale``), orientation ``≥ 0``."""
         perr, verr, ori = terminal_outputs

@@ -229,6 +229,20 @@ class OcpFunctions:
         cols = [np.concatenate([fixed, c3[k], rots[k].ravel("F"), self.shape.size_vector()]) for k in range(len(t))]
         return np.column_stack(cols)
 
+    def problem_blocks(self, N: int) -> list:
+        """The parameter blocks both transcriptions share, after their own start block: ``goal``,
+        ``node`` (nodes 1..N), ``T`` and the torque, reaction and objective scales."""
+        return [("goal", (self.goal_values().size, 1)), ("node", (self.n_node_values, N)), ("T", (1, 1)),
+                ("torque_scale", (1, 1)), ("reaction_scale", (1, 1)), ("objective_scale", (1, 1))]
+
+    def problem_values(self, N: int, torque_scale: float) -> dict:
+        """This problem's values of :meth:`problem_blocks` but the objective scale (filled at the
+        guess by :func:`rlocp.ocp.solve.scale_values`)."""
+        T = float(self.problem.T)
+        return {"goal": self.goal_values(), "node": self.node_values(np.linspace(0.0, T, N + 1)[1:]), "T": T,
+                "torque_scale": torque_scale,
+                "reaction_scale": float(np.linalg.norm(np.asarray(self.reaction_map(self.q0))))}
+
     def reaction_map(self, q):
         """H̃bm(q) (na, n) of (3b) as the centroidal map's angular rows on the joint columns
         (numeric or SX). It equals (3b)'s Schur complement: at zero linear momentum the angular
