@@ -211,3 +211,23 @@ def test_two_processes_compile_one_library(cache, spinning):
     assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
     states = sorted(o[0].strip().splitlines()[-1] for o in outs)
     assert states == ["hit", "miss"], states
+
+
+def test_one_built_solver_serves_two_spatial_targets(cache):
+    """The UR5 pair: one template solves two targets (another spin vector and T); each plan
+    equals that of a solver built for its target alone (coarse grid, no singularity bounds,
+    interpreted MX, so the test builds in seconds)."""
+    p = load_problem(PROBLEMS / "ur5_pair.py")
+    spin = np.asarray(p.target.spin)
+    variants = [p, replace(p, target=replace(p.target, spin=tuple(1.5 * spin)), T=50.0)]
+    st = replace(OcpReducedSettings(), N=4, substeps=1, coarse_N=None, warm_start=None, singularity_bound=False,
+                 gjm_bound=False, compiled=False, expand=False)
+    shared = [ReducedOcp(st).run(v) for v in variants]
+    assert not shared[0].stats["template_reused"] and shared[1].stats["template_reused"]
+    for v, plan in zip(variants, shared):
+        clear_templates()
+        alone = ReducedOcp(st).run(v)
+        assert plan.success and alone.success, (plan.message, alone.message)
+        np.testing.assert_allclose(plan.stats["objective"], alone.stats["objective"], rtol=1e-6)
+        np.testing.assert_allclose(plan.q, alone.q, atol=1e-6)
+    assert abs(shared[0].stats["objective"] - shared[1].stats["objective"]) > 1e-3 * shared[0].stats["objective"]
