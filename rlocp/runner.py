@@ -114,8 +114,7 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
         settings gives the same plan). If that plan failed, the method starts without the warm
         start (its settings' ``warm_start`` set to None) rather than running the failed method
         again inside, and the log says so; a warm start the method runs itself (one not in
-        ``earlier``) is announced by the method, through the progress sink
-        (:func:`rlocp.ocp.guess.initial_guess`).
+        ``earlier``) is announced.
     """
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
@@ -131,6 +130,8 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
             f"and does not run {warm} again: it starts without that warm start")
         settings = dataclasses.replace(settings, warm_start=None)
         reuse = None
+    elif warm and reuse is None and name != warm:
+        log(f"[{name}] warm start: running {warm} first ({warm} is not among this run's earlier methods)")
     with report_progress(log):
         if reuse is not None and reuse.success:
             log(f"[{name}] warm start from this run's {warm} plan")
