@@ -16,3 +16,10 @@ class InputError(RlocpError, ValueError):
 
 class BridgeVersionError(RlocpError, ImportError):
     """The compiled bridge was built against other pin/casadi versions than the ones installed."""
+
+
+class WarmStartUnavailable(RlocpError):
+    """A plan given as an initial guess cannot be used: it failed, or it does not cover [0, T].
+
+    Raised by :func:`rlocp.ocp.guess.plan_guess`; the OCP then starts from its documented
+    interpolation and its result's message says why."""

@@ -9,7 +9,6 @@ end, so an interrupted run leaves neither a half-written folder nor a damaged ea
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import hashlib
 import shutil
 import sys
@@ -21,6 +20,7 @@ from typing import Callable, Iterator, Sequence
 
 from rlocp import store
 from rlocp.errors import InputError
+from rlocp.method import resolve_warm_start
 from rlocp.ocp.progress import report_progress
 from rlocp.registry import get_method
 
@@ -59,29 +59,24 @@ def parse_methods(text: str | None, problem) -> list[str]:
     return names
 
 
-def method_settings(problem, name: str):
-    """The settings ``name`` runs with: the problem's, else the method's defaults (None if it has none)."""
-    cls = get_method(name)
-    settings = problem.settings_for(name)
-    if settings is None and hasattr(cls, "default_settings"):
-        settings = cls.default_settings(problem)
-    return settings
-
-
 def check_methods(problem, methods: Sequence[str]) -> None:
-    """Validate the settings of every method before any runs (the defaults of a method that the
-    problem does not configure included), so that bad settings or a start pose they refuse stop
-    the run at once instead of after the earlier methods' work.
+    """Validate the settings of every method before any runs, and of the warm starts they will
+    run themselves (the defaults of a method that the problem does not configure included), so
+    that bad settings or a start pose they refuse stop the run at once instead of after the
+    earlier methods' work. Each method's settings are :meth:`rlocp.method.Method.resolve_settings`'s.
 
     Raises
     ------
     InputError
         The first method's settings that fail validation, one line.
     """
-    for name in methods:
-        settings = method_settings(problem, name)
-        if settings is not None and problem.settings_for(name) is None:
-            settings.validate(problem)  # the problem's own settings were validated with the problem
+    names = list(methods)
+    for name in names:
+        settings = get_method(name)(None).resolve_settings(problem)
+        settings.validate(problem)
+        warm = getattr(settings, "warm_start", None)
+        if warm is not None and warm not in names:
+            names.append(warm)  # run inside by resolve_warm_start: check it now too
 
 
 #: The results folder's names and checks, owned by :mod:`rlocp.store` (kept here for callers).
@@ -109,35 +104,21 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
     log : callable
         Progress sink.
     earlier : dict of str to PlanResult, optional
-        Plans already made in this run. A method whose ``warm_start`` names one of them that
-        succeeded starts from it instead of planning it again (the same method with the same
-        settings gives the same plan). If that plan failed, the method starts without the warm
-        start (its settings' ``warm_start`` set to None) rather than running the failed method
-        again inside, and the log says so; a warm start the method runs itself (one not in
-        ``earlier``) is announced.
+        Plans already made in this run. The method's warm start is resolved once, here, by
+        :func:`rlocp.method.resolve_warm_start`: from these plans if its ``warm_start`` is among
+        them (a failed one is not run again: the method then starts without it), else by
+        running that method first; the log says which, in one line. The method's wall time
+        includes a warm start run for it.
     """
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
     cls = get_method(name)
-    settings = method_settings(problem, name)
+    settings = cls(None).resolve_settings(problem)
     log(f"[{name}] planning ...")
     t0 = time.perf_counter()
-    warm = getattr(settings, "warm_start", None)
-    reuse = (earlier or {}).get(warm) if warm else None
-    if warm and reuse is not None and not reuse.success:
-        # the same method with the same settings fails the same way: do not run it again inside
-        log(f"[{name}] this run's {warm} plan failed ({reuse.status}), so {name} does not start from it "
-            f"and does not run {warm} again: it starts without that warm start")
-        settings = dataclasses.replace(settings, warm_start=None)
-        reuse = None
-    elif warm and reuse is None and name != warm:
-        log(f"[{name}] warm start: running {warm} first ({warm} is not among this run's earlier methods)")
     with report_progress(log):
-        if reuse is not None and reuse.success:
-            log(f"[{name}] warm start from this run's {warm} plan")
-            plan = cls(settings).run(problem, initial_plan=reuse)
-        else:
-            plan = cls(settings).run(problem)
+        initial_plan, settings = resolve_warm_start(problem, name, settings, earlier or {}, log)
+        plan = cls(settings).run(problem, initial_plan=initial_plan)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")
     sim = simulate(problem, plan, problem.simulation, log=log)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from rlocp.errors import InputError
+from rlocp.method import Method
 from rlocp.planners import TaskLevelPlanner
 from rlocp.problem import load_problem
 from rlocp.results import PlanResult
@@ -158,32 +159,48 @@ def _rest_plan(problem, method: str, success: bool = True) -> PlanResult:
                       task_velocities=np.zeros((2, m)), singularity_index=np.ones(2))
 
 
-class _WarmMethod:
+class _WarmMethod(Method):
     """Records the warm start it was built with and the initial plan it was given."""
 
     settings_class = _WarmSettings
     name = "test-warm-ocp"
     calls: list = []
 
-    def __init__(self, settings=None):
-        self.settings = settings
+    def run(self, problem, initial_plan=None):
+        _WarmMethod.calls.append((self.resolve_settings(problem).warm_start, initial_plan))
+        return _rest_plan(problem, self.name)
 
-    @classmethod
-    def default_settings(cls, problem=None):
-        return _WarmSettings()
+
+@dataclass(frozen=True)
+class _HeuristicSettings:
+    method: ClassVar[str] = "test-heuristic"
+
+    def validate(self, problem=None) -> None:
+        pass
+
+
+class _Heuristic(Method):
+    """The warm start of ``test-warm-ocp``: counts its runs."""
+
+    settings_class = _HeuristicSettings
+    name = "test-heuristic"
+    runs = 0
 
     def run(self, problem, initial_plan=None):
-        _WarmMethod.calls.append((self.settings.warm_start, initial_plan))
+        _Heuristic.runs += 1
         return _rest_plan(problem, self.name)
 
 
 def test_a_failed_warm_start_plan_is_not_run_again(monkeypatch, spinning):
     """`ocp` warm-starts from this run's `ocp-reduced`: when that plan failed, the runner says so and
-    drops the warm start instead of letting the method run the failed method again inside."""
+    drops the warm start instead of letting the method run the failed method again inside. A
+    warm start that is not among this run's plans is run once, by the runner, and announced once."""
     from rlocp import registry, runner  # noqa: PLC0415
     registry.get_method("task-level")  # load the built-in methods first
     monkeypatch.setitem(registry.METHODS, "test-warm-ocp", _WarmMethod)
+    monkeypatch.setitem(registry.METHODS, "test-heuristic", _Heuristic)
     _WarmMethod.calls.clear()
+    _Heuristic.runs = 0
     lines: list[str] = []
     failed = _rest_plan(spinning, "test-heuristic", success=False)
     runner.run_method(spinning, "test-warm-ocp", log=lines.append, earlier={"test-heuristic": failed})
@@ -192,9 +209,12 @@ def test_a_failed_warm_start_plan_is_not_run_again(monkeypatch, spinning):
     good = _rest_plan(spinning, "test-heuristic")
     runner.run_method(spinning, "test-warm-ocp", log=lines.append, earlier={"test-heuristic": good})
     assert _WarmMethod.calls[-1] == ("test-heuristic", good)
+    assert _Heuristic.runs == 0
     lines.clear()
     runner.run_method(spinning, "test-warm-ocp", log=lines.append, earlier={})
-    assert _WarmMethod.calls[-1] == ("test-heuristic", None)
+    warm, plan = _WarmMethod.calls[-1]
+    assert warm == "test-heuristic" and plan.method == "test-heuristic" and _Heuristic.runs == 1
+    assert sum("warm start" in ln for ln in lines) == 1, lines
     assert any("running test-heuristic first" in ln for ln in lines), lines
 
 

@@ -1,11 +1,17 @@
 """The OCP method contract shared by ``ocp`` and ``ocp-reduced``.
 
-A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem) -> PlanResult``:
+A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem, initial_plan=None)
+-> PlanResult`` (the contract of every method: :class:`rlocp.method.Method`):
 
-1. the settings are validated (a user error raises :class:`rlocp.errors.InputError`, one line);
-2. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`);
-3. an initial guess is made (:func:`rlocp.ocp.guess.initial_guess`); from the interpolation,
-   by grid continuation (``coarse_N``: solves at N = 25, 50, ... below N, each from the last);
+1. the settings are resolved (:meth:`~rlocp.method.Method.resolve_settings`: the given ones, else
+   the problem's, else the defaults) and validated (a user error raises
+   :class:`rlocp.errors.InputError`, one line);
+2. without ``initial_plan``, the ``warm_start`` setting gives it
+   (:func:`rlocp.method.resolve_warm_start`, which runs that method and says so in one line);
+3. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`), and the initial guess
+   is made from ``initial_plan`` (:func:`rlocp.ocp.guess.initial_guess`); from the interpolation
+   (no plan, or an unusable one) by grid continuation (``coarse_N``: solves at N = 25, 50, ...
+   below N, each from the last);
 4. the subclass transcribes the problem into a parametrized :class:`rlocp.ocp.template.NlpTemplate`
    (:meth:`OcpMethod.build`), once per robot and structure in a process, and fills the numbers of
    this problem (:meth:`OcpMethod.values`: guess, bounds, parameters);
@@ -24,6 +30,7 @@ import time
 
 import numpy as np
 
+from rlocp.method import Method, resolve_warm_start
 from rlocp.ocp.guess import initial_guess, plan_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.progress import note, solve_label
@@ -33,32 +40,18 @@ from rlocp.ocp.stages import OcpFunctions
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
 
-def replace_settings(fns: OcpFunctions, **changes) -> OcpFunctions:
-    """``fns`` with its settings replaced by ``dataclasses.replace(settings, **changes)``."""
-    from dataclasses import replace  # noqa: PLC0415
-    fns.settings = replace(fns.settings, **changes)
-    return fns
-
-
-class OcpMethod:
-    """Base class of the OCP methods; subclasses set ``settings_class`` and :meth:`transcribe`.
+class OcpMethod(Method):
+    """Base class of the OCP methods; subclasses set ``settings_class``, :meth:`build` and :meth:`values`.
 
     Parameters
     ----------
     settings : OcpSettings, optional
-        Defaults to ``settings_class()``.
+        None: the problem's settings for this method, else ``settings_class()``
+        (:meth:`rlocp.method.Method.resolve_settings`).
     """
 
     settings_class = OcpSettings
     name = "ocp"
-
-    def __init__(self, settings: OcpSettings | None = None):
-        self.settings = settings if settings is not None else self.settings_class()
-
-    @classmethod
-    def default_settings(cls, problem=None) -> OcpSettings:
-        """The settings used when a problem does not configure this method: the defaults."""
-        return cls.settings_class()
 
     def build(self, fns: OcpFunctions) -> NlpTemplate:  # pragma: no cover - abstract
         """Build the parametrized NLP from the stage Functions (see the subclasses)."""
@@ -81,28 +74,28 @@ class OcpMethod:
         ----------
         problem : Problem
         initial_plan : PlanResult, optional
-            A plan to start from instead of the ``warm_start`` setting (for instance the solution
-            on a coarser grid, for a refinement study). It must cover [0, T].
+            A plan to start from instead of the ``warm_start`` setting (this run's plan of it,
+            passed by the runner, or for instance the solution on a coarser grid, for a
+            refinement study). One that failed or does not cover [0, T] is not used: the guess is
+            then the interpolation, and the result's message says why.
         """
-        st = self.settings
+        st = self.resolve_settings(problem)
         st.validate(problem)
         t0 = time.perf_counter()
+        if initial_plan is None:
+            initial_plan, st = resolve_warm_start(problem, self.name, st)
+        t_warm = time.perf_counter() - t0
         fns = OcpFunctions(problem, st)
         tpl, reused = self.template(fns)
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
         continuation = []
-        if initial_plan is None:
-            guess = initial_guess(fns, t)
-            if guess.source == "interpolation" and st.coarse_N is not None and st.N > st.coarse_N:
-                guess, continuation = self._continuation(problem, fns, t, guess)
-        else:
-            try:
-                guess = plan_guess(fns, t, initial_plan)
-            except ValueError as exc:  # a failed or short plan: the documented interpolation
-                guess = initial_guess(replace_settings(fns, warm_start=None), t)
-                guess.note = f"initial plan unusable ({exc}); used the interpolation"
-        t_guess = time.perf_counter() - t_g
+        guess = initial_guess(fns, t, initial_plan)
+        if guess.source == "interpolation" and st.coarse_N is not None and st.N > st.coarse_N:
+            unusable = guess.note
+            guess, continuation = self._continuation(problem, fns, t, guess)
+            guess.note = "; ".join(n for n in (unusable, guess.note) if n)
+        t_guess = time.perf_counter() - t_g + t_warm
         values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
         out = solve_template(tpl, values, st.ipopt(warm=guess.source != "interpolation"),
@@ -137,7 +130,7 @@ class OcpMethod:
         and so on below N, each from the previous solution; return the guess for N from the last
         success (or the interpolation if the first coarse solve fails) and a record per solve."""
         from dataclasses import replace  # noqa: PLC0415
-        st, plan, record = self.settings, None, []
+        st, plan, record = fns.settings, None, []
         grid = st.coarse_N
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")

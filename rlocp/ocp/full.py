@@ -91,7 +91,7 @@ class FullOcp(OcpMethod):
         ``node``, ``T`` and the scales.
         """
         t_start = time.perf_counter()
-        st, sz = self.settings, fns.sizes
+        st, sz = fns.settings, fns.sizes
         nv, nb, N, P = sz.nv, sz.nb, st.N, st.substeps
         M = N * P
         layout = ParameterLayout([("qref", (sz.nq, M + 1)), *fns.problem_blocks(N)])
@@ -135,7 +135,7 @@ class FullOcp(OcpMethod):
         """The numbers of ``fns``'s problem for ``tpl``: the reference configurations and
         velocities of the guess on the piece grid (finite-difference accelerations), the
         bounds and the parameters."""
-        st, sz = self.settings, fns.sizes
+        st, sz = fns.settings, fns.sizes
         nv, nb, n, N, P = sz.nv, sz.nb, sz.n, st.N, st.substeps
         M = N * P
         T = float(fns.problem.T)
@@ -175,9 +175,9 @@ class FullOcp(OcpMethod):
         constant acceleration from its start state, ``r`` the smallest count with ``hp/r ≤
         output_dt`` (K = N·substeps·r + 1 samples); the torque at a sample is that of the piece
         it starts (RNEA at the piece's midpoint)."""
-        sz, M = fns.sizes, self.settings.N * self.settings.substeps
+        sz, M = fns.sizes, fns.settings.N * fns.settings.substeps
         nv = sz.nv
-        r = max(1, int(np.ceil(hp / self.settings.output_dt - 1e-9)))
+        r = max(1, int(np.ceil(hp / fns.settings.output_dt - 1e-9)))
         DQ = xs[:nv * (M + 1)].reshape(M + 1, nv).T
         V = sv * xs[nv * (M + 1):2 * nv * (M + 1)].reshape(M + 1, nv).T
         A = sa * xs[2 * nv * (M + 1):].reshape(M, nv).T

@@ -11,8 +11,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from rlocp.errors import RlocpError
-from rlocp.ocp.progress import note
+from rlocp.errors import WarmStartUnavailable
 
 
 @dataclass
@@ -119,14 +118,14 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
 
     Raises
     ------
-    ValueError
+    WarmStartUnavailable
         If the plan did not succeed or does not cover [0, T].
     """
     if not plan.success:
-        raise ValueError(f"{plan.method} failed: {plan.message}")
+        raise WarmStartUnavailable(f"{plan.method} failed: {plan.message}")
     pt = np.asarray(plan.t, dtype=float)
     if pt[0] > 1e-9 or pt[-1] < t[-1] - 1e-6:
-        raise ValueError(f"{plan.method}'s plan covers [{pt[0]:g}, {pt[-1]:g}] s, not [0, {t[-1]:g}] s")
+        raise WarmStartUnavailable(f"{plan.method}'s plan covers [{pt[0]:g}, {pt[-1]:g}] s, not [0, {t[-1]:g}] s")
     nqb, nb = fns.robot.nqb, fns.robot.nb
     Q, V = np.asarray(plan.q), np.asarray(plan.v)
     phi = np.column_stack([np.interp(t, pt, Q[:, nqb + j]) for j in range(fns.sizes.n)])
@@ -143,25 +142,19 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method, tau=tau)
 
 
-def initial_guess(fns, t: np.ndarray) -> Guess:
-    """The guess the settings ask for: the ``warm_start`` heuristic's plan, else the interpolation.
+def initial_guess(fns, t: np.ndarray, initial_plan=None) -> Guess:
+    """The guess from ``initial_plan`` (:func:`plan_guess`), else the interpolation.
 
-    A heuristic that is not registered, raises a user error or fails falls back to
-    :func:`interpolation_guess`, and ``Guess.note`` says why.
+    ``initial_plan`` is the plan of the settings' ``warm_start``, resolved by
+    :func:`rlocp.method.resolve_warm_start`, or one given to ``run``. A plan that is unusable
+    (:class:`~rlocp.errors.WarmStartUnavailable`: it failed or does not cover [0, T]) falls back
+    to :func:`interpolation_guess`, and ``Guess.note`` says why.
     """
-    name = fns.settings.warm_start
-    if name is None:
+    if initial_plan is None:
         return interpolation_guess(fns, t)
-    from rlocp.registry import get_method  # noqa: PLC0415
     try:
-        cls = get_method(name)
-        settings = fns.problem.settings_for(name)
-        if settings is None:
-            settings = cls.default_settings(fns.problem) if hasattr(cls, "default_settings") else None
-        method = cls(settings) if settings is not None else cls()
-        note(f"[{fns.settings.method}] warm start: running {name} first (its plan is the initial guess)")
-        return plan_guess(fns, t, method.run(fns.problem))
-    except (RlocpError, ValueError) as exc:
+        return plan_guess(fns, t, initial_plan)
+    except WarmStartUnavailable as exc:
         g = interpolation_guess(fns, t)
-        g.note = f"warm start {name!r} unavailable ({str(exc).splitlines()[0]}); used the interpolation"
+        g.note = f"initial plan unusable ({str(exc).splitlines()[0]}); used the interpolation"
         return g

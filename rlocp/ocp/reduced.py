@@ -50,7 +50,7 @@ class ReducedOcp(OcpMethod):
         T), ``node`` (signs, bounds and target pose at nodes 1..N), ``T`` (s) and the scales.
         """
         t_start = time.perf_counter()
-        st, sz = self.settings, fns.sizes
+        st, sz = fns.settings, fns.sizes
         n, nb, N, P = sz.n, sz.nb, st.N, st.substeps
         M = N * P
         kin = KinematicReduced(fns)
@@ -95,7 +95,7 @@ class ReducedOcp(OcpMethod):
         """The numbers of ``fns``'s problem for ``tpl``: the guess on the piece grid (the node
         guess linearly interpolated, finite-difference accelerations, base accelerations solved
         at the midpoints), the bounds and the parameters."""
-        st, sz = self.settings, fns.sizes
+        st, sz = fns.settings, fns.sizes
         n, N, P = sz.n, st.N, st.substeps
         M = N * P
         T = float(fns.problem.T)
@@ -130,8 +130,8 @@ class ReducedOcp(OcpMethod):
         """Plan arrays from a decision vector: the piecewise-quadratic joint motion sampled every
         ``hp/r`` s on each piece, ``r`` the smallest count with ``hp/r ≤ output_dt``
         (K = N·substeps·r + 1 samples); the torque at a sample is that of the piece it starts."""
-        n, M = fns.sizes.n, self.settings.N * self.settings.substeps
-        r = max(1, int(np.ceil(hp / self.settings.output_dt - 1e-9)))
+        n, M = fns.sizes.n, fns.settings.N * fns.settings.substeps
+        r = max(1, int(np.ceil(hp / fns.settings.output_dt - 1e-9)))
         i = 0
         Pb = xs[i:i + n * (M + 1)].reshape(M + 1, n).T
         i += n * (M + 1)

@@ -123,10 +123,11 @@ class OcpSettings:
     """Registry name of a method whose plan is the initial guess (run with the problem's settings
     for it, or its defaults): a heuristic such as ``"strategy-a"``, or ``"ocp-reduced"`` (the
     default of ``ocp``: the full dynamics then start from the reduced optimum, torques included).
-    If it is None, unavailable or fails, the guess is the interpolation of
-    :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves the feasible side of
-    a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0 on the paper's
-    problems) makes a poor guess: Ipopt may then report local infeasibility."""
+    It is resolved once, by :func:`rlocp.method.resolve_warm_start`. An unknown name is an input
+    error. If it is None, or its plan fails or does not cover [0, T], the guess is the
+    interpolation of :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves
+    the feasible side of a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0
+    on the paper's problems) makes a poor guess: Ipopt may then report local infeasibility."""
     coarse_N: int | None = 25
     """Grid continuation: when the guess is the interpolation and N > ``coarse_N``, solve first at
     ``coarse_N``, then at twice that and so on below N, each grid starting from the previous
@@ -241,18 +242,20 @@ class OcpSettings:
         if self.coarse_N is not None and (isinstance(self.coarse_N, bool) or not isinstance(self.coarse_N, int)
                                           or self.coarse_N < 2):
             raise InputError(f"{tag}: coarse_N must be None or an integer of at least 2, got {self.coarse_N!r}")
-        if self.warm_start is not None and not isinstance(self.warm_start, str):
-            raise InputError(f"{tag}: warm_start must be a method name or None")
+        if self.warm_start is not None:
+            if not isinstance(self.warm_start, str):
+                raise InputError(f"{tag}: warm_start must be a method name or None")
+            if self.warm_start == self.method:
+                raise InputError(f"{tag}: warm_start names {self.method} itself")
+            from rlocp.registry import get_method  # noqa: PLC0415
+            try:
+                get_method(self.warm_start)
+            except InputError as exc:
+                raise InputError(f"{tag}: warm_start: {exc}") from None
         if self.compiled is not None and not isinstance(self.compiled, bool):
             raise InputError(f"{tag}: compiled must be True, False or None, got {self.compiled!r}")
         if not isinstance(self.compiler_flags, str):
             raise InputError(f"{tag}: compiler_flags must be a string such as '-O1', got {self.compiler_flags!r}")
-
-    @classmethod
-    def for_problem(cls, problem) -> "OcpSettings":
-        """The problem's settings for this method, or the defaults."""
-        s = problem.settings_for(cls.method)
-        return s if s is not None else cls()
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,151 @@
+"""The contract of every method (heuristic planner or OCP) and the one resolution of warm starts.
+
+Contract
+--------
+A method is a subclass of :class:`Method`, registered under its name with
+:func:`rlocp.registry.register`. An implementer:
+
+1. sets the class attribute ``settings_class``, a frozen settings dataclass whose class attribute
+   ``method`` is the registry name and whose ``validate(problem)`` raises
+   :class:`rlocp.errors.InputError` with one line naming the bad field;
+2. may override :meth:`Method.default_settings` (the settings of a problem that configures none);
+3. implements :meth:`Method.run`, which starts with ``settings = self.resolve_settings(problem)``
+   and ``settings.validate(problem)``, and returns a :class:`rlocp.results.PlanResult` that
+   reports a failure as a status (it raises only for bad input).
+
+A user builds ``Cls(settings)`` (``None``: the problem's settings for the method, else the
+defaults; a settings object of another class is refused in one line) and calls
+``Cls(settings).run(problem, initial_plan=None)``. What a method does with ``initial_plan`` is its
+own documented choice: the heuristic planners ignore it (their plans start at rest from the
+start pose); the OCPs start from it instead of their ``warm_start`` setting.
+
+Warm starts
+-----------
+A setting ``warm_start`` names the method whose plan is another method's initial guess.
+:func:`resolve_warm_start` is the one place that turns it into a plan: from this run's earlier
+plans if it is among them, else by running that method once, and it says which in one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, ClassVar
+
+from rlocp.errors import InputError
+
+
+class Method:
+    """Base of every registered method; see the module contract.
+
+    Parameters
+    ----------
+    settings : settings_class instance or None
+        The settings to run with. None: the problem's own settings for this method
+        (``problem.settings_for(name)``) if it configures them, else :meth:`default_settings`.
+
+    Raises
+    ------
+    InputError
+        If ``settings`` is not None and not an instance of ``settings_class``, one line.
+    """
+
+    #: Registry name (set by :func:`rlocp.registry.register`).
+    name: ClassVar[str] = ""
+    #: The method's frozen settings dataclass.
+    settings_class: ClassVar[type] = type(None)
+
+    def __init__(self, settings=None):
+        if settings is not None and type(settings) is not self.settings_class:
+            raise InputError(f"{self.name or type(self).__name__} expects {self.settings_class.__name__} "
+                             f"settings, got {type(settings).__name__}")
+        self.settings = settings
+
+    @classmethod
+    def default_settings(cls, problem=None):
+        """The settings of a problem that does not configure this method: ``settings_class()``.
+
+        A subclass may complete them from ``problem``; a planner instead completes the defaults
+        while it plans (partition, grapple points at T)."""
+        return cls.settings_class()
+
+    def resolve_settings(self, problem):
+        """The settings :meth:`run` uses on ``problem``: the given ones, else the problem's for
+        this method, else :meth:`default_settings` (see the class parameters). Not validated."""
+        if self.settings is not None:
+            return self.settings
+        configured = problem.settings_for(self.name)
+        return configured if configured is not None else self.default_settings(problem)
+
+    def run(self, problem, initial_plan=None):
+        """Plan on ``problem``.
+
+        Parameters
+        ----------
+        problem : Problem
+        initial_plan : PlanResult, optional
+            A plan to start from; each method documents whether it uses it.
+
+        Returns
+        -------
+        PlanResult
+            Failure is a status (``success=False``), never an exception; only bad input raises
+            :class:`rlocp.errors.InputError`.
+        """
+        raise NotImplementedError
+
+
+def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None,
+                       log: Callable[[str], None] | None = None):
+    """The initial plan of method ``name`` from its settings' ``warm_start``, and the settings to run with.
+
+    Parameters
+    ----------
+    problem : Problem
+    name : str
+        Registry name of the method that starts from the plan.
+    settings : settings dataclass
+        Its resolved settings; one without a ``warm_start`` field, or with None, has no warm start.
+    earlier : dict of str to PlanResult, optional
+        Plans already made in this run (by ``rlocp solve``). The same method with the same
+        settings gives the same plan, so a plan found here is used instead of planning again.
+    log : callable, optional
+        Sink of the one line that says where the plan comes from; default
+        :func:`rlocp.ocp.progress.note`.
+
+    Returns
+    -------
+    initial_plan : PlanResult or None
+        The warm start's plan: this run's, or one made now with that method's own settings
+        (``Cls(None)``). It may have failed: the method then falls back to its documented guess
+        and says so in its result (:class:`rlocp.errors.WarmStartUnavailable`). None without a
+        warm start, or when this run's plan of it failed.
+    settings : settings dataclass
+        ``settings``, with ``warm_start`` set to None when this run's plan of it failed (that
+        method is not run again inside: it would fail the same way).
+
+    Raises
+    ------
+    InputError
+        If ``warm_start`` names an unknown method or ``name`` itself, or the warm start's own
+        settings fail validation (raised by its ``run``).
+    """
+    warm = getattr(settings, "warm_start", None)
+    if warm is None:
+        return None, settings
+    if log is None:
+        from rlocp.ocp.progress import note as log  # noqa: PLC0415
+    if warm == name:
+        raise InputError(f"{name}.warm_start names {name} itself")
+    plan = (earlier or {}).get(warm)
+    if plan is not None and plan.success:
+        log(f"[{name}] warm start from this run's {warm} plan")
+        return plan, settings
+    if plan is not None:
+        log(f"[{name}] this run's {warm} plan failed ({plan.status}), so {name} does not start from it "
+            f"and does not run {warm} again: it starts without that warm start")
+        return None, dataclasses.replace(settings, warm_start=None)
+    from rlocp.registry import get_method  # noqa: PLC0415
+    method = get_method(warm)(None)
+    log(f"[{name}] warm start: running {warm} first ({warm} is not among this run's earlier methods; "
+        f"its plan is the initial guess)")
+    return method.run(problem), settings
