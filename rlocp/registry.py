@@ -1,6 +1,7 @@
 """Method registry: names such as ``"task-level"`` or ``"ocp"`` map to method classes.
 
-A method class is built from its settings dataclass and has ``run(problem) -> PlanResult``.
+Every registered class is a :class:`rlocp.method.Method`, whose docstring states the contract
+(``settings_class``, one settings resolution, ``run(problem, initial_plan=None) -> PlanResult``).
 Settings classes name their method in the class attribute ``method``. As with scipy's
 ``solve_ivp(method=...)``, :func:`get_method` accepts a name or the class itself.
 """
@@ -8,13 +9,22 @@ Settings classes name their method in the class attribute ``method``. As with sc
 from __future__ import annotations
 
 from rlocp.errors import InputError
+from rlocp.method import Method
 
-METHODS: dict[str, type] = {}
+METHODS: dict[str, type[Method]] = {}
 
 
 def register(name: str):
-    """Class decorator: register a method class under ``name``."""
+    """Class decorator: register a :class:`~rlocp.method.Method` subclass under ``name``.
+
+    Raises
+    ------
+    TypeError
+        If the class is not a Method (a programming error, not the user's).
+    """
     def deco(cls):
+        if not (isinstance(cls, type) and issubclass(cls, Method)):
+            raise TypeError(f"{name}: {cls!r} is not a subclass of rlocp.method.Method")
         METHODS[name] = cls
         cls.name = name
         return cls
@@ -31,15 +41,17 @@ def _load_builtin_methods() -> None:
                 raise
 
 
-def get_method(method) -> type:
-    """Return the method class for a registered name or a class.
+def get_method(method) -> type[Method]:
+    """Return the method class for a registered name or a :class:`~rlocp.method.Method` subclass.
 
     Raises
     ------
     InputError
-        For an unknown name, listing the known ones.
+        For an unknown name, listing the known ones, or a class that is not a Method.
     """
     if isinstance(method, type):
+        if not issubclass(method, Method):
+            raise InputError(f"{method.__name__} is not a method class (a subclass of rlocp.method.Method)")
         return method
     _load_builtin_methods()
     if method not in METHODS:

@@ -20,7 +20,8 @@ from rlocp.errors import InputError
 from rlocp.planners import (JointStage, StrategyAPlanner, StrategyASettings, StrategyBPlanner, StrategyBSettings,
                             StrategyCPlanner, StrategyCSettings, TaskLevelPlanner, TaskLevelSettings, TaskStage,
                             Waypoint)
-from rlocp.planners.base import Segment, SegmentSpec, integrate_plan
+from rlocp.planners.lie_integrator import integrate_plan
+from rlocp.planners.segment import Segment, SegmentSpec
 from rlocp.planners.profile import QuinticProfile
 from rlocp.problem import load_problem
 from rlocp.registry import get_method

@@ -5,8 +5,10 @@
 - ``strategy-b``: eq. (16) through intermediate points, :class:`StrategyBPlanner`;
 - ``strategy-c``: hybrid task/joint-level stages, eq. (17), :class:`StrategyCPlanner`.
 
-The shared contract (settings, segments, integrator, failure handling) is in
-:mod:`rlocp.planners.base`; docs/planners.md gives the equations as implemented.
+The planners' contract is in :mod:`rlocp.planners.base` (the contract of every method:
+:class:`rlocp.method.Method`); a plan is a chain of segments (:mod:`rlocp.planners.segment`)
+integrated on the configuration manifold (:mod:`rlocp.planners.lie_integrator`).
+docs/planners.md gives the equations as implemented.
 """
 
 from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner

@@ -29,9 +29,9 @@ import numpy as np
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, singularity_measure
 from rlocp.errors import InputError
-from rlocp.planners.base import (DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner,
-                                 Segment, SegmentSpec, dependent_rates, solve_gjm, square_sign, task_coordinates,
-                                 translational_names, wrap_angle)
+from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner
+from rlocp.planners.segment import (Segment, SegmentSpec, dependent_rates, solve_gjm, square_sign,
+                                    task_coordinates, translational_names, wrap_angle)
 from rlocp.planners.profile import QuinticProfile
 from rlocp.planners.validation import (check_integration, check_partition, check_points, check_reach,
                                        check_start_regular)
