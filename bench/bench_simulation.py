@@ -21,7 +21,7 @@ from pathlib import Path
 
 from rlocp.problem import load_problem
 from rlocp.simulation import SimulationSettings, compute_metrics, simulate
-from rlocp.simulation.trajectory import null_space_joint_plan
+from rlocp.simulation.joint_plans import null_space_joint_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 

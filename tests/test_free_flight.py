@@ -25,7 +25,7 @@ from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.symbolic import SymbolicModel
 from rlocp.models import dual_arm_from_urdf
 from rlocp.simulation.simulator import SimulationSettings, _FreeFloatingPlant
-from rlocp.simulation.trajectory import JointReference
+from rlocp.simulation.reference import JointReference
 
 from conftest import example_urdf, random_configurations
 

@@ -22,7 +22,7 @@ from rlocp.report.animation import animation_limits, write_animation
 from rlocp.report.geometry import arm_points, base_outline, target_outline
 from rlocp.report.html import CONTENT_WIDTH, GAP, MAX_ZOOM, write_report
 from rlocp.simulation import compute_metrics, simulate
-from rlocp.simulation.trajectory import null_space_joint_plan
+from rlocp.simulation.joint_plans import null_space_joint_plan
 
 from conftest import PROBLEMS
 

@@ -28,7 +28,8 @@ from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clea
                                         point_segment_distance, polyline_ball_clearance, tip_cut_fraction)
 from rlocp.simulation.integrators import right_jacobian_inverse
 from rlocp.simulation.metrics import JOINT_LIMIT_TOLERANCE, METRIC_KEYS, STATUS_JOINT_LIMIT, joint_limit_violation
-from rlocp.simulation.trajectory import JointReference, null_space_joint_plan
+from rlocp.simulation.joint_plans import null_space_joint_plan
+from rlocp.simulation.reference import JointReference
 
 from conftest import PROBLEMS
 

@@ -5,12 +5,15 @@
   :class:`SimResult`.
 - :func:`compute_metrics` scores a plan and its simulation against the moving grapple points; every
   method is scored by this one function (docs/metrics.md lists the keys).
-- :mod:`rlocp.simulation.collision` has the link–target distance functions.
+- :mod:`rlocp.simulation.collision` has the link–target distance functions;
+  :mod:`~rlocp.simulation.reference` the PD law's joint reference; :mod:`~rlocp.simulation.outputs`
+  the sampled outputs; :mod:`~rlocp.simulation.joint_plans` plans made from joint samples alone.
 """
 
 from rlocp.simulation.metrics import compute_metrics
 from rlocp.simulation.simulator import STATUS_SIM_FAILED, SimResult, SimulationSettings, simulate
-from rlocp.simulation.trajectory import JointReference, plan_from_joint_trajectory
+from rlocp.simulation.joint_plans import plan_from_joint_trajectory
+from rlocp.simulation.reference import JointReference
 
 __all__ = ["SimulationSettings", "SimResult", "simulate", "compute_metrics", "STATUS_SIM_FAILED",
            "JointReference", "plan_from_joint_trajectory"]

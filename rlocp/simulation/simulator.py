@@ -25,7 +25,8 @@ import pinocchio as pin
 from rlocp.errors import InputError
 from rlocp.results import STATUS_SUCCESS, PlanResult
 from rlocp.simulation.integrators import TABLEAUX, chart_for, integrate
-from rlocp.simulation.trajectory import JointReference, sample_outputs
+from rlocp.simulation.outputs import sample_outputs
+from rlocp.simulation.reference import JointReference
 
 #: Status of a simulation whose state became non-finite or whose step size underflowed.
 STATUS_SIM_FAILED = "simulation-failed"
@@ -260,6 +261,28 @@ class _FreeFloatingPlant:
             return self.ff[np.clip(k, 0, len(self.ff) - 1)]
         return np.stack([np.interp(t, self.ff_t, self.ff[:, j]) for j in range(self.n)], axis=-1)
 
+    def applied_torques(self, t: np.ndarray, Q: np.ndarray, V: np.ndarray) -> dict:
+        """The joint torques of PD (13) plus feedforward at sampled states, and the reference.
+
+        Parameters
+        ----------
+        t : ndarray, shape (K,)
+            Times, s.
+        Q : ndarray, shape (K, nq)
+            Configurations.
+        V : ndarray, shape (K, nv)
+            Generalized velocities.
+
+        Returns
+        -------
+        dict
+            ``tau`` (K, n), N·m; ``phi_ref`` (K, n), rad; ``dphi_ref`` (K, n), rad/s.
+        """
+        phi_ref, dphi_ref = self.ref.eval_many(t)
+        tau = (self.kp * (phi_ref - Q[:, self.nqb:]) + self.kd * (dphi_ref - V[:, self.nb:])
+               + self.feedforward(t))
+        return dict(tau=tau, phi_ref=phi_ref, dphi_ref=dphi_ref)
+
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """``ẏ`` at time ``t`` (s): chart rates, φ̇, and ABA's accelerations under PD (13) + feedforward."""
         self.n_rhs += 1
@@ -354,7 +377,7 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
         run.message += f" (failed_plan_max_steps, the step budget of a plan that failed{at}: {plan.status})"
     K = len(run.t)
     T_sim, Q, V = np.asarray(run.t), np.asarray(run.q).reshape(K, robot.nq), np.asarray(run.v).reshape(K, robot.nv)
-    out = sample_outputs(problem, plant, T_sim, Q, V)
+    out = dict(sample_outputs(problem, T_sim, Q, V), **plant.applied_torques(T_sim, Q, V))
     wall = time.perf_counter() - wall0
     stats = dict(integrator=settings.integrator, n_steps=run.n_steps, n_rejected=run.n_rejected,
                  n_rhs=plant.n_rhs, wall_time=wall, integration_wall_time=run.wall_time,
