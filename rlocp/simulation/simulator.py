@@ -262,22 +262,9 @@ class _FreeFloatingPlant:
         return np.stack([np.interp(t, self.ff_t, self.ff[:, j]) for j in range(self.n)], axis=-1)
 
     def applied_torques(self, t: np.ndarray, Q: np.ndarray, V: np.ndarray) -> dict:
-        """The joint torques of PD (13) plus feedforward at sampled states, and the reference.
-
-        Parameters
-        ----------
-        t : ndarray, shape (K,)
-            Times, s.
-        Q : ndarray, shape (K, nq)
-            Configurations.
-        V : ndarray, shape (K, nv)
-            Generalized velocities.
-
-        Returns
-        -------
-        dict
-            ``tau`` (K, n), N·m; ``phi_ref`` (K, n), rad; ``dphi_ref`` (K, n), rad/s.
-        """
+        """The joint torques of PD (13) plus feedforward at the sampled states ``t`` (K,), s,
+        ``Q`` (K, nq) and ``V`` (K, nv), and the reference there: ``{"tau": (K, n) N·m,
+        "phi_ref": (K, n) rad, "dphi_ref": (K, n) rad/s}``, the SimResult fields of the same names."""
         phi_ref, dphi_ref = self.ref.eval_many(t)
         tau = (self.kp * (phi_ref - Q[:, self.nqb:]) + self.kd * (dphi_ref - V[:, self.nb:])
                + self.feedforward(t))
