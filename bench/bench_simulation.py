@@ -40,8 +40,7 @@ def main() -> None:
     problem = load_problem(ROOT / "problems" / "stationary.py")
     if args.plan == "task-level":
         from rlocp.registry import get_method  # noqa: PLC0415
-        cls = get_method("task-level")
-        plan = cls(problem.settings_for("task-level") or cls.default_settings(problem)).run(problem)
+        plan = get_method("task-level")(None).run(problem)  # None: the problem's settings
     else:
         plan = reactionless_joint_plan(problem, problem.T)
     settings = SimulationSettings()
