@@ -4,8 +4,10 @@ errors of the plan against max |ω_base| in the PD simulation.
     .venv/bin/python bench/hybrid_variants.py [--blend 5 10 20 40]
 
 Prints one row per variant: the largest error of φ2..φ6 at 40 s (rad) and of the EE positions at
-80 s (m) against Table III, the simulated max |ω_base| (rad/s) and when it occurs, and whether the
-capture is within the tolerances. The figures are in docs/paper-comparison.md.
+80 s (m) against Table III, and for each simulation (the PD law (13) alone, then PD plus the plan's
+inverse-dynamics feedforward, both with the paper's gains) the simulated max |ω_base| (rad/s), when
+it occurs, and whether the capture is within the tolerances. The figures are in
+docs/paper-comparison.md.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from rlocp.dynamics.numeric import NumericModel
 from rlocp.planners.hybrid import JointStage
 from rlocp.problem import load_problem
 from rlocp.registry import get_method
-from rlocp.simulation import compute_metrics, simulate
+from rlocp.simulation import SimulationSettings, compute_metrics, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Table III: φ2..φ6 at t = 40 s (rad) and the EE positions at t = 80 s (m).
@@ -46,16 +48,24 @@ def table_iii_errors(problem, plan) -> tuple[float, float]:
     return err_phi, float(np.abs(P80[:, :2] - TABLE_III_EE_80).max())
 
 
+#: The simulations compared: the PD law alone, and PD plus the plan's inverse-dynamics feedforward.
+SIMULATIONS = {"PD": SimulationSettings(),
+               "PD+ID": SimulationSettings(plan_feedforward="inverse-dynamics", feedforward="linear")}
+
+
 def evaluate(problem, settings) -> dict:
-    """Plan, simulate and score one variant."""
+    """Plan one variant, then simulate and score it under each of :data:`SIMULATIONS`."""
     t0 = time.perf_counter()
     plan = get_method("strategy-c")(settings).run(problem)
-    sim = simulate(problem, plan, problem.simulation)
-    m = compute_metrics(problem, plan, sim, wall_time=time.perf_counter() - t0)
-    w = np.linalg.norm(sim.base_twist[:, list(problem.robot.base_angular)], axis=1)
     err_phi, err_ee = table_iii_errors(problem, plan)
-    return {"phi40": err_phi, "ee80": err_ee, "max_wb": float(w.max()), "t_max": float(sim.t[int(np.argmax(w))]),
-            "captured": m["captured"], "wall": m["wall_time"]}
+    out = {"phi40": err_phi, "ee80": err_ee}
+    for name, sim_settings in SIMULATIONS.items():
+        sim = simulate(problem, plan, sim_settings)
+        m = compute_metrics(problem, plan, sim, wall_time=0.0)
+        w = np.linalg.norm(sim.base_twist[:, list(problem.robot.base_angular)], axis=1)
+        out[name] = (float(w.max()), float(sim.t[int(np.argmax(w))]), m["captured"])
+    out["wall"] = time.perf_counter() - t0
+    return out
 
 
 def main(argv=None) -> int:
@@ -69,11 +79,12 @@ def main(argv=None) -> int:
                 ("continuous (start_at_rest=False)", with_joint_stage(base, start_at_rest=False, blend_window=0.0))]
     variants += [(f"blend window {w:g} s", with_joint_stage(base, start_at_rest=True, blend_window=w))
                  for w in args.blend]
-    print(f"{'variant':34s} {'φ(40 s) err':>12s} {'EE(80 s) err':>13s} {'max|ω_b|':>9s} {'at t':>7s} captured")
+    head = "".join(f" {'max|ω_b| ' + k:>15s} {'at t':>6s} {'capt.':>5s}" for k in SIMULATIONS)
+    print(f"{'variant':34s} {'φ(40 s) err':>12s} {'EE(80 s) err':>13s}{head}")
     for name, s in variants:
         r = evaluate(problem, s)
-        print(f"{name:34s} {r['phi40']:12.1e} {r['ee80']:13.1e} {r['max_wb']:9.1e} {r['t_max']:7.2f} "
-              f"{r['captured']}  ({r['wall']:.0f} s)", flush=True)
+        cols = "".join(f" {r[k][0]:15.1e} {r[k][1]:6.1f} {str(r[k][2]):>5s}" for k in SIMULATIONS)
+        print(f"{name:34s} {r['phi40']:12.1e} {r['ee80']:13.1e}{cols}  ({r['wall']:.0f} s)", flush=True)
     return 0
 
 

@@ -13,7 +13,7 @@ from rlocp.errors import InputError
 from rlocp.planners.hybrid import JointStage, blend_weight
 from rlocp.problem import load_problem
 from rlocp.registry import get_method
-from rlocp.simulation import simulate
+from rlocp.simulation import SimulationSettings, simulate
 
 from conftest import PROBLEMS
 
@@ -70,12 +70,13 @@ def test_blended_stage_keeps_table_III_at_80_s(hybrid):
 
 
 def test_blended_stage_lowers_the_simulated_base_rate(hybrid):
-    """PD simulation (13): the at-rest start's jump at 40 s gives the run's peak |ω_b| (4.7e-4 rad/s
-    measured); the blend removes it (1.3e-4 rad/s measured, then at stage 3's start)."""
+    """The paper's PD law (13) alone (not the shipped problem's feedforward): the at-rest start's jump
+    at 40 s gives the run's peak |ω_b| (4.7e-4 rad/s measured); the blend removes it (1.3e-4 rad/s
+    measured, then at stage 3's start)."""
     problem, blended, at_rest = hybrid
     peaks = {}
     for name, plan in (("blended", blended), ("at rest", at_rest)):
-        sim = simulate(problem, plan, problem.simulation)
+        sim = simulate(problem, plan, SimulationSettings())
         w = np.linalg.norm(sim.base_twist[:, list(problem.robot.base_angular)], axis=1)
         stage2 = (sim.t >= 40.0) & (sim.t <= 80.0)
         peaks[name] = (float(w[stage2].max()), float(w.max()))

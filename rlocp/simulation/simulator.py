@@ -25,6 +25,7 @@ import pinocchio as pin
 from rlocp.errors import InputError
 from rlocp.results import STATUS_SUCCESS, PlanResult
 from rlocp.simulation.integrators import TABLEAUX, chart_for, integrate
+from rlocp.simulation.feedforward import PLAN_FEEDFORWARDS, inverse_dynamics_feedforward
 from rlocp.simulation.outputs import sample_outputs
 from rlocp.simulation.reference import JointReference
 
@@ -58,6 +59,10 @@ class SimulationSettings:
     ``"hermite"`` (C¹ cubic) or ``"linear"``; φ̇_d is its derivative (linear: the rates, linearly)."""
     feedforward: str = "zoh"
     """``plan.tau_ff`` between samples: ``"zoh"`` (held; the integrator restarts at each sample) or ``"linear"``."""
+    plan_feedforward: str = "none"
+    """Feedforward of a plan without ``tau_ff`` (the heuristics' kinematic plans): ``"none"`` (the PD law
+    (13) alone, as in the paper) or ``"inverse-dynamics"`` (the free-floating inverse dynamics of the
+    plan's motion, :mod:`rlocp.simulation.feedforward`). A plan's own ``tau_ff`` is always used as it is."""
     max_steps: int = 2_000_000
     """Most steps (accepted plus rejected) before the simulation gives up (count)."""
     failed_plan_max_steps: int = 100_000
@@ -85,6 +90,9 @@ class SimulationSettings:
                              f"not {self.interpolation!r}")
         if self.feedforward not in ("zoh", "linear"):
             raise InputError(f"simulation.feedforward must be 'zoh' or 'linear', not {self.feedforward!r}")
+        if self.plan_feedforward not in PLAN_FEEDFORWARDS:
+            raise InputError(f"simulation.plan_feedforward must be one of {', '.join(map(repr, PLAN_FEEDFORWARDS))}, "
+                             f"not {self.plan_feedforward!r}")
         for name in ("max_steps", "failed_plan_max_steps"):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < 1:
@@ -348,6 +356,8 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
         raise InputError(f"robot '{robot.name}': the simulator needs 1-DOF Euclidean arm joints (nq = nqb + n)")
     wall0 = time.perf_counter()
     t_p, q_p, v_p, ff, truncated = _clean_plan(robot, plan)
+    if ff is None and settings.plan_feedforward == "inverse-dynamics" and t_p.size:
+        ff = inverse_dynamics_feedforward(robot, t_p, q_p, v_p)
     if t_p.size == 0:
         return _failed_empty(robot, "the plan has no finite sample")
     ref = JointReference(t_p, q_p[:, robot.nqb:], v_p[:, robot.nb:], settings.interpolation)
