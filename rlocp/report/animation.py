@@ -75,7 +75,6 @@ def write_animation(path: str | Path, problem, sim, label: str = "", frames: int
     Path
         The written file.
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: PLC0415
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
     from matplotlib.figure import Figure  # noqa: PLC0415
 
@@ -84,7 +83,7 @@ def write_animation(path: str | Path, problem, sim, label: str = "", frames: int
     target, T = problem.target, float(problem.T)
     spatial = not problem.robot.planar
     dims = (0, 1, 2) if spatial else (0, 1)
-    fig = Figure(figsize=(5, 5), layout="constrained")
+    fig = Figure(figsize=(5, 5), dpi=100, layout="constrained")
     FigureCanvasAgg(fig)  # an Agg canvas of its own: no pyplot state, no backend switching
     ax = fig.add_subplot(projection="3d") if spatial else fig.add_subplot()
     if len(t) == 0:  # a plan that failed before t = 0: one empty frame with the title
@@ -134,12 +133,26 @@ def write_animation(path: str | Path, problem, sim, label: str = "", frames: int
         title.set_text(f"{label}  t = {t[k]:.1f} s")
         return [*outline, base_line, *arm_lines, grapple, title]
 
+    from PIL import Image  # noqa: PLC0415  (Pillow: a dependency of matplotlib)
+
+    def frame_image() -> Image.Image:
+        fig.canvas.draw()
+        return Image.fromarray(np.asarray(fig.canvas.buffer_rgba())).convert("RGB")
+
     tmp = path.with_name(f".{path.name}.tmp.gif")
     if len(t):
-        FuncAnimation(fig, update, frames=list(idx), blit=False).save(tmp, writer=PillowWriter(fps=fps), dpi=100)
-    else:
-        from PIL import Image  # noqa: PLC0415  (Pillow: a dependency of matplotlib)
+        # The layout is solved once, on the first frame: the axes limits are fixed, so later frames
+        # only move the lines, and each frame is drawn once.
+        update(idx[0])
         fig.canvas.draw()
-        Image.fromarray(np.asarray(fig.canvas.buffer_rgba())).convert("RGB").save(tmp, format="GIF")
+        fig.set_layout_engine("none")
+        images = []
+        for k in idx:
+            update(k)
+            images.append(frame_image())
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=round(1000 / fps), loop=0)
+    else:
+        frame_image().save(tmp, format="GIF")
     tmp.replace(path)
     return path
