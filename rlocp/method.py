@@ -146,6 +146,6 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
         return None, dataclasses.replace(settings, warm_start=None)
     from rlocp.registry import get_method  # noqa: PLC0415
     method = get_method(warm)(None)
-    log(f"[{name}] warm start: running {warm} first ({warm} is not among this run's earlier methods; "
-        f"its plan is the initial guess)")
+    why = f"{warm} is not among this run's earlier methods; " if earlier is not None else ""
+    log(f"[{name}] warm start: running {warm} first ({why}its plan is the initial guess)")
     return method.run(problem), settings
