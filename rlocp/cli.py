@@ -115,9 +115,27 @@ def _solve_in_this_process(args, problem, methods, out) -> int:
     return EXIT_OCP_FAILED if failed_ocp else 0
 
 
+def _own_process_group(pid: int) -> None:
+    """Make ``pid`` (0: this process) the leader of its own process group, so that the solve's
+    background figure writers (rlocp/report/background.py) can be killed with it."""
+    try:
+        os.setpgid(pid, 0)
+    except OSError:  # already done by the other side, or the child has exited
+        pass
+
+
+def _kill_group(child) -> None:
+    """SIGKILL the solve child and every process of its group (its background figure writers)."""
+    try:
+        os.killpg(child.pid, signal.SIGKILL)
+    except OSError:  # the group does not exist (yet): kill the child alone
+        child.kill()
+
+
 def _solve_worker(args, problem, methods, out) -> None:
     """Child process body: solve and exit with the CLI's code."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    _own_process_group(0)
     try:
         code = _solve_in_this_process(args, problem, methods, out)
     except RlocpError as exc:
@@ -151,11 +169,12 @@ def _cmd_solve(args) -> int:
     created = store.missing_parents(out)  # the child creates these; removed again if it is killed
     child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
     child.start()
+    _own_process_group(child.pid)  # also set in the child: whichever runs first
     try:
         while child.is_alive():
             child.join(0.2)
     except KeyboardInterrupt:
-        child.kill()
+        _kill_group(child)
         child.join()
         shutil.rmtree(store.temp_folder(out, child.pid), ignore_errors=True)
         store.remove_empty(created)

@@ -9,6 +9,7 @@ end, so an interrupted run leaves neither a half-written folder nor a damaged ea
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import shutil
 import sys
@@ -131,10 +132,15 @@ def write_method(folder: Path, problem, run: MethodRun, figures: bool = True) ->
     its figures and animation."""
     store.write_method(folder, run.plan, run.sim, run.metrics)
     if figures:
-        from rlocp.report.animation import write_animation  # noqa: PLC0415
-        from rlocp.report.figures import write_figures  # noqa: PLC0415
-        write_figures(folder, problem, run.plan, run.sim)
-        write_animation(folder / store.ANIMATION_FILE, problem, run.sim, label=run.name)
+        write_method_figures(folder, problem, run)
+
+
+def write_method_figures(folder: Path, problem, run: MethodRun) -> None:
+    """Write one method's figures and animation into its existing results ``folder``."""
+    from rlocp.report.animation import write_animation  # noqa: PLC0415
+    from rlocp.report.figures import write_figures  # noqa: PLC0415
+    write_figures(folder, problem, run.plan, run.sim)
+    write_animation(folder / store.ANIMATION_FILE, problem, run.sim, label=run.name)
 
 
 def file_hash(path: Path) -> str:
@@ -209,19 +215,25 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
 def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, figures: bool, argv,
                    log: Callable[[str], None]) -> list[MethodRun]:
     """The body of :func:`solve`: run each method into ``tmp``, then rename ``tmp`` to ``out_dir``."""
+    from rlocp.report.background import BackgroundJobs  # noqa: PLC0415
     started = datetime.now(timezone.utc).isoformat()
     runs = []
-    for name in methods:
-        run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
-        log(f"[{name}] writing its results{', figures and animation' if figures else ''} ...")
-        with _writing(tmp):
-            write_method(tmp / name, problem, run, figures=figures)
-        runs.append(run)
-    with _writing(tmp):
+    # A method's figures and animation are drawn in a forked child while the next method plans.
+    with BackgroundJobs(max_running=1 if figures else 0) as drawing:
+        for name in methods:
+            run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
+            log(f"[{name}] writing its results{' (figures and animation in the background)' if figures else ''} ...")
+            with _writing(tmp):
+                write_method(tmp / name, problem, run, figures=False)
+            if figures:
+                drawing.submit(f"the figures of {name}", functools.partial(write_method_figures, tmp / name, problem, run))
+            runs.append(run)
         if figures and runs:
             from rlocp.report.figures import write_comparison_figures  # noqa: PLC0415
             log("writing the comparison figures ...")
-            write_comparison_figures(tmp / store.COMPARISON_FOLDER, [(r.name, problem, r.plan, r.sim) for r in runs])
+            drawing.submit("the comparison figures", functools.partial(
+                write_comparison_figures, tmp / store.COMPARISON_FOLDER, [(r.name, problem, r.plan, r.sim) for r in runs]))
+    with _writing(tmp):
         store.write_json(tmp / store.RUN_FILE, {
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),
