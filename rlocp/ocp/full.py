@@ -149,7 +149,7 @@ class FullOcp(OcpMethod):
         stau = max(float(np.abs(np.asarray(TAUg)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
-        plo, phi_hi = fns.robot.phi_limits
+        plo, phi_hi = fns.phi_bounds()
         nqb = fns.robot.nqb
         lb_dq, ub_dq = np.full((nv, M + 1), -np.inf), np.full((nv, M + 1), np.inf)
         lb_dq[nb:, :] = plo[:, None] - Qref[nqb:, :]

@@ -74,7 +74,7 @@ def terminal_joint_angles(fns) -> np.ndarray:
     g = ca.vertcat(res, sing, clear)
     lbg = np.concatenate([np.zeros(res.numel()), np.zeros(sing.numel() + clear.numel())])
     ubg = np.concatenate([np.zeros(res.numel()), np.full(sing.numel() + clear.numel(), np.inf)])
-    lo, hi = fns.robot.phi_limits
+    lo, hi = fns.phi_bounds()
     solver = ca.nlpsol("ik", "ipopt", {"x": phi, "f": f, "g": g},
                        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300})
     sol = solver(x0=np.clip(phi0, lo, hi), lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)

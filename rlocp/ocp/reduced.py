@@ -111,7 +111,7 @@ class ReducedOcp(OcpMethod):
         stau = max(float(np.abs(np.asarray(tau_g)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
-        plo, phi_hi = fns.robot.phi_limits
+        plo, phi_hi = fns.phi_bounds()
         lb_phi, ub_phi = np.tile(plo[:, None], M + 1), np.tile(phi_hi[:, None], M + 1)
         lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
         lb_dp, ub_dp = np.tile((dlo / sv)[:, None], M + 1), np.tile((dhi / sv)[:, None], M + 1)

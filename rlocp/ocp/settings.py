@@ -101,6 +101,13 @@ class OcpSettings:
     """Impose a minimum distance between every arm link segment and the target disc at every node."""
     clearance_margin: float = 0.02
     """Minimum clearance between a link segment and the target's surface, m."""
+    joint_limit_margin: float = 0.01
+    """Distance kept from each joint's position limits (``Robot.phi_limits``), rad: the plan's
+    angles at the piece boundaries stay in ``[lower + margin, upper − margin]`` (or no closer than
+    the start pose, where it is closer). The bounds hold at the boundaries only; between them φ
+    is quadratic, and the simulator's PD tracking adds its error. With the bare limits the
+    xArm7 pair's plan overshot a limit it rode by 1.6e-4 rad between two boundaries, where the
+    simulator allows 1e-6 rad (docs/spatial-problems.md). No effect on unlimited joints."""
     orientation_tolerance: float | None = None
     """If set, at T each EE's approach axis must be within this angle of the inward grapple
     normal, rad; None leaves the orientation free."""
@@ -227,6 +234,7 @@ class OcpSettings:
             raise InputError(f"{tag}: bound_fraction must be below 1 (the start pose must be feasible), "
                              f"got {self.bound_fraction}")
         _finite(self.clearance_margin, f"{tag}: clearance_margin", nonneg=True)
+        _finite(self.joint_limit_margin, f"{tag}: joint_limit_margin", nonneg=True)
         _finite(self.output_dt, f"{tag}: output_dt", positive=True)
         if self.orientation_tolerance is not None:
             _finite(self.orientation_tolerance, f"{tag}: orientation_tolerance", nonneg=True)

@@ -175,6 +175,14 @@ class OcpFunctions:
             self.link_lengths.append([float(np.linalg.norm(pts[j + 1] - pts[j])) for j in range(len(pts) - 1)])
             i += len(a.link_frames)
 
+    def phi_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-angle bounds of the plan, rad, shape (n,) each: the robot's limits moved inward by
+        ``joint_limit_margin``, but never past the start pose (±inf stays unbounded)."""
+        lo, hi = self.robot.phi_limits
+        m = float(self.settings.joint_limit_margin)
+        phi0 = np.asarray(self.problem.phi0, dtype=float)
+        return np.minimum(lo + m, phi0), np.maximum(hi - m, phi0)
+
     # --- kinematics --------------------------------------------------------------------
     def phi_to_q_p(self) -> ca.Function:
         """``q_of_phi(phi, base) -> q``: base attitude held at its start value and base position such
