@@ -5,6 +5,11 @@ Each arm's tool is a 0.2 m TCP offset along ``link_eef``'s z axis (the xArm7's f
 its last joint's origin). The mounts, the sphere and its spin are those of problems/ur5_pair.py;
 the start pose is a pre-grasp with each tool about 0.3 m out along the grapple normal, on the
 same branch of every singularity measure as the capture pose (S = 0.050, GJM indices 0.037, 0.072).
+
+The PD law's damping is kd = 0.2 N·m·s/rad, not the paper's 16: the xArm7's wrist roll (joint 7)
+carries 1.4e-4 kg·m², so kd = 16 made a closed-loop pole of 1.2e5 1/s, the explicit simulator
+needed 35,000 steps per simulated second and ran out of its 2e6-step budget at t ≈ 57 s. With
+kd = 0.2 that joint is about critically damped (kd ≈ 2·sqrt(kp·I)) at the paper's kp = 49.
 """
 
 import numpy as np
@@ -13,6 +18,7 @@ import pinocchio as pin
 from rlocp import Problem, Target, dual_arm_from_urdf
 from rlocp.models.urdf import example_robot_urdf
 from rlocp.ocp import OcpReducedSettings, OcpSettings
+from rlocp.simulation import SimulationSettings
 
 
 _MOUNTS = tuple(pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([0.5, y, 0.0])) for y in (0.4, -0.4))
@@ -27,4 +33,5 @@ problem = Problem(
     phi0=(1.7852, 1.2946, 2.4677, 2.0627, 3.1416, -1.69, 0.0, 1.1873, -1.906, 0.1651, 1.494, 0.4395, 1.7431, 0.0),
     T=60.0,
     methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
+    simulation=SimulationSettings(kd=0.2),
 )
