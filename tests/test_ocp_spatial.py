@@ -21,8 +21,9 @@ from rlocp.simulation.collision import capsule_ball_clearance
 from conftest import PROBLEMS
 
 POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
-#: Small grids for CI (the problems' defaults are N = 50; docs/ocp.md has those runs).
-N_CI = 25
+#: Grids for CI (both problems' defaults are N = 25; docs/ocp.md has those runs). The xArm7 pair's
+#: reduced NLP at N = 25 took 180 iterations and 400 s of CPU, too long for CI.
+N_CI = {"ur5_pair": 25, "xarm7_pair": 8}
 
 
 def _metrics(problem, plan):
@@ -39,36 +40,36 @@ def _accept(problem, plan, N):
     assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
     assert m["min_target_clearance"] >= 0.0, m
     assert m["joint_limits_ok"], m
+    assert m["max_joint_limit_violation"] == 0.0, m  # the plan keeps joint_limit_margin
     node = slice(None, None, (len(plan.t) - 1) // N)
     thr = plan.stats["singularity_threshold"]
     assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
     return m
 
 
-# problems/xarm7_pair.py is not here: its ocp-reduced converges (126 iterations) but the plan fails in
-# the forward simulation (docs/spatial-problems.md); test_xarm7_pair_validates_and_builds covers it.
 @pytest.fixture(scope="module", params=["ur5_pair"])
 def spatial(request):
-    """(problem, reduced plan, full plan) at N = N_CI, the full one warm-started from the reduced."""
+    """(problem, reduced plan, full plan, N) at N = N_CI, the full one warm-started from the reduced."""
     p = load_problem(PROBLEMS / f"{request.param}.py")
-    red = ReducedOcp(replace(p.settings_for("ocp-reduced"), N=N_CI)).run(p)
-    full = FullOcp(replace(p.settings_for("ocp"), N=N_CI)).run(p, initial_plan=red)
-    return p, red, full
+    N = N_CI[request.param]
+    red = ReducedOcp(replace(p.settings_for("ocp-reduced"), N=N)).run(p)
+    full = FullOcp(replace(p.settings_for("ocp"), N=N)).run(p, initial_plan=red)
+    return p, red, full, N
 
 
 def test_spatial_reduced_ocp_captures(spatial):
-    p, red, _ = spatial
-    _accept(p, red, N_CI)
+    p, red, _, N = spatial
+    _accept(p, red, N)
 
 
 def test_spatial_full_ocp_captures(spatial):
-    p, _, full = spatial
-    _accept(p, full, N_CI)
+    p, _, full, N = spatial
+    _accept(p, full, N)
 
 
 def test_spatial_iterations_stay_close_to_planar(spatial):
     """Warm-started iteration counts of the same order as on the planar problems (14–20)."""
-    _, red, full = spatial
+    _, red, full, _ = spatial
     assert full.stats["iterations"] <= 40, full.message
     assert red.stats["iterations"] <= 100, red.message
 
@@ -77,7 +78,7 @@ def test_momentum_stays_zero_along_a_spatial_ocp_plan(spatial):
     """The total momentum of the full plan's own states stays at its start value (zero), to the
     transcription's O(h²) accuracy: below 5 % of the largest momentum one arm alone carries
     (reactionless motion cancels the arms' angular momenta against each other)."""
-    p, _, full = spatial
+    p, _, full, _ = spatial
     model = p.robot.model
     data = model.createData()
     nb = p.robot.nb
@@ -155,9 +156,57 @@ def test_default_approach_axis_follows_the_tool():
 
 
 def test_xarm7_pair_validates_and_builds():
-    """The redundant 7-joint pair loads, starts inside its limits and bounds, and its OCP Functions build."""
+    """The redundant 7-joint pair loads, starts inside its limits and bounds, its OCP Functions
+    build, and its simulation's damping suits its light wrist (problems/xarm7_pair.py)."""
     p = load_problem(PROBLEMS / "xarm7_pair.py")
     assert p.robot.n_phi == 14
     fns = OcpFunctions(p, p.settings_for("ocp-reduced"))
     assert fns.start_S > fns.singularity_threshold > 0
     assert np.all(fns.start_gjm > fns.gjm_thresholds)
+    assert p.simulation.kd < 1.0
+
+
+def test_joint_limit_margin_is_validated():
+    with pytest.raises(InputError, match="joint_limit_margin must be non-negative") as exc:
+        OcpReducedSettings(joint_limit_margin=-0.1).validate()
+    assert "\n" not in str(exc.value)
+    with pytest.raises(InputError, match="joint_limit_margin must be a finite number"):
+        OcpSettings(joint_limit_margin=float("nan")).validate()
+
+
+def _with_upper_limit(problem, j: int, value: float):
+    """``problem`` with a copy of its robot whose joint ``j`` (of φ) has the upper limit ``value``, rad."""
+    model = pin.Model(problem.robot.model)
+    jn = [name for arm in problem.robot.arms for name in arm.joint_names][j]
+    model.upperPositionLimit[model.joints[model.getJointId(jn)].idx_q] = value
+    return replace(problem, robot=replace(problem.robot, model=model, _cache={}))
+
+
+def test_an_active_joint_limit_holds_in_the_plan():
+    """A joint limit that the free plan would cross holds: with no margin the plan rides it at the
+    piece boundaries (within the solver's tolerance) and the simulator reports how far the PD
+    tracking goes past it; with the default margin the plan stays that far inside, and the
+    simulation within the limit. The paper's spinning problem (its joints have no limits),
+    interpreted at N = 10."""
+    p = load_problem(PROBLEMS / "spinning.py")
+    st = OcpReducedSettings(N=10, compiled=False)
+    free = ReducedOcp(replace(st, joint_limit_margin=0.0)).run(p)
+    assert free.stats["return_status"] == "Solve_Succeeded", free.message
+    phi = free.q[:, p.robot.nqb:]
+    over = phi.max(axis=0) - np.maximum(phi[0], phi[-1])  # how far each joint goes above both its ends
+    j = int(np.argmax(over))
+    assert over[j] > 0.05, over
+    limit = float(max(phi[0, j], phi[-1, j]) + 0.95 * over[j])
+    q = _with_upper_limit(p, j, limit)
+    assert q.robot.phi_limits[1][j] == limit
+    bound = (len(free.t) - 1) // (st.N * st.substeps)  # samples per piece: the bounds hold every `bound`
+    for margin in (0.0, st.joint_limit_margin):
+        plan = ReducedOcp(replace(st, joint_limit_margin=margin)).run(q)
+        assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
+        top = plan.q[::bound, q.robot.nqb + j].max()
+        assert top <= limit - margin + 1e-7, (margin, top, limit)
+        assert top >= limit - margin - 1e-4, (margin, top, limit)  # active
+        m = _metrics(q, plan)
+        assert isinstance(m["max_joint_limit_violation"], float) and m["max_joint_limit_violation"] >= 0.0
+        if margin > 0:
+            assert m["max_joint_limit_violation"] == 0.0 and m["joint_limits_ok"], m
