@@ -23,7 +23,10 @@ from conftest import PROBLEMS
 POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
 #: Grids for CI (both problems' defaults are N = 25; docs/ocp.md has those runs). The xArm7 pair's
 #: reduced NLP at N = 25 took 180 iterations and 400 s of CPU, too long for CI.
-N_CI = {"ur5_pair": 25, "xarm7_pair": 8}
+N_CI = {"ur5_pair": 25}
+# problems/xarm7_pair.py is not in the fixture: at N = 8 both OCPs and their simulations did not finish
+# within 25 minutes on the shared 2-core machine (its default solve: docs/spatial-problems.md). Its
+# cheap checks are test_xarm7_pair_validates_and_builds and test_xarm7_pair_simulation_is_not_stiff.
 
 
 def _metrics(problem, plan):
@@ -164,6 +167,20 @@ def test_xarm7_pair_validates_and_builds():
     assert fns.start_S > fns.singularity_threshold > 0
     assert np.all(fns.start_gjm > fns.gjm_thresholds)
     assert p.simulation.kd < 1.0
+
+
+def test_xarm7_pair_simulation_is_not_stiff():
+    """With the problem's damping (kd = 0.2) the simulator tracks a 1 s reactionless motion of the
+    xArm7 pair in a few hundred steps; with the paper's kd = 16 it took 34,936 steps per simulated
+    second (the wrist roll's 1.4e-4 kg·m²), and the 60 s default plan ran out of max_steps."""
+    from rlocp.simulation import simulate
+    from rlocp.simulation.joint_plans import null_space_joint_plan
+    p = load_problem(PROBLEMS / "xarm7_pair.py")
+    plan = null_space_joint_plan(p, 1.0, 11, scale=0.05)
+    sim = simulate(p, plan, p.simulation)
+    assert sim.success, sim.message
+    assert sim.stats["n_steps"] <= 2000, sim.stats
+    assert np.abs(sim.phi_ref - sim.q[:, p.robot.nqb:]).max() < 1e-3
 
 
 def test_joint_limit_margin_is_validated():
