@@ -30,7 +30,6 @@ message(STATUS "rlocp bridge: cmeel prefix ${CMEEL_PREFIX}")
 message(STATUS "rlocp bridge: casadi ${CASADI_BUILD_VERSION} in ${CASADI_DIR}, pin ${PIN_BUILD_VERSION}")
 
 find_library(CASADI_LIB casadi PATHS "${CASADI_DIR}" NO_DEFAULT_PATH REQUIRED)
-find_library(BOOST_SERIALIZATION_LIB boost_serialization PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 
 # One translation unit per algorithm (see rlocp/_bridge/bridge.hpp), so that they build in parallel.
 # Each needs up to about 1.8 GB of RAM; RLOCP_BRIDGE_JOBS caps how many Ninja (pip's default
@@ -39,8 +38,8 @@ find_library(BOOST_SERIALIZATION_LIB boost_serialization PATHS "${CMEEL_PREFIX}/
 set(RLOCP_BRIDGE_JOBS 2 CACHE STRING "Most bridge translation units compiled at once (Ninja)")
 set_property(GLOBAL APPEND PROPERTY JOB_POOLS rlocp_bridge=${RLOCP_BRIDGE_JOBS})
 set(RLOCP_BRIDGE_SOURCES
-  rlocp/_bridge/bridge.cpp rlocp/_bridge/model_io.cpp rlocp/_bridge/aba.cpp rlocp/_bridge/crba.cpp
-  rlocp/_bridge/rnea.cpp rlocp/_bridge/kinematics.cpp rlocp/_bridge/configuration.cpp)
+  rlocp/_bridge/bridge.cpp rlocp/_bridge/aba.cpp rlocp/_bridge/crba.cpp rlocp/_bridge/rnea.cpp
+  rlocp/_bridge/kinematics.cpp rlocp/_bridge/configuration.cpp)
 # No link-time optimization: pybind11 adds -flto when this is unset, which moves the -O3 code
 # generation of every translation unit into one serial link step.
 option(CMAKE_INTERPROCEDURAL_OPTIMIZATION "Link-time optimization of the bridge" OFF)
@@ -51,7 +50,7 @@ target_include_directories(_core SYSTEM PRIVATE
 # The same defines as Pinocchio's own build (its exported pinocchio_headers target).
 target_compile_definitions(_core PRIVATE
   BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30
-  BOOST_FUSION_INVOKE_MAX_ARITY=12
+  BOOST_FUSION_INVOKE_MAX_ARITY=12 BOOST_VARIANT_USE_RELAXED_GET_BY_DEFAULT
   RLOCP_PIN_BUILD_VERSION="${PIN_BUILD_VERSION}" RLOCP_CASADI_BUILD_VERSION="${CASADI_BUILD_VERSION}")
 # The bridge builds each model's graphs once (0.2 s for a dual UR5 at -O0), so optimizing it buys
 # nothing. Its compile time is Pinocchio's templates instantiated on SX (trimmed by the joint
@@ -62,11 +61,11 @@ option(RLOCP_BRIDGE_PCH "Precompile rlocp/_bridge/bridge.hpp" ON)
 target_compile_options(_core PRIVATE ${RLOCP_BRIDGE_OPT})
 if(RLOCP_BRIDGE_PCH)
   target_precompile_headers(_core PRIVATE rlocp/_bridge/bridge.hpp)
-  set_source_files_properties(rlocp/_bridge/model_io.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
-target_link_libraries(_core PRIVATE "${CASADI_LIB}" "${BOOST_SERIALIZATION_LIB}")
-# Find libcasadi and boost at run time through the installed wheels beside rlocp in site-packages.
+target_link_libraries(_core PRIVATE "${CASADI_LIB}")
+# Find libcasadi at run time through the installed wheel beside rlocp in site-packages (Pinocchio
+# and the Boost parts it uses here are header-only).
 set_target_properties(_core PROPERTIES
-  INSTALL_RPATH "$ORIGIN/../casadi;$ORIGIN/../cmeel.prefix/lib"
+  INSTALL_RPATH "$ORIGIN/../casadi"
   BUILD_WITH_INSTALL_RPATH ON)
 install(TARGETS _core LIBRARY DESTINATION rlocp)

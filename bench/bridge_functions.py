@@ -9,7 +9,8 @@ precompiled headers) leaves its symbolic graphs unchanged::
 
 ``compare`` reports, per Function, whether the serialized text is identical, and otherwise the
 largest difference of their outputs at random inputs (the check passes at 1e-14, relative to
-max(1, |output|)). It exits 1 when any Function differs beyond that.
+max(1, |output|)) and the change of its instruction count (the graph's size, which the OCP pays at
+every evaluation). It exits 1 when any Function differs beyond that.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ def _max_difference(text_a: str, text_b: str, rng: np.random.Generator, n_sample
 
 def compare(path_a: Path, path_b: Path) -> int:
     """Print the comparison of two dumps; return 0 when all Functions agree (bit for bit or 1e-14)."""
+    import casadi as ca
     a, b = json.loads(path_a.read_text()), json.loads(path_b.read_text())
     rng = np.random.default_rng(0)
     bad = 0
@@ -80,8 +82,12 @@ def compare(path_a: Path, path_b: Path) -> int:
               f"(bridge time {a['_seconds'][key]:.2f} s vs {b['_seconds'][key]:.2f} s)")
         for name in sorted(set(a[key]) - set(identical)):
             err = _max_difference(a[key][name], b[key][name], rng)
-            print(f"  {name}: serialized text differs; max relative output difference {err:.1e}")
+            na, nb = (ca.Function.deserialize(d[key][name]).n_instructions() for d in (a, b))
+            print(f"  {name}: serialized text differs; max relative output difference {err:.1e}; "
+                  f"{na} -> {nb} instructions")
             bad += err > TOL
+        sizes = [sum(ca.Function.deserialize(t).n_instructions() for t in d[key].values()) for d in (a, b)]
+        print(f"  all {key} Functions: {sizes[0]} -> {sizes[1]} instructions ({sizes[1] / sizes[0] - 1:+.1%})")
     return 1 if bad else 0
 
 

@@ -1,9 +1,10 @@
 """Loader of the compiled Pinocchio–CasADi bridge (:mod:`rlocp._core`).
 
-The bridge receives a numeric Pinocchio model serialized as text, casts it to ``casadi::SX`` in
-C++, runs Pinocchio's own algorithms on it and returns each result as a serialized
-``casadi.Function``. This module checks that the installed pin/casadi match the versions the bridge
-was compiled against, and deserializes the Functions.
+The bridge receives a numeric Pinocchio model as flat arrays (joint kinds and axes, placements,
+inertias, armature, gravity and the wanted frames; packed by :func:`model_spec`), builds it in C++ on
+its trimmed joint collection, casts it to ``casadi::SX``, runs Pinocchio's own algorithms on it and
+returns each result as a serialized ``casadi.Function``. This module checks that the installed
+pin/casadi match the versions the bridge was compiled against, and deserializes the Functions.
 """
 
 from __future__ import annotations
@@ -15,6 +16,11 @@ import casadi as ca
 import pinocchio as pin
 
 from rlocp.errors import BridgeVersionError, InputError
+
+# Joint kinds of the compiled bridge (JointKind in rlocp/_bridge/bridge.hpp), by Pinocchio short name.
+_KINDS = {"JointModelRX": 0, "JointModelRY": 0, "JointModelRZ": 0, "JointModelRevoluteUnaligned": 0,
+          "JointModelFreeFlyer": 1, "JointModelPlanar": 2}
+_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 
 def runtime_versions() -> dict[str, str]:
     """Return the installed versions of pin and casadi, as ``{"pin": ..., "casadi": ...}``."""
@@ -59,13 +65,74 @@ def ensure_compatible() -> None:
     check_versions(built_versions(), runtime_versions())
 
 
+def _placement(M: pin.SE3) -> list[float]:
+    return [float(x) for x in M.rotation.ravel()] + [float(x) for x in M.translation]
+
+
+def model_spec(model: pin.Model, frame_names: Sequence[str], joint_types: Sequence[str]) -> dict:
+    """Pack a numeric model as the compiled bridge's flat arrays (``ModelSpec`` in bridge.hpp).
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        Numeric model; its joints must be of ``joint_types``.
+    frame_names : sequence of str
+        Frames of the model whose placement and Jacobian are wanted.
+    joint_types : sequence of str
+        Pinocchio short names of the joint types the bridge builds (``_core.joint_types``).
+
+    Returns
+    -------
+    dict
+        The keyword arguments of ``_core.build_functions``: per joint 1..njoints-1 its kind, parent,
+        name, axis (3), placement (12: rotation row-major, translation [m]) and inertia (10: mass
+        [kg], lever [m], rotational inertia about the centre of mass xx, yx, yy, zx, zy, zz [kg m^2]);
+        the armature (nv,), the gravity (6,: linear [m/s^2], angular), and per frame its name,
+        parent joint and placement (12).
+
+    Raises
+    ------
+    InputError
+        For a joint of another type, or a frame that is not in the model.
+    """
+    missing = [n for n in frame_names if not model.existFrame(n)]
+    if missing:
+        raise InputError(f"frame '{missing[0]}' is not in the model (frames: "
+                         + ", ".join(f.name for f in model.frames) + ")")
+    spec: dict = {k: [] for k in ("kinds", "parents", "names", "axes", "placements", "inertias")}
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        kind = joint.shortname()
+        if kind not in joint_types or kind not in _KINDS:
+            raise InputError("rlocp bridge: the model has a joint type the bridge does not build (planar/free-flyer "
+                             f"root and revolute joints only): joint '{model.names[j]}' is a {kind}")
+        axis = joint.extract().axis if kind == "JointModelRevoluteUnaligned" else _AXES.get(kind, (0.0, 0.0, 0.0))
+        I = model.inertias[j]
+        S = I.inertia
+        spec["kinds"].append(_KINDS[kind])
+        spec["parents"].append(int(model.parents[j]))
+        spec["names"].append(model.names[j])
+        spec["axes"] += [float(x) for x in axis]
+        spec["placements"] += _placement(model.jointPlacements[j])
+        spec["inertias"] += [float(I.mass), *(float(x) for x in I.lever),
+                             *(float(S[i, k]) for i, k in ((0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)))]
+    spec["armature"] = [float(x) for x in model.armature]
+    spec["gravity"] = [float(x) for x in model.gravity.linear] + [float(x) for x in model.gravity.angular]
+    frames = [model.frames[model.getFrameId(n)] for n in frame_names]
+    spec["frame_names"] = list(frame_names)
+    spec["frame_parents"] = [int(f.parentJoint) for f in frames]
+    spec["frame_placements"] = [x for f in frames for x in _placement(f.placement)]
+    return spec
+
+
 def build_functions(model: pin.Model, frame_names: Sequence[str]) -> dict[str, ca.Function]:
     """Build the symbolic Functions of a model through the compiled bridge.
 
     Parameters
     ----------
     model : pinocchio.Model
-        Numeric model (double). It is serialized with ``saveToString`` and cast to SX in C++.
+        Numeric model (double), of the joint types in ``_core.joint_types``. It is packed as flat
+        arrays (:func:`model_spec`), rebuilt in C++ and cast to SX.
     frame_names : sequence of str
         Frames whose placement and Jacobian are wanted.
 
@@ -78,12 +145,14 @@ def build_functions(model: pin.Model, frame_names: Sequence[str]) -> dict[str, c
         and ``jacobian_<name>(q) -> J`` (6, nv) in LOCAL_WORLD_ALIGNED (linear rows first).
     """
     core = _load_core()
-    missing = [n for n in frame_names if not model.existFrame(n)]
-    if missing:
-        raise InputError(f"frame '{missing[0]}' is not in the model (frames: "
-                         + ", ".join(f.name for f in model.frames) + ")")
+    spec = model_spec(model, frame_names, getattr(core, "joint_types", _KINDS))
     try:
-        serialized = core.build_functions(model.saveToString(), list(frame_names))
+        if getattr(core, "model_input", None) == "spec":
+            serialized = core.build_functions(**spec)
+        else:
+            # A bridge built before the model went across as arrays reads Model.saveToString() (kept
+            # so that an editable checkout works until it is rebuilt; its Functions agree numerically).
+            serialized = core.build_functions(model.saveToString(), list(frame_names))
     except ValueError as exc:
         raise InputError(str(exc)) from exc
     return {name: ca.Function.deserialize(text) for name, text in serialized.items()}

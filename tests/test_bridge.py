@@ -78,3 +78,20 @@ def test_version_mismatch_is_reported():
     with pytest.raises(BridgeVersionError, match=r"casadi 0\.0\.1 is installed but the bridge was built against casadi"):
         bridge.check_versions(built, {"pin": built["pin"], "casadi": "0.0.1"})
     assert built == bridge.runtime_versions()
+
+
+def test_armature_and_gravity_reach_the_bridge(planar_robot):
+    """The model reaches the bridge as flat arrays (bridge.model_spec): a field left out there
+    would go unnoticed on the shipped robots, whose armature and gravity are zero."""
+    m = pin.Model(planar_robot.model)
+    rng = np.random.default_rng(5)
+    m.armature = rng.uniform(0.1, 1.0, size=m.nv)
+    m.gravity = pin.Motion(rng.normal(size=3), np.zeros(3))
+    F = bridge.build_functions(m, [])
+    d = m.createData()
+    q = random_configurations(planar_robot, 1, seed=6)[0]
+    v, tau, a = rng.normal(size=(3, m.nv))
+    _close(F["aba"](q, v, tau).full().ravel(), pin.aba(m, d, q, v, tau))
+    M = pin.crba(m, d, q)
+    _close(F["crba"](q).full(), np.triu(M) + np.triu(M, 1).T)
+    _close(F["rnea"](q, v, a).full().ravel(), pin.rnea(m, d, q, v, a))

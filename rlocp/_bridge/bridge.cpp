@@ -22,13 +22,20 @@ Vec eigen_sym(const SX& s, Eigen::Index n) {
   return out;
 }
 
-FunctionMap build_functions(const std::string& model_text, const std::vector<std::string>& frame_names) {
-  const Model model = load_model(model_text);
-  for (const auto& name : frame_names) {
-    if (!model.existFrame(name)) throw std::invalid_argument("rlocp bridge: no frame named '" + name + "' in the model");
+FunctionMap build_functions(const ModelSpec& spec, const std::vector<std::string>& frame_names,
+                            const std::vector<int>& frame_parents, const std::vector<double>& frame_placements) {
+  if (frame_parents.size() != frame_names.size() || frame_placements.size() != 12 * frame_names.size()) {
+    throw std::invalid_argument("rlocp bridge: unequal numbers of frame names, parents and placements");
   }
-  const ADModel ad_model = cast_model(model);
-  const int nq = model.nq, nv = model.nv;
+  const ADModel ad_model = cast_model(spec);
+  std::vector<FrameSpec> frames;
+  for (std::size_t k = 0; k < frame_names.size(); ++k) {
+    if (frame_parents[k] < 0 || frame_parents[k] >= ad_model.njoints) {
+      throw std::invalid_argument("rlocp bridge: frame '" + frame_names[k] + "' has no parent joint in the model");
+    }
+    frames.push_back({frame_names[k], frame_parents[k], placement_at(frame_placements, k)});
+  }
+  const int nq = ad_model.nq, nv = ad_model.nv;
   Symbols s;
   s.q = SX::sym("q", nq);
   s.v = SX::sym("v", nv);
@@ -47,7 +54,7 @@ FunctionMap build_functions(const std::string& model_text, const std::vector<std
   add_aba(ad_model, s, out);
   add_crba(ad_model, s, out);
   add_rnea(ad_model, s, out);
-  add_kinematics(ad_model, s, frame_names, out);
+  add_kinematics(ad_model, s, frames, out);
   add_configuration(ad_model, s, out);
   return out;
 }
@@ -57,13 +64,28 @@ FunctionMap build_functions(const std::string& model_text, const std::vector<std
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "rlocp compiled bridge: Pinocchio algorithms on casadi::SX, serialized as casadi.Function.";
-  m.def("build_functions", &rlocp_bridge::build_functions, py::arg("model_text"), py::arg("frame_names"),
-        "Build the symbolic Functions of a serialized Pinocchio model. Returns {name: serialized Function}.");
+  m.def(
+      "build_functions",
+      [](const std::vector<int>& kinds, const std::vector<int>& parents, const std::vector<std::string>& names,
+         const std::vector<double>& axes, const std::vector<double>& placements, const std::vector<double>& inertias,
+         const std::vector<double>& armature, const std::vector<double>& gravity,
+         const std::vector<std::string>& frame_names, const std::vector<int>& frame_parents,
+         const std::vector<double>& frame_placements) {
+        const rlocp_bridge::ModelSpec spec{kinds, parents, names, axes, placements, inertias, armature, gravity};
+        return rlocp_bridge::build_functions(spec, frame_names, frame_parents, frame_placements);
+      },
+      py::arg("kinds"), py::arg("parents"), py::arg("names"), py::arg("axes"), py::arg("placements"),
+      py::arg("inertias"), py::arg("armature"), py::arg("gravity"), py::arg("frame_names"),
+      py::arg("frame_parents"), py::arg("frame_placements"),
+      "Build the symbolic Functions of a model given as flat arrays (rlocp.bridge packs them; see ModelSpec in "
+      "bridge.hpp). Returns {name: serialized Function}.");
   m.attr("pinocchio_header_version") = PINOCCHIO_VERSION;
   m.attr("casadi_header_version") = CASADI_VERSION_STRING;
   m.attr("pin_build_version") = RLOCP_PIN_BUILD_VERSION;
   m.attr("casadi_build_version") = RLOCP_CASADI_BUILD_VERSION;
-  // Pinocchio's short names of the joint types the bridge is built for (bridge.hpp).
+  // How build_functions takes the model (rlocp/bridge.py): flat arrays, not Model.saveToString().
+  m.attr("model_input") = "spec";
+  // Pinocchio's short names of the joint types the bridge builds (bridge.hpp; RX, RY, RZ as unaligned).
   m.attr("joint_types") = py::make_tuple("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelFreeFlyer",
                                          "JointModelPlanar", "JointModelRevoluteUnaligned");
   py::register_exception<std::invalid_argument>(m, "BridgeError", PyExc_ValueError);

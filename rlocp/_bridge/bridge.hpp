@@ -2,8 +2,9 @@
 //
 // The bridge is split by algorithm so that its translation units compile in parallel: each
 // algorithm's header and its instantiation on casadi::SX live in one file (aba.cpp, crba.cpp,
-// rnea.cpp, kinematics.cpp, configuration.cpp); model_io.cpp reads the serialized double model
-// (Boost.Serialization, no SX); bridge.cpp holds the Python module and calls the others.
+// rnea.cpp, kinematics.cpp, configuration.cpp); bridge.cpp holds the Python module and calls the
+// others. The numeric model arrives as plain arrays (ModelSpec, packed by rlocp/bridge.py), so the
+// bridge needs neither Boost.Serialization nor Pinocchio's default joint collection.
 #pragma once
 
 #include <map>
@@ -18,40 +19,34 @@
 namespace rlocp_bridge {
 
 //! The joint types of rlocp's robots: a planar or free-flyer root and revolute arm joints
-//! (rlocp/models/urdf_chain.py accepts no other). Pinocchio's algorithms are instantiated on SX for
-//! these 6 types (and the mimic joint that its Data needs) instead of the 25 of its default collection, which is most of the compile time.
-//! A model with another joint type is refused at run time (cast_model).
+//! (rlocp/models/urdf_chain.py accepts no other), an axis-aligned revolute joint (RX, RY, RZ) being
+//! built as an unaligned one about the same axis. Pinocchio's algorithms are instantiated on SX for
+//! these 3 types instead of the 25 of its default collection, which is most of the compile time.
+//! The mimic type is named (Pinocchio's code refers to it) but is not in the variants: DataTpl looks
+//! for mimic joints with boost::get, which BOOST_VARIANT_USE_RELAXED_GET_BY_DEFAULT (CMakeLists.txt)
+//! lets answer "none" for a type outside the variant.
 template <typename _Scalar, int _Options>
 struct JointCollectionTpl {
   typedef _Scalar Scalar;
   static constexpr int Options = _Options;
 
-  typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 0> JointModelRX;
-  typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 1> JointModelRY;
-  typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 2> JointModelRZ;
   typedef pinocchio::JointModelRevoluteUnalignedTpl<Scalar, Options> JointModelRevoluteUnaligned;
   typedef pinocchio::JointModelFreeFlyerTpl<Scalar, Options> JointModelFreeFlyer;
   typedef pinocchio::JointModelPlanarTpl<Scalar, Options> JointModelPlanar;
-  // DataTpl's constructor looks for mimic joints, so the collection has the (unused) mimic type.
   typedef pinocchio::JointModelMimicTpl<Scalar, Options, JointCollectionTpl> JointModelMimic;
-  typedef boost::variant<JointModelRX, JointModelRY, JointModelRZ, JointModelFreeFlyer, JointModelPlanar,
-                         JointModelRevoluteUnaligned, boost::recursive_wrapper<JointModelMimic>>
+  typedef boost::variant<JointModelRevoluteUnaligned, JointModelFreeFlyer, JointModelPlanar>
       JointModelVariant;
 
-  typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 0> JointDataRX;
-  typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 1> JointDataRY;
-  typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 2> JointDataRZ;
   typedef pinocchio::JointDataRevoluteUnalignedTpl<Scalar, Options> JointDataRevoluteUnaligned;
   typedef pinocchio::JointDataFreeFlyerTpl<Scalar, Options> JointDataFreeFlyer;
   typedef pinocchio::JointDataPlanarTpl<Scalar, Options> JointDataPlanar;
   typedef pinocchio::JointDataMimicTpl<Scalar, Options, JointCollectionTpl> JointDataMimic;
-  typedef boost::variant<JointDataRX, JointDataRY, JointDataRZ, JointDataFreeFlyer, JointDataPlanar,
-                         JointDataRevoluteUnaligned, boost::recursive_wrapper<JointDataMimic>>
+  typedef boost::variant<JointDataRevoluteUnaligned, JointDataFreeFlyer, JointDataPlanar>
       JointDataVariant;
 };
 
 using SX = casadi::SX;
-using Model = pinocchio::Model;
+using Model = pinocchio::ModelTpl<double, 0, JointCollectionTpl>;
 using ADModel = pinocchio::ModelTpl<SX, 0, JointCollectionTpl>;
 using ADData = pinocchio::DataTpl<SX, 0, JointCollectionTpl>;
 using ConfigAD = ADModel::ConfigVectorType;
@@ -75,17 +70,35 @@ SX to_sx(const Eigen::MatrixBase<Mat>& m) {
 
 inline std::string serialize(const casadi::Function& f) { return f.serialize(); }
 
-//! Read a model written by Model::saveToString (model_io.cpp); throws std::invalid_argument.
-Model load_model(const std::string& text);
-//! The model on the trimmed joint collection, cast to SX (configuration.cpp); throws
-//! std::invalid_argument for a joint type outside JointCollectionTpl.
-ADModel cast_model(const Model& model);
+//! Joint kinds of ModelSpec::kinds (the order of rlocp/bridge.py's _KINDS).
+enum JointKind { kRevolute = 0, kFreeFlyer = 1, kPlanar = 2 };
+
+//! A numeric model as flat arrays, joints 1..n in Pinocchio's order (parents before children).
+//! Placements are 12 numbers each (rotation row-major, then translation), inertias 10 (mass, lever,
+//! then the rotational inertia about the centre of mass as xx, yx, yy, zx, zy, zz), axes 3.
+struct ModelSpec {
+  std::vector<int> kinds, parents;
+  std::vector<std::string> names;
+  std::vector<double> axes, placements, inertias, armature, gravity;  // gravity: linear, angular
+};
+
+//! A frame wanted by add_kinematics: its parent joint and its placement in that joint.
+struct FrameSpec {
+  std::string name;
+  int parent;
+  pinocchio::SE3 placement;
+};
+
+//! The rigid transform of 12 numbers at data[12 k] (rotation row-major, then translation).
+pinocchio::SE3 placement_at(const std::vector<double>& data, std::size_t k);
+//! The model of a spec, cast to SX (configuration.cpp); throws std::invalid_argument on bad sizes.
+ADModel cast_model(const ModelSpec& spec);
 
 // Each adds its Functions to `out` (see rlocp/bridge.py for the names and shapes).
 void add_aba(const ADModel& model, const Symbols& s, FunctionMap& out);
 void add_crba(const ADModel& model, const Symbols& s, FunctionMap& out);
 void add_rnea(const ADModel& model, const Symbols& s, FunctionMap& out);  // rnea and nle
-void add_kinematics(const ADModel& model, const Symbols& s, const std::vector<std::string>& frame_names,
+void add_kinematics(const ADModel& model, const Symbols& s, const std::vector<FrameSpec>& frames,
                     FunctionMap& out);  // com, centroidal_map, placement_<frame>, jacobian_<frame>
 void add_configuration(const ADModel& model, const Symbols& s, FunctionMap& out);  // integrate, difference
 

@@ -7,7 +7,8 @@ namespace rlocp_bridge {
 
 void add_crba(const ADModel& model, const Symbols& s, FunctionMap& out) {
   ADData d(model);
-  pinocchio::crba(model, d, s.q_ad, pinocchio::Convention::WORLD);
+  // As in aba.cpp: the WORLD convention alone, not crba's run-time choice of both.
+  pinocchio::impl::crbaWorldConvention(model, d, s.q_ad);
   d.M.triangularView<Eigen::StrictlyLower>() = d.M.transpose().triangularView<Eigen::StrictlyLower>();
   out["crba"] = serialize(casadi::Function("crba", {s.q}, {to_sx(d.M)}, {"q"}, {"M"}));
 }

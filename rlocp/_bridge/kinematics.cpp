@@ -8,7 +8,7 @@
 
 namespace rlocp_bridge {
 
-void add_kinematics(const ADModel& model, const Symbols& s, const std::vector<std::string>& frame_names,
+void add_kinematics(const ADModel& model, const Symbols& s, const std::vector<FrameSpec>& frames,
                     FunctionMap& out) {
   const int nv = model.nv;
   {
@@ -21,17 +21,18 @@ void add_kinematics(const ADModel& model, const Symbols& s, const std::vector<st
     pinocchio::computeCentroidalMap(model, d, s.q_ad);
     out["centroidal_map"] = serialize(casadi::Function("centroidal_map", {s.q}, {to_sx(d.Ag)}, {"q"}, {"Ag"}));
   }
-  if (frame_names.empty()) return;
+  if (frames.empty()) return;
   ADData d(model);
   pinocchio::computeJointJacobians(model, d, s.q_ad);
-  for (const auto& name : frame_names) {
-    const auto& frame = model.frames[model.getFrameId(name)];
+  for (const auto& frame : frames) {
+    const std::string& name = frame.name;
+    const auto parent = static_cast<pinocchio::JointIndex>(frame.parent);
     // Placement of the frame from its parent joint: oMf = oMi[parent] * frame.placement.
-    const pinocchio::SE3Tpl<SX> oMf = d.oMi[frame.parentJoint] * frame.placement;
-    const auto& joint_pos = d.oMi[frame.parentJoint].translation();
+    const pinocchio::SE3Tpl<SX> oMf = d.oMi[parent] * frame.placement.cast<SX>();
+    const auto& joint_pos = d.oMi[parent].translation();
     ADData::Matrix6x J(6, nv);
     J.setZero();
-    pinocchio::getJointJacobian(model, d, frame.parentJoint, pinocchio::LOCAL_WORLD_ALIGNED, J);
+    pinocchio::getJointJacobian(model, d, parent, pinocchio::LOCAL_WORLD_ALIGNED, J);
     // Shift the linear rows from the joint origin to the frame origin: v_f = v_j + w x (p_f - p_j).
     const Eigen::Matrix<SX, 3, 1> r = oMf.translation() - joint_pos;
     for (int k = 0; k < nv; ++k) {
