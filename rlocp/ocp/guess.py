@@ -75,9 +75,18 @@ def terminal_joint_angles(fns) -> np.ndarray:
     lbg = np.concatenate([np.zeros(res.numel()), np.zeros(sing.numel() + clear.numel())])
     ubg = np.concatenate([np.zeros(res.numel()), np.full(sing.numel() + clear.numel(), np.inf)])
     lo, hi = fns.phi_bounds()
-    solver = ca.nlpsol("ik", "ipopt", {"x": phi, "f": f, "g": g},
-                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300})
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
+    solver = ca.nlpsol("ik", "ipopt", {"x": phi, "f": f, "g": g}, opts)
     sol = solver(x0=np.clip(phi0, lo, hi), lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
+    if not solver.stats()["success"]:
+        # the positions alone first, then the bounds from there: from φ(0) directly, the IK with
+        # the bounds hit its iteration limit 0.31 m from the grapple points on
+        # problems/intermediate.py; in two steps it converged in 8 + 5 iterations
+        first = ca.nlpsol("ik_positions", "ipopt", {"x": phi, "f": f, "g": res}, opts)
+        x0 = np.asarray(first(x0=np.clip(phi0, lo, hi), lbx=lo, ubx=hi, lbg=0.0, ubg=0.0)["x"]).ravel()
+        again = solver(x0=x0, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
+        if solver.stats()["success"]:
+            sol = again
     return np.asarray(sol["x"]).ravel()
 
 
