@@ -23,8 +23,8 @@ from rlocp.results import STATUS_SOLVER_FAILED
 from conftest import PROBLEMS
 
 
-#: Why three planar tests are xfail (not run) since the inverse-dynamics rewrite; docs/ocp.md, "Open after issue 9".
-REGRESSION = "known regression of the inverse-dynamics rewrite (issue 9), open: the ocp-reduced solve ends "
+#: Why two planar tests are xfail (not run) since the inverse-dynamics rewrite; docs/ocp.md, "Open after issue 9".
+REGRESSION = "known regression of the inverse-dynamics rewrite (issue 9), open: "
 
 #: Acceptance tolerances of issue 4.
 POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
@@ -290,9 +290,13 @@ def test_full_stationary_acceptance(stationary):
     _check(stationary, plan, st)
 
 
-@pytest.mark.xfail(run=False, reason=REGRESSION + 'Infeasible_Problem_Detected on a refined grid (N = 100 or 200)')
 def test_refinement_shrinks(spinning):
-    """Refining N 50 → 100 → 200 changes the optimal cost and terminal state by shrinking amounts."""
+    """Refining N 50 → 100 → 200 changes the optimal cost and terminal state by shrinking amounts.
+
+    Each refined grid starts from the coarser optimum. With a fixed tip margin at every node
+    before T, N = 100 started 7 mm inside it at T − h and ended Infeasible_Problem_Detected; the
+    tip margin now shrinks over the last seconds (``OcpFunctions.tip_margins``), independently of
+    N (docs/ocp.md, "Open after issue 9")."""
     costs, finals, plan = [], [], None
     for N in (50, 100, 200):
         # each grid starts from the coarser solution (continuation), so all follow one local optimum
@@ -309,7 +313,8 @@ def test_refinement_shrinks(spinning):
 # --- the OCP against the heuristics: energy in the forward simulation -----------------------------
 
 
-@pytest.mark.xfail(run=False, reason=REGRESSION + 'at Maximum_Iterations_Exceeded')
+@pytest.mark.xfail(run=False, reason=REGRESSION + "ocp-reduced's N = 25 solve from the interpolation stalls (dual "
+                   "infeasibility ~1e6, steps ~1e-3) and N = 50 ends at Maximum_Iterations_Exceeded")
 def test_ocp_energy_below_strategy_b_on_intermediate():
     """problems/intermediate.py: strategy B reaches and stays out of the target, but it flips arm
     1's elbow (det Jg1 changes sign), so it does not meet the default GJM bound. Both OCPs under
@@ -334,7 +339,8 @@ def test_ocp_energy_below_strategy_b_on_intermediate():
         assert m["energy"] <= b["energy"], (m["method"], m["energy"], b["energy"])
 
 
-@pytest.mark.xfail(run=False, reason=REGRESSION + 'without meeting the acceptance (not yet diagnosed)')
+@pytest.mark.xfail(run=False, reason=REGRESSION + "ocp-reduced passes; ocp at its defaults (N = 50 x 4) reaches "
+                   "max |omega_b| = 1.05e-5 rad/s in simulation against 1e-5")
 def test_fast_spin_ocp_succeeds_where_task_level_fails_sooner(spinning):
     """problems/fast_spin.py (0.04 rad/s): task-level meets the singularity sooner than at
     0.02 rad/s; both OCPs, with their default settings, capture reactionlessly in simulation."""
