@@ -32,7 +32,7 @@ message(STATUS "rlocp bridge: casadi ${CASADI_BUILD_VERSION} in ${CASADI_DIR}, p
 find_library(CASADI_LIB casadi PATHS "${CASADI_DIR}" NO_DEFAULT_PATH REQUIRED)
 
 # One translation unit per algorithm (see rlocp/_bridge/bridge.hpp), so that they build in parallel.
-# Each needs up to about 1.8 GB of RAM; RLOCP_BRIDGE_JOBS caps how many Ninja (pip's default
+# Each needs up to about 1.2 GB of RAM; RLOCP_BRIDGE_JOBS caps how many Ninja (pip's default
 # generator, otherwise nproc + 2 jobs) compiles at once. With make, pass -j or set
 # CMAKE_BUILD_PARALLEL_LEVEL.
 set(RLOCP_BRIDGE_JOBS 2 CACHE STRING "Most bridge translation units compiled at once (Ninja)")
