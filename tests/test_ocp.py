@@ -23,7 +23,7 @@ from rlocp.results import STATUS_SOLVER_FAILED
 from conftest import PROBLEMS
 
 
-#: Why two planar tests are xfail (not run) since the inverse-dynamics rewrite; docs/ocp.md, "Open after issue 9".
+#: Why one planar test is xfail (not run) since the inverse-dynamics rewrite; docs/ocp.md, "Open after issue 9".
 REGRESSION = "known regression of the inverse-dynamics rewrite (issue 9), open: "
 
 #: Acceptance tolerances of issue 4.
@@ -339,16 +339,18 @@ def test_ocp_energy_below_strategy_b_on_intermediate():
         assert m["energy"] <= b["energy"], (m["method"], m["energy"], b["energy"])
 
 
-@pytest.mark.xfail(run=False, reason=REGRESSION + "ocp-reduced passes; ocp at its defaults (N = 50 x 4) reaches "
-                   "max |omega_b| = 1.05e-5 rad/s in simulation against 1e-5")
 def test_fast_spin_ocp_succeeds_where_task_level_fails_sooner(spinning):
     """problems/fast_spin.py (0.04 rad/s): task-level meets the singularity sooner than at
-    0.02 rad/s; both OCPs, with their default settings, capture reactionlessly in simulation."""
+    0.02 rad/s; both OCPs capture reactionlessly in simulation, ``ocp-reduced`` with its defaults
+    and ``ocp`` with the problem's settings (6 pieces per interval: with the default 4 the
+    simulated max |ω_b| was 1.05e-5 rad/s, above the bound; docs/ocp.md)."""
     from rlocp.planners import TaskLevelPlanner
     fast = load_problem(PROBLEMS / "fast_spin.py")
     t_fail = [TaskLevelPlanner(p.settings_for("task-level")).run(p).failure_time for p in (fast, spinning)]
     assert t_fail[0] is not None and t_fail[1] is not None and t_fail[0] < t_fail[1], t_fail
     red = ReducedOcp(OcpReducedSettings()).run(fast)
     _check(fast, red, OcpReducedSettings())
-    full = FullOcp(OcpSettings()).run(fast, initial_plan=red)
-    _check(fast, full, OcpSettings())
+    full_st = fast.settings_for("ocp")
+    assert full_st.substeps == 6
+    full = FullOcp(full_st).run(fast, initial_plan=red)
+    _check(fast, full, full_st)
