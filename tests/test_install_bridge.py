@@ -1,7 +1,8 @@
 """The bridge's trimmed joint collection (issue 13, item 5): it is compiled for the joint types of
 rlocp's robots only, every shipped problem's model is made of them, and a model with another joint
-type is refused in one line. (That the trimmed build's Functions equal the old build's, bit for
-bit, is checked across two builds by bench/bridge_functions.py.)"""
+type is refused in one line. (That the trimmed build's Functions equal the old build's, numerically
+to 0.0 at random inputs and bit for bit for most of them, is checked across two builds by
+bench/bridge_functions.py.)"""
 
 from __future__ import annotations
 
