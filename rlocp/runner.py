@@ -127,14 +127,6 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
     return MethodRun(name=name, plan=plan, sim=sim, metrics=metrics)
 
 
-def write_method(folder: Path, problem, run: MethodRun, figures: bool = True) -> None:
-    """Write one method's files into ``folder`` (created): :func:`rlocp.store.write_method`, then
-    its figures and animation."""
-    store.write_method(folder, run.plan, run.sim, run.metrics)
-    if figures:
-        write_method_figures(folder, problem, run)
-
-
 def write_method_figures(folder: Path, problem, run: MethodRun) -> None:
     """Write one method's figures and animation into its existing results ``folder``."""
     from rlocp.report.animation import write_animation  # noqa: PLC0415
@@ -224,7 +216,7 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
             run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
             log(f"[{name}] writing its results{' (figures and animation in the background)' if figures else ''} ...")
             with _writing(tmp):
-                write_method(tmp / name, problem, run, figures=False)
+                store.write_method(tmp / name, run.plan, run.sim, run.metrics)
             if figures:
                 drawing.submit(f"the figures of {name}", functools.partial(write_method_figures, tmp / name, problem, run))
             runs.append(run)
