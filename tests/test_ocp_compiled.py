@@ -1,12 +1,15 @@
 """Issue 10: the parametrized NLP template, its compiled solver and the on-disk cache.
 
-Small grids (N = 8, two pieces) keep the compile times of these tests to seconds; the cache of
-each test is its own folder, so the session cache of ``conftest.py`` does not hide a miss.
+Small grids (N = 8, two pieces) keep the compile times of these tests to seconds. The small
+spinning library is compiled once for the module (:func:`compiled_once`, the cache's miss); a
+test that needs it copies that entry into a cache folder of its own (:func:`warm_cache`), so no
+test sees another's entries and the session cache of ``conftest.py`` hides no miss.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import subprocess
 import sys
@@ -25,14 +28,19 @@ from rlocp.problem import load_problem
 from conftest import PROBLEMS
 
 SMALL = dict(N=8, substeps=2, coarse_N=None, warm_start=None)
+#: A smaller structure still (no singularity bounds), for the test that compiles in two processes.
+TINY = dict(N=4, substeps=1, coarse_N=None, warm_start=None, singularity_bound=False, gjm_bound=False)
 
-#: A new process's small compiled solve of spinning.py; it prints how the solver was obtained.
-SOLVE_AND_PRINT_CACHE = ("from dataclasses import replace\n"
-                         "from rlocp.problem import load_problem\n"
-                         "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
-                         f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
-                         f"s = replace(OcpReducedSettings(), compiled=True, **{SMALL!r})\n"
-                         "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+
+def solve_and_print_cache(settings: dict) -> str:
+    """Python code for a new process: a small compiled solve of spinning.py with ``settings``,
+    which prints how the solver was obtained."""
+    return ("from dataclasses import replace\n"
+            "from rlocp.problem import load_problem\n"
+            "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
+            f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
+            f"s = replace(OcpReducedSettings(), compiled=True, **{settings!r})\n"
+            "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
 
 
 @pytest.fixture()
@@ -49,6 +57,27 @@ def cache(tmp_path, monkeypatch):
 @pytest.fixture(scope="module")
 def spinning():
     return load_problem(PROBLEMS / "spinning.py")
+
+
+@pytest.fixture(scope="module")
+def compiled_once(tmp_path_factory, spinning):
+    """``(folder, plan)``: the small spinning library compiled into an empty cache folder, and
+    the plan of that first (missing) solve."""
+    folder = tmp_path_factory.mktemp("compiled") / "cache"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RLOCP_CACHE_DIR", str(folder))
+        mp.delenv("CC", raising=False)
+        clear_templates()
+        plan = solve(spinning, compiled=True)
+        clear_templates()
+    return folder, plan
+
+
+@pytest.fixture()
+def warm_cache(cache, compiled_once):
+    """A cache folder of this test's own that holds a copy of :func:`compiled_once`'s entry."""
+    shutil.copytree(compiled_once[0], cache)
+    return cache
 
 
 def rotated_target(problem, angle: float, spin: float, T: float):
@@ -73,45 +102,47 @@ def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
     assert cache_dir() == tmp_path / "xdg" / "rlocp"
 
 
-def test_miss_then_hit_then_corrupt_entry_is_rebuilt(cache, spinning):
-    first = solve(spinning, compiled=True)
+def test_a_miss_compiles_one_entry(compiled_once):
+    folder, first = compiled_once
     assert first.success, first.message
     assert first.stats["compiled"] and first.stats["solver_cache"] == "miss"
-    entries = [p for p in cache.iterdir() if p.is_dir()]
+    assert first.stats["t_compile"] > 0
+    entries = [p for p in folder.iterdir() if p.is_dir()]
     assert len(entries) == 1 and (entries[0] / "nlp.so").is_file() and (entries[0] / "meta.json").is_file()
 
-    clear_templates()  # as a new process would: build the template again, load the library
+
+def test_a_new_template_hits_the_cache(warm_cache, spinning, compiled_once):
+    """As a new process would: the template is built again and the library loaded."""
     second = solve(spinning, compiled=True)
     assert second.stats["solver_cache"] == "hit" and "t_compile" not in second.stats
-    np.testing.assert_array_equal(second.q, first.q)
+    np.testing.assert_array_equal(second.q, compiled_once[1].q)
 
-    lib = entries[0] / "nlp.so"
-    bad = entries[0] / "bad.so"  # a new file, renamed over the library (which this process has mapped)
-    bad.write_bytes(b"not a shared library" + lib.read_bytes()[:100])
-    os.replace(bad, lib)
-    clear_templates()
+
+def test_a_corrupt_entry_is_rebuilt(warm_cache, spinning, compiled_once):
+    entry, = [p for p in warm_cache.iterdir() if p.is_dir()]
+    lib = entry / "nlp.so"
+    lib.write_bytes(b"not a shared library" + lib.read_bytes()[:100])
     third = solve(spinning, compiled=True)
     assert third.stats["solver_cache"] == "rebuilt", third.stats["solver_cache"]
     assert third.success
-    np.testing.assert_allclose(third.q, first.q, atol=1e-10)
+    np.testing.assert_allclose(third.q, compiled_once[1].q, atol=1e-10)
+    assert (entry / "nlp.so").stat().st_size > 1000
 
 
-def test_second_process_hits_the_cache(cache, spinning):
+def test_second_process_hits_the_cache(warm_cache):
     """The cache key (the serialized NLP's hash) is the same in a new process."""
-    assert solve(spinning, compiled=True).stats["solver_cache"] == "miss"
-    code = SOLVE_AND_PRINT_CACHE
     # run outside the checkout: ``python -c`` puts the working folder first on sys.path, and the
     # checkout's rlocp has no compiled bridge in a non-editable install
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                         env=dict(os.environ, RLOCP_CACHE_DIR=str(cache)), cwd=str(cache))
+    out = subprocess.run([sys.executable, "-c", solve_and_print_cache(SMALL)], capture_output=True, text=True,
+                         timeout=600, env=dict(os.environ, RLOCP_CACHE_DIR=str(warm_cache)), cwd=str(warm_cache))
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "hit"
 
 
-def test_compiled_and_interpreted_solvers_agree(cache, spinning):
+def test_compiled_and_interpreted_solvers_agree(cache, spinning, compiled_once):
     """The compiled library evaluates the same MX graph as the interpreted MX solver (same
     iterates up to round-off); the SX-expanded solver takes another path to the same optimum."""
-    a = solve(spinning, compiled=True)
+    a = compiled_once[1]
     b = solve(spinning, compiled=False, expand=False)
     c = solve(spinning, compiled=False, expand=True)
     assert a.success and b.success and c.success
@@ -143,7 +174,7 @@ def test_failing_compiler_falls_back_and_leaves_no_entry(cache, spinning, monkey
 
 
 @pytest.mark.parametrize("cls", [ReducedOcp, FullOcp])
-def test_one_built_solver_serves_two_targets(cache, spinning, cls):
+def test_one_built_solver_serves_two_targets(warm_cache, spinning, cls):
     """One template and compiled library solve two targets (other grapple points, spin and T);
     each plan equals that of a solver built for its target alone (interpreted MX: the SX-expanded
     solver may take another path to another local optimum). ``ocp`` starts from the reduced plan
@@ -203,7 +234,7 @@ def test_spatial_problem_through_the_compiled_path(cache):
 def test_two_processes_compile_one_library(cache, spinning):
     """Two processes that need the same library at once: one compiles it, the other waits for it
     and loads it (a sweep's workers)."""
-    code = SOLVE_AND_PRINT_CACHE
+    code = solve_and_print_cache(TINY)
     env = dict(os.environ, RLOCP_CACHE_DIR=str(cache))
     procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, env=env, cwd=str(cache.parent)) for _ in range(2)]
