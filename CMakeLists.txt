@@ -32,14 +32,16 @@ message(STATUS "rlocp bridge: casadi ${CASADI_BUILD_VERSION} in ${CASADI_DIR}, p
 find_library(CASADI_LIB casadi PATHS "${CASADI_DIR}" NO_DEFAULT_PATH REQUIRED)
 
 # One translation unit per algorithm (see rlocp/_bridge/bridge.hpp), so that they build in parallel.
+# Listed longest first, as Ninja starts them in this order: configuration.cpp beside the precompiled
+# header (it parses the header itself), then aba and kinematics, so the two jobs end together.
 # Each needs up to about 1.2 GB of RAM; RLOCP_BRIDGE_JOBS caps how many Ninja (pip's default
 # generator, otherwise nproc + 2 jobs) compiles at once. With make, pass -j or set
 # CMAKE_BUILD_PARALLEL_LEVEL.
 set(RLOCP_BRIDGE_JOBS 2 CACHE STRING "Most bridge translation units compiled at once (Ninja)")
 set_property(GLOBAL APPEND PROPERTY JOB_POOLS rlocp_bridge=${RLOCP_BRIDGE_JOBS})
 set(RLOCP_BRIDGE_SOURCES
-  rlocp/_bridge/bridge.cpp rlocp/_bridge/aba.cpp rlocp/_bridge/crba.cpp rlocp/_bridge/rnea.cpp
-  rlocp/_bridge/kinematics.cpp rlocp/_bridge/configuration.cpp)
+  rlocp/_bridge/configuration.cpp rlocp/_bridge/aba.cpp rlocp/_bridge/kinematics.cpp
+  rlocp/_bridge/rnea.cpp rlocp/_bridge/crba.cpp rlocp/_bridge/bridge.cpp)
 # No link-time optimization: pybind11 adds -flto when this is unset, which moves the -O3 code
 # generation of every translation unit into one serial link step.
 option(CMAKE_INTERPROCEDURAL_OPTIMIZATION "Link-time optimization of the bridge" OFF)
@@ -61,6 +63,9 @@ option(RLOCP_BRIDGE_PCH "Precompile rlocp/_bridge/bridge.hpp" ON)
 target_compile_options(_core PRIVATE ${RLOCP_BRIDGE_OPT})
 if(RLOCP_BRIDGE_PCH)
   target_precompile_headers(_core PRIVATE rlocp/_bridge/bridge.hpp)
+  # The header compiles alone on one job; configuration.cpp, parsing the header itself, fills the
+  # other job meanwhile instead of waiting for it.
+  set_source_files_properties(rlocp/_bridge/configuration.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 target_link_libraries(_core PRIVATE "${CASADI_LIB}")
 # Find libcasadi at run time through the installed wheel beside rlocp in site-packages (Pinocchio
