@@ -1,8 +1,8 @@
 """The reactionless capture OCPs (issue 4): stage Functions against numeric Pinocchio, bad input,
 failed solves, and the acceptance checks in an independent forward simulation.
 
-The solves use N = 50 (fast variants) except the refinement study N = 50 → 100 → 200;
-bench/bench_ocp.py has the timings.
+The solves use N = 50 (fast variants); tests/test_ocp_heuristics.py has the refinement study and
+the comparisons with the heuristics, bench/bench_ocp.py the timings.
 """
 
 from __future__ import annotations
@@ -21,17 +21,7 @@ from rlocp.registry import get_method
 from rlocp.results import STATUS_SOLVER_FAILED
 
 from conftest import PROBLEMS
-
-
-#: Why one planar test is xfail (not run) since the inverse-dynamics rewrite; docs/ocp.md, "Open after issue 9".
-REGRESSION = "known regression of the inverse-dynamics rewrite (issue 9), open: "
-
-#: Acceptance tolerances of issue 4.
-POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
-
-#: The fast variant of ``ocp``: N = 50 with four torque pieces per interval, so (3b) holds every
-#: 0.6 s as with the defaults (N = 100, two pieces).
-FULL_FAST = OcpSettings(N=50, substeps=4)
+from ocp_checks import FULL_FAST, check as _check
 
 
 @pytest.fixture(scope="module")
@@ -42,28 +32,6 @@ def spinning():
 @pytest.fixture(scope="module")
 def stationary():
     return load_problem(PROBLEMS / "stationary.py")
-
-
-def _simulated(problem, plan):
-    """Metrics of ``plan`` in the independent forward simulation (the problem's settings)."""
-    from rlocp.simulation import compute_metrics, simulate
-    return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
-
-
-def _check(problem, plan, settings):
-    """Simulate ``plan`` independently and check the issue's acceptance bounds; return metrics."""
-    m = _simulated(problem, plan)
-    assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
-    assert m["terminal_position_error"] <= POS_TOL, m
-    assert m["terminal_velocity_error"] <= VEL_TOL, m
-    assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
-    assert m["min_target_clearance"] >= 0.0, m
-    # the bounds hold at the nodes; between them S dips by the discretization error (docs/ocp.md)
-    node = slice(None, None, max(1, (len(plan.t) - 1) // settings.N))
-    thr = plan.stats["singularity_threshold"]
-    assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
-    assert m["min_singularity_index"] >= 0.75 * thr, m
-    return m
 
 
 # --- stage Functions against numeric Pinocchio ---------------------------------------------------
@@ -288,69 +256,3 @@ def test_full_stationary_acceptance(stationary):
     st = FULL_FAST
     plan = FullOcp(st).run(replace(stationary, methods=(OcpReducedSettings(N=50),)))
     _check(stationary, plan, st)
-
-
-def test_refinement_shrinks(spinning):
-    """Refining N 50 → 100 → 200 changes the optimal cost and terminal state by shrinking amounts.
-
-    Each refined grid starts from the coarser optimum. With a fixed tip margin at every node
-    before T, N = 100 started 7 mm inside it at T − h and ended Infeasible_Problem_Detected; the
-    tip margin now shrinks over the last seconds (``OcpFunctions.tip_margins``), independently of
-    N (docs/ocp.md, "Open after issue 9")."""
-    costs, finals, plan = [], [], None
-    for N in (50, 100, 200):
-        # each grid starts from the coarser solution (continuation), so all follow one local optimum
-        plan = ReducedOcp(OcpReducedSettings(N=N)).run(spinning, initial_plan=plan)
-        assert plan.success, plan.message
-        costs.append(plan.stats["objective"])
-        finals.append(np.concatenate([plan.q[-1], plan.v[-1]]))
-    dc = [abs(costs[1] - costs[0]), abs(costs[2] - costs[1])]
-    dx = [np.linalg.norm(finals[1] - finals[0]), np.linalg.norm(finals[2] - finals[1])]
-    assert dc[1] < dc[0], (costs, dc)
-    assert dx[1] < dx[0], dx
-
-
-# --- the OCP against the heuristics: energy in the forward simulation -----------------------------
-
-
-@pytest.mark.xfail(run=False, reason=REGRESSION + "ocp-reduced's N = 25 solve from the interpolation stalls (dual "
-                   "infeasibility ~1e6, steps ~1e-3) and N = 50 ends at Maximum_Iterations_Exceeded")
-def test_ocp_energy_below_strategy_b_on_intermediate():
-    """problems/intermediate.py: strategy B reaches and stays out of the target, but it flips arm
-    1's elbow (det Jg1 changes sign), so it does not meet the default GJM bound. Both OCPs under
-    the default bounds, and ``ocp-reduced`` under strategy B's own constraints (singularity bounds
-    off, no clearance margin, warm-started from strategy B), use less energy in simulation."""
-    from rlocp.planners import StrategyBPlanner
-    problem = load_problem(PROBLEMS / "intermediate.py")
-    b_plan = StrategyBPlanner(problem.settings_for("strategy-b")).run(problem)
-    b = _simulated(problem, b_plan)
-    assert b["success"] and b["min_target_clearance"] >= 0.0, b
-    red_st = OcpReducedSettings(N=50)
-    red = ReducedOcp(red_st).run(problem)
-    m_red = _check(problem, red, red_st)
-    full = FullOcp(FULL_FAST).run(problem, initial_plan=red)
-    m_full = _check(problem, full, FULL_FAST)
-    own = OcpReducedSettings(N=50, singularity_bound=False, gjm_bound=False, clearance_margin=0.0)
-    red_own = ReducedOcp(own).run(problem, initial_plan=b_plan)
-    assert red_own.success, red_own.message
-    m_own = _simulated(problem, red_own)
-    assert m_own["min_target_clearance"] >= 0.0 and m_own["max_base_angular_velocity"] <= OMEGA_TOL, m_own
-    for m in (m_red, m_full, m_own):
-        assert m["energy"] <= b["energy"], (m["method"], m["energy"], b["energy"])
-
-
-def test_fast_spin_ocp_succeeds_where_task_level_fails_sooner(spinning):
-    """problems/fast_spin.py (0.04 rad/s): task-level meets the singularity sooner than at
-    0.02 rad/s; both OCPs capture reactionlessly in simulation, ``ocp-reduced`` with its defaults
-    and ``ocp`` with the problem's settings (6 pieces per interval: with the default 4 the
-    simulated max |ω_b| was 1.05e-5 rad/s, above the bound; docs/ocp.md)."""
-    from rlocp.planners import TaskLevelPlanner
-    fast = load_problem(PROBLEMS / "fast_spin.py")
-    t_fail = [TaskLevelPlanner(p.settings_for("task-level")).run(p).failure_time for p in (fast, spinning)]
-    assert t_fail[0] is not None and t_fail[1] is not None and t_fail[0] < t_fail[1], t_fail
-    red = ReducedOcp(OcpReducedSettings()).run(fast)
-    _check(fast, red, OcpReducedSettings())
-    full_st = fast.settings_for("ocp")
-    assert full_st.substeps == 6
-    full = FullOcp(full_st).run(fast, initial_plan=red)
-    _check(fast, full, full_st)
