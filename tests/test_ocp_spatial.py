@@ -1,5 +1,5 @@
-"""The OCPs on spatial URDF robots (issue 9): the shipped dual UR5 and dual xArm7 problems solved
-by both transcriptions at a small N and checked in the independent forward simulation; momentum
+"""The OCPs on spatial URDF robots (issue 9): the shipped dual UR5 (at its N = 25) and dual xArm7 (at
+N = 10) problems solved by both transcriptions and checked in the independent forward simulation; momentum
 along a spatial ``ocp`` plan; the clearance with a capsule radius; scale-free bounds and bad
 start poses. bench/ and docs/ocp.md have the full-N runs.
 """
@@ -21,12 +21,10 @@ from rlocp.simulation.collision import capsule_ball_clearance
 from conftest import PROBLEMS
 
 POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
-#: Grids for CI (both problems' defaults are N = 25; docs/ocp.md has those runs). The xArm7 pair's
-#: reduced NLP at N = 25 took 180 iterations and 400 s of CPU, too long for CI.
-N_CI = {"ur5_pair": 25}
-# problems/xarm7_pair.py is not in the fixture: at N = 8 both OCPs and their simulations did not finish
-# within 25 minutes on the shared 2-core machine (its default solve: docs/spatial-problems.md). Its
-# cheap checks are test_xarm7_pair_validates_and_builds and test_xarm7_pair_simulation_is_not_stiff.
+#: Grids for CI (both problems' defaults are N = 25 × 4; docs/ocp.md has those runs). The xArm7
+#: pair at N = 10 × 4 took, idle: ocp-reduced 101 s (116 iterations) and ocp 78 s (56 iterations),
+#: their simulations 26–29 s each, 8.2 GB at the peak.
+N_CI = {"ur5_pair": 25, "xarm7_pair": 10}
 
 
 def _metrics(problem, plan):
@@ -50,7 +48,7 @@ def _accept(problem, plan, N):
     return m
 
 
-@pytest.fixture(scope="module", params=["ur5_pair"])
+@pytest.fixture(scope="module", params=["ur5_pair", "xarm7_pair"])
 def spatial(request):
     """(problem, reduced plan, full plan, N) at N = N_CI, the full one warm-started from the reduced."""
     p = load_problem(PROBLEMS / f"{request.param}.py")
@@ -70,9 +68,12 @@ def test_spatial_full_ocp_captures(spatial):
     _accept(p, full, N)
 
 
-def test_spatial_iterations_stay_close_to_planar(spatial):
+def test_spatial_iterations_stay_close_to_planar(spatial, request):
     """Warm-started iteration counts of the same order as on the planar problems (14–20)."""
-    _, red, full, _ = spatial
+    p, red, full, _ = spatial
+    if p.name == "xarm7_pair":
+        request.applymarker(pytest.mark.xfail(strict=True, reason="the redundant pair's ocp-reduced took 116 "
+                                              "iterations at N = 10 (issue 9, open: docs/ocp.md)"))
     assert full.stats["iterations"] <= 40, full.message
     assert red.stats["iterations"] <= 100, red.message
 
