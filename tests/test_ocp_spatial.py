@@ -15,6 +15,7 @@ import pytest
 from rlocp.errors import InputError
 from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
 from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.template import clear_templates
 from rlocp.problem import load_problem
 from rlocp.simulation.collision import capsule_ball_clearance
 
@@ -50,12 +51,16 @@ def _accept(problem, plan, N):
 
 @pytest.fixture(scope="module", params=["ur5_pair", "xarm7_pair"])
 def spatial(request):
-    """(problem, reduced plan, full plan, N) at N = N_CI, the full one warm-started from the reduced."""
+    """(problem, reduced plan, full plan, N) at N = N_CI, the full one warm-started from the reduced.
+    The templates of one robot are dropped before the next is built: the UR5's and the xArm7's
+    together held 17 GB in one test worker."""
+    clear_templates()
     p = load_problem(PROBLEMS / f"{request.param}.py")
     N = N_CI[request.param]
     red = ReducedOcp(replace(p.settings_for("ocp-reduced"), N=N)).run(p)
     full = FullOcp(replace(p.settings_for("ocp"), N=N)).run(p, initial_plan=red)
-    return p, red, full, N
+    yield p, red, full, N
+    clear_templates()
 
 
 def test_spatial_reduced_ocp_captures(spatial):
