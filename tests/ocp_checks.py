@@ -19,17 +19,25 @@ def simulated(problem, plan):
     return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
 
 
-def check(problem, plan, settings):
-    """Simulate ``plan`` independently and check the issue's acceptance bounds; return metrics."""
+def accept_at_nodes(problem, plan, N: int) -> dict:
+    """Simulate ``plan`` independently and check the acceptance figures (Ipopt's success, the
+    terminal errors, max |ω_b|, the clearance) and the singularity bounds at the ``N`` nodes, which
+    is where they are imposed; return the metrics."""
     m = simulated(problem, plan)
     assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
     assert m["terminal_position_error"] <= POS_TOL, m
     assert m["terminal_velocity_error"] <= VEL_TOL, m
     assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
     assert m["min_target_clearance"] >= 0.0, m
-    # the bounds hold at the nodes; between them S dips by the discretization error (docs/ocp.md)
-    node = slice(None, None, max(1, (len(plan.t) - 1) // settings.N))
+    node = slice(None, None, max(1, (len(plan.t) - 1) // N))
     thr = plan.stats["singularity_threshold"]
     assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
-    assert m["min_singularity_index"] >= 0.75 * thr, m
+    return m
+
+
+def check(problem, plan, settings):
+    """:func:`accept_at_nodes` on a planar problem, where S between the nodes also stays within
+    the discretization error of the bound (docs/ocp.md); return the metrics."""
+    m = accept_at_nodes(problem, plan, settings.N)
+    assert m["min_singularity_index"] >= 0.75 * plan.stats["singularity_threshold"], m
     return m

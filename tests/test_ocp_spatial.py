@@ -20,32 +20,20 @@ from rlocp.problem import load_problem
 from rlocp.simulation.collision import capsule_ball_clearance
 
 from conftest import PROBLEMS
+from ocp_checks import accept_at_nodes, simulated
 
-POS_TOL, VEL_TOL, OMEGA_TOL = 1e-3, 1e-3, 1e-5
 #: Grids for CI (both problems' defaults are N = 25 × 4; docs/ocp.md has those runs). The xArm7
 #: pair at N = 10 × 4 took, idle: ocp-reduced 101 s (116 iterations) and ocp 78 s (56 iterations),
 #: their simulations 26–29 s each, 8.2 GB at the peak.
 N_CI = {"ur5_pair": 25, "xarm7_pair": 10}
 
 
-def _metrics(problem, plan):
-    from rlocp.simulation import compute_metrics, simulate
-    return compute_metrics(problem, plan, simulate(problem, plan, problem.simulation), wall_time=0.0)
-
-
 def _accept(problem, plan, N):
-    """The issue's acceptance figures in the forward simulation, and the bounds at the nodes."""
-    assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
-    m = _metrics(problem, plan)
-    assert m["terminal_position_error"] <= POS_TOL, m
-    assert m["terminal_velocity_error"] <= VEL_TOL, m
-    assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
-    assert m["min_target_clearance"] >= 0.0, m
+    """The issue's acceptance figures in the forward simulation, the bounds at the nodes, and the
+    joint limits."""
+    m = accept_at_nodes(problem, plan, N)
     assert m["joint_limits_ok"], m
     assert m["max_joint_limit_violation"] == 0.0, m  # the plan keeps joint_limit_margin
-    node = slice(None, None, (len(plan.t) - 1) // N)
-    thr = plan.stats["singularity_threshold"]
-    assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
     return m
 
 
@@ -229,7 +217,7 @@ def test_an_active_joint_limit_holds_in_the_plan():
         top = plan.q[::bound, q.robot.nqb + j].max()
         assert top <= limit - margin + 1e-7, (margin, top, limit)
         assert top >= limit - margin - 1e-4, (margin, top, limit)  # active
-        m = _metrics(q, plan)
+        m = simulated(q, plan)
         assert isinstance(m["max_joint_limit_violation"], float) and m["max_joint_limit_violation"] >= 0.0
         if margin > 0:
             assert m["max_joint_limit_violation"] == 0.0 and m["joint_limits_ok"], m
