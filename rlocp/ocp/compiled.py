@@ -36,7 +36,7 @@ from pathlib import Path
 import casadi as ca
 
 #: Version of the cache layout; part of every key.
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 
 
 class CompileWarning(UserWarning):
@@ -70,10 +70,12 @@ def _compiler_id(cc: str) -> str:
         return cc
 
 
-def cache_key(tpl, cc: str, flags: str) -> str:
-    """Hex key of a template's compiled library (module docstring: what it covers)."""
+def cache_key(tpl, cc: str, flags: str, variant: str = "graph") -> str:
+    """Hex key of a template's compiled library (module docstring: what it covers); ``variant``
+    names how its derivatives are built (:func:`rlocp.ocp.solve.solver_for`)."""
     h = hashlib.sha256()
-    for part in (str(CACHE_FORMAT), tpl.fingerprint(), ca.__version__, _compiler_id(cc), flags, sys.platform):
+    for part in (str(CACHE_FORMAT), tpl.fingerprint(), ca.__version__, _compiler_id(cc), flags, sys.platform,
+                 variant):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()[:32]
@@ -97,19 +99,30 @@ def _valid_entry(folder: Path) -> bool:
         return False
 
 
-def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path) -> dict:
-    """Generate, compile and install the entry ``folder``; return its timings."""
+def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives=None) -> dict:
+    """Generate, compile and install the entry ``folder``; return its timings. ``derivatives``:
+    a callable that returns nlpsol options with derivative Functions for the generated code."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=folder.name + ".tmp-", dir=folder.parent))
     try:
         nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
         plain = {k: v for k, v in opts.items() if k != "iteration_callback"}
-        gen = ca.nlpsol("ocp", "ipopt", nlp, dict(plain, expand=False))
         t0 = time.perf_counter()
+        extra = derivatives() if derivatives is not None else {}
+        gen = ca.nlpsol("ocp", "ipopt", nlp, dict(plain, **extra, expand=False))
         cwd = os.getcwd()
         os.chdir(tmp)
         try:
-            gen.generate_dependencies("nlp.c")
+            if extra:  # generate_dependencies leaves out given derivative Functions: name them all
+                cg = ca.CodeGenerator("nlp.c")
+                cg.add(ca.Function("nlp", [tpl.x, tpl.p], [tpl.f, tpl.g], ["x", "p"], ["f", "g"]))
+                for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_grad"):
+                    cg.add(gen.get_function(name))
+                for fn in extra.values():
+                    cg.add(fn)
+                cg.generate()
+            else:
+                gen.generate_dependencies("nlp.c")
         finally:
             os.chdir(cwd)
         t_gen = time.perf_counter() - t0
@@ -155,7 +168,7 @@ def _entry_lock(folder: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
+def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph", derivatives=None):
     """The template's Ipopt solver from a compiled library: from the cache, else compiled now.
 
     Parameters
@@ -165,6 +178,11 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
         nlpsol options (Ipopt's as ``ipopt.<name>``).
     flags : str
         Compiler flags besides ``-shared -fPIC``.
+    variant : str
+        How the derivatives are built (part of the cache key): ``graph`` or ``stagewise``.
+    derivatives : callable, optional
+        Returns the nlpsol options with the derivative Functions (``jac_g``, ``hess_lag``) to
+        generate; called only when the library is compiled. None: CasADi's own.
 
     Returns
     -------
@@ -179,7 +197,7 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
         warnings.warn("no C compiler found (set CC); the OCP uses the interpreted solver", CompileWarning,
                       stacklevel=2)
         return None, {"compiled": False, "cache": "no-compiler"}
-    folder = cache_dir() / cache_key(tpl, cc, flags)
+    folder = cache_dir() / cache_key(tpl, cc, flags, variant)
     info = {"compiled": True, "library": str(folder / "nlp.so")}
     if _valid_entry(folder):
         try:
@@ -193,7 +211,7 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0"):
         with _entry_lock(folder):  # one process compiles; the others wait, then load its library
             if state == "miss" and _valid_entry(folder):
                 return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")
-            info.update(_build_entry(tpl, opts, cc, flags, folder))
+            info.update(_build_entry(tpl, opts, cc, flags, folder, derivatives))
         return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache=state)
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -31,6 +31,7 @@ from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.solve import Constraints, bounds, finish_template, scale_values
+from rlocp.ocp.stagewise import StageCalls
 from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 from rlocp.registry import register
 
@@ -54,6 +55,37 @@ def full_interval(fns) -> ca.Function:
     return ca.Function("full_interval", [q, v, a, h],
                        [retract(q, h * v + 0.5 * h ** 2 * a), v + h * a, r[:nb], r[nb:], cost],
                        ["q", "v", "a", "h"], ["q_next", "v_next", "base", "tau", "cost"], {"cse": True})
+
+
+def on_tangent(fn: ca.Function, fns, name: str) -> ca.Function:
+    """``fn`` with its first input, a configuration ``q``, replaced by ``(q_ref, dq)``:
+    ``G(q_ref, dq, *rest) = fn(retract(q_ref, dq), *rest)``. The tangent decision ``dq`` then
+    enters the stage call linearly (:mod:`rlocp.ocp.stagewise`)."""
+    qref, dq = ca.SX.sym("q_ref", fns.sizes.nq), ca.SX.sym("dq", fns.sizes.nv)
+    rest = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(1, fn.n_in())]
+    out = fn(fns.chart.retract(qref, dq), *rest)
+    out = [out] if isinstance(out, ca.SX) else list(out)
+    return ca.Function(name, [qref, dq, *rest], out, ["q_ref", "dq"] + [fn.name_in(i) for i in range(1, fn.n_in())],
+                       [fn.name_out(j) for j in range(fn.n_out())], {"cse": True})
+
+
+def full_piece(fns, F: ca.Function) -> ca.Function:
+    """One piece of the transcription on the tangent decisions, with its continuity defect.
+
+    ``G(q_ref, dq, v, a, h, q_ref_next, dq_next) -> (defect, v_next, base, tau, cost)``: the
+    piece of :func:`full_interval` from ``retract(q_ref, dq)``, and ``defect =
+    error(retract(q_ref_next, dq_next), q_next)`` (nv,), ``= 0`` for continuity.
+    """
+    sz = fns.sizes
+    qref, dq, qref1, dq1 = (ca.SX.sym(n, k) for n, k in (("q_ref", sz.nq), ("dq", sz.nv), ("q_ref_next", sz.nq),
+                                                          ("dq_next", sz.nv)))
+    v, a, h = ca.SX.sym("v", sz.nv), ca.SX.sym("a", sz.nv), ca.SX.sym("h")
+    retract = fns.chart.retract
+    qn, vn, base, tau, cost = F(retract(qref, dq), v, a, h)
+    defect = fns.chart.error(retract(qref1, dq1), qn)
+    return ca.Function("full_piece", [qref, dq, v, a, h, qref1, dq1], [defect, vn, base, tau, cost],
+                       ["q_ref", "dq", "v", "a", "h", "q_ref_next", "dq_next"],
+                       ["defect", "v_next", "base", "tau", "cost"], {"cse": True})
 
 
 @register("ocp")
@@ -98,36 +130,38 @@ class FullOcp(OcpMethod):
         p, par = layout.symbols()
         T = par["T"]
         hp, sv, sa = T / M, 1.0 / T, 1.0 / T ** 2
-        retract, error = fns.chart.retract, fns.chart.error
         F = full_interval(fns)
-        path, path_final = fns.node_constraints_p(False), fns.node_constraints_p(True)
-        term = fns.terminal_p()
-        react_fn = fns.reactionless_constraint()
+        piece = full_piece(fns, F)
+        path = on_tangent(fns.node_constraints_p(False), fns, "full_path")
+        path_final = on_tangent(fns.node_constraints_p(True), fns, "full_path_final")
+        term = on_tangent(fns.terminal_p(), fns, "full_terminal")
+        react_fn = on_tangent(fns.reactionless_constraint(), fns, "full_reactionless")
 
         DQ, Vs, As = ca.MX.sym("dq", nv, M + 1), ca.MX.sym("v", nv, M + 1), ca.MX.sym("a", nv, M)
         V, A = sv * Vs, sa * As
         x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As))
-        Q = retract.map(M + 1)(par["qref"], DQ)
+        QR = par["qref"]
 
-        c = Constraints()
-        qn, vn, BASE, TAU, cost = F.map(M)(Q[:, :M], V[:, :M], A, hp)
-        c.add("continuity", ca.vec(error.map(M)(Q[:, 1:], qn)), 0.0, 0.0)
+        c, calls = Constraints(), StageCalls()
+        defect, vn, BASE, TAU, cost = calls(piece, M, QR[:, :M], DQ[:, :M], V[:, :M], A, hp, QR[:, 1:], DQ[:, 1:])
+        c.add("continuity", ca.vec(defect), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
         nodes = list(range(P, M, P))
         NODE = par["node"]
-        _, sing, clear = path.map(N - 1)(Q[:, nodes], V[:, nodes], NODE[:, :N - 1])
-        _, sf, cf = path_final(Q[:, M], V[:, M], NODE[:, N - 1])
-        react = react_fn.map(M)(Q[:, 1:], V[:, 1:])
+        _, sing, clear = calls(path, N - 1, QR[:, nodes], DQ[:, nodes], V[:, nodes], NODE[:, :N - 1]) \
+            if N > 1 else (ca.MX(0, 1),) * 3
+        _, sf, cf = calls(path_final, 1, QR[:, M], DQ[:, M], V[:, M], NODE[:, N - 1])
+        react, = calls(react_fn, M, QR[:, 1:], DQ[:, 1:], V[:, 1:])
         c.add("reactionless", ca.vec(react), 0.0, 0.0, par["reaction_scale"] * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_terminal(term(Q[:, M], V[:, M], par["goal"]), sv)
+        c.add_terminal(calls(term, 1, QR[:, M], DQ[:, M], V[:, M], par["goal"]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
             J = J + wts["jerk"] * ca.sumsqr(A[nb:, 1:] - A[nb:, :-1]) / hp
-        tpl = finish_template(x, p, par, layout, J, c, st.normalize_rows, t_start, pieces=P)
+        tpl = finish_template(x, p, par, layout, J, c, st.normalize_rows, t_start, calls=calls, pieces=P)
         tpl.data.update(F=F, kin=KinematicReduced(fns))
         return tpl
 

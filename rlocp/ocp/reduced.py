@@ -27,6 +27,7 @@ import numpy as np
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.settings import OcpReducedSettings
+from rlocp.ocp.stagewise import StageCalls
 from rlocp.ocp.solve import Constraints, bounds, finish_template, scale_values
 from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 from rlocp.registry import register
@@ -68,26 +69,27 @@ class ReducedOcp(OcpMethod):
         DP, U, AB = sv * DPs, su * Us, su * ABs
         x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs))
 
-        c = Constraints()
-        phn, dpn, BASE, TAU, cost = F.map(M)(PHI[:, :M], DP[:, :M], U, AB, hp, base)
+        c, calls = Constraints(), StageCalls()
+        phn, dpn, BASE, TAU, cost = calls(F, M, PHI[:, :M], DP[:, :M], U, AB, hp, base)
         c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
         c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
         nodes = list(range(P, M, P))
         inner = [i for i in range(1, M) if i % P]
         NODE = par["node"]
-        react, sing, clear = node.map(N - 1)(PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1])
-        rf, sf, cf = node_final(PHI[:, M], DP[:, M], base, NODE[:, N - 1])
-        rin = react_fn.map(len(inner))(PHI[:, inner], DP[:, inner], base) if inner else ca.MX(0, 1)
+        react, sing, clear = calls(node, N - 1, PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1]) \
+            if N > 1 else (ca.MX(0, 1),) * 3
+        rf, sf, cf = calls(node_final, 1, PHI[:, M], DP[:, M], base, NODE[:, N - 1])
+        rin = calls(react_fn, len(inner), PHI[:, inner], DP[:, inner], base)[0] if inner else ca.MX(0, 1)
         c.add("reactionless", ca.vertcat(ca.vec(react), rf, ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_terminal(term(PHI[:, M], DP[:, M], base, par["goal"]), sv)
+        c.add_terminal(calls(term, 1, PHI[:, M], DP[:, M], base, par["goal"]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
         if wts.get("jerk", 0.0) > 0:
             J = J + wts["jerk"] * ca.sumsqr(U[:, 1:] - U[:, :-1]) / hp
-        tpl = finish_template(x, p, par, layout, J, c, st.normalize_rows, t_start, pieces=P)
+        tpl = finish_template(x, p, par, layout, J, c, st.normalize_rows, t_start, calls=calls, pieces=P)
         tpl.data["kin"] = kin
         return tpl
 

@@ -141,8 +141,14 @@ class OcpSettings:
     solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
     it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
     did not converge in 150 s (docs/ocp.md)."""
+    derivatives: str = "stagewise"
+    """How the constraint Jacobian and the Hessian of the Lagrangian are built: ``"stagewise"``,
+    one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
+    the NLP itself is not expanded), or ``"graph"``, CasADi's derivatives of the whole NLP (expanded
+    to one SX graph with ``expand``). Both are exact; docs/ocp.md ("Stage-wise derivatives")
+    measures them."""
     expand: bool = True
-    """Interpreted solver (``compiled`` off): expand the MX NLP into one SX graph before solving.
+    """Interpreted solver with ``derivatives="graph"``: expand the MX NLP into one SX graph before solving.
     Slower to build, faster per iteration; both reach the same optimum by different round-off
     paths (docs/ocp.md)."""
 
@@ -262,6 +268,8 @@ class OcpSettings:
                 raise InputError(f"{tag}: warm_start: {exc}") from None
         if self.compiled is not None and not isinstance(self.compiled, bool):
             raise InputError(f"{tag}: compiled must be True, False or None, got {self.compiled!r}")
+        if self.derivatives not in ("stagewise", "graph"):
+            raise InputError(f"{tag}: derivatives must be 'stagewise' or 'graph', got {self.derivatives!r}")
         if not isinstance(self.compiler_flags, str):
             raise InputError(f"{tag}: compiler_flags must be a string such as '-O1', got {self.compiler_flags!r}")
 

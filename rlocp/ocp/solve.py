@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp.progress import IterationReporter, finish, rebind
+from rlocp.ocp.stagewise import StageCalls, stagewise_derivatives
 from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
 
 #: Ipopt return statuses that count as success.
@@ -89,12 +90,15 @@ def bounds(pair, n: int):
 
 
 def finish_template(x, p, views, layout, J, constraints: Constraints, normalize: bool, t_start: float,
-                    **info) -> NlpTemplate:
+                    calls: StageCalls | None = None, **info) -> NlpTemplate:
     """The :class:`NlpTemplate` of decision vector ``x``, parameters ``p`` and objective ``J``.
 
     The objective is multiplied by the ``objective_scale`` parameter (``1/J`` at the guess, see
     :func:`scale_values`); with ``normalize`` every constraint row by the ``row_scale``
     parameter (:func:`scale_values`). ``t_start`` (``time.perf_counter()``) dates the build.
+    With ``calls`` (:class:`rlocp.ocp.stagewise.StageCalls`), ``J`` and the constraints are in
+    terms of its placeholders: the template's ``f`` and ``g`` get the real outputs, and the
+    placeholder forms are kept for the stage-wise derivatives (:func:`stagewise_functions`).
     """
     g, lbg, ubg = constraints.build()
     g_raw = g
@@ -103,8 +107,14 @@ def finish_template(x, p, views, layout, J, constraints: Constraints, normalize:
         p = ca.vertcat(p, rows)
         layout = ParameterLayout(layout.blocks + [("row_scale", (g.numel(), 1))])
         g = g * rows
-    tpl = NlpTemplate(x=x, p=p, f=views["objective_scale"] * J, g=g, lbg=lbg, ubg=ubg, layout=layout,
+    f = views["objective_scale"] * J
+    if calls is not None:
+        lin = (f, g)
+        f, g, J, g_raw = calls.substitute([f, g, J, g_raw])
+    tpl = NlpTemplate(x=x, p=p, f=f, g=g, lbg=lbg, ubg=ubg, layout=layout,
                       info={"constraints": constraints.count, "constraint_blocks": constraints.blocks, **info})
+    if calls is not None:
+        tpl.data["stagewise"] = (lin, calls)
     tpl.data["J_expr"] = J
     tpl.data["g_raw"] = g_raw
     tpl.t_build = time.perf_counter() - t_start
@@ -151,7 +161,22 @@ def violation(lbx, ubx, lbg, ubg, x: np.ndarray, g: np.ndarray) -> float:
     return float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
 
 
-def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str = "-O0"):
+def stagewise_functions(tpl: NlpTemplate) -> dict | None:
+    """The template's stage-wise ``jac_g`` and ``hess_lag`` Functions
+    (:func:`rlocp.ocp.stagewise.stagewise_derivatives`), built once; None for a template whose
+    transcription did not record its stage calls."""
+    if "stagewise" not in tpl.data:
+        return None
+    if "stagewise_functions" not in tpl.data:
+        (f_lin, g_lin), calls = tpl.data["stagewise"]
+        t0 = time.perf_counter()
+        tpl.data["stagewise_functions"] = stagewise_derivatives(tpl.x, tpl.p, f_lin, g_lin, calls)
+        tpl.data["t_stagewise"] = time.perf_counter() - t0
+    return tpl.data["stagewise_functions"]
+
+
+def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str = "-O0",
+               derivatives: str = "stagewise"):
     """The Ipopt solver of ``tpl`` for these options, built once per option set.
 
     Parameters
@@ -166,6 +191,11 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
         Interpreted solver: expand the MX NLP to SX first.
     flags : str
         Compiler optimization flags.
+    derivatives : {"stagewise", "graph"}
+        ``stagewise``: the constraint Jacobian and the Hessian of the Lagrangian from one SX
+        Jacobian and Hessian per stage Function (:mod:`rlocp.ocp.stagewise`), with the MX NLP
+        not expanded; ``graph``: CasADi's derivatives of the whole NLP graph (expanded to SX with
+        ``expand``).
 
     Returns
     -------
@@ -175,7 +205,8 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     info : dict
         How the solver was obtained (``compiled``, ``cache``, build and compile times, s).
     """
-    key = (repr(sorted(ipopt_options.items())), bool(compiled), bool(expand), flags)
+    stagewise = derivatives == "stagewise" and "stagewise" in tpl.data
+    key = (repr(sorted(ipopt_options.items())), bool(compiled), bool(expand), flags, stagewise)
     if key in tpl.solvers:
         solver, reporter, info = tpl.solvers[key]
         return solver, reporter, dict(info, cache="process")
@@ -184,31 +215,35 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     opts.update({f"ipopt.{k}": v for k, v in ipopt_options.items()})
     t0 = time.perf_counter()
     solver, info = None, {"compiled": False, "cache": "off"}
-    if compiled:
+    if compiled:  # the library holds the derivatives; they are built only to generate it
         from rlocp.ocp.compiled import compiled_solver  # noqa: PLC0415
-        solver, info = compiled_solver(tpl, opts, flags)
+        solver, info = compiled_solver(tpl, opts, flags, variant="stagewise" if stagewise else "graph",
+                                       derivatives=(lambda: stagewise_functions(tpl)) if stagewise else None)
     if solver is None:
         nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
-        solver = ca.nlpsol("ocp", "ipopt", nlp, dict(opts, expand=expand))
-    info = dict(info, t_solver_build=time.perf_counter() - t0)
+        if stagewise:
+            opts.update(stagewise_functions(tpl))
+        solver = ca.nlpsol("ocp", "ipopt", nlp, dict(opts, expand=expand and not stagewise))
+    info = dict(info, t_solver_build=time.perf_counter() - t0, derivatives="stagewise" if stagewise else "graph")
     tpl.solvers[key] = (solver, reporter, info)
     return solver, reporter, info
 
 
 def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, compiled: bool = False,
-                   expand: bool = True, flags: str = "-O0", label: str = "ocp") -> SolveOutcome:
+                   expand: bool = True, flags: str = "-O0", label: str = "ocp",
+                   derivatives: str = "stagewise") -> SolveOutcome:
     """Solve ``tpl`` with the numbers ``values`` (Ipopt with MUMPS) and collect the statistics.
 
     Parameters
     ----------
     tpl : NlpTemplate
     values : NlpValues
-    ipopt_options, compiled, expand, flags
+    ipopt_options, compiled, expand, flags, derivatives
         See :func:`solver_for`.
     label : str
         Name in the progress lines (:mod:`rlocp.ocp.progress`), written if a sink is set.
     """
-    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags)
+    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives)
     scale = float(tpl.layout.unpack(values.p, "objective_scale")[0, 0])
     rebind(reporter, label, scale)
     t0 = time.perf_counter()
@@ -223,6 +258,7 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     stats = {"return_status": status, "iterations": int(st.get("iter_count", -1)),
              "t_solve": t_solve, "t_solver_build": info["t_solver_build"],
              "compiled": info.get("compiled", False), "solver_cache": info.get("cache"),
+             "derivatives": info["derivatives"], "t_stagewise": tpl.data.get("t_stagewise"),
              "constraint_violation": violation(values.lbx, values.ubx, tpl.lbg, tpl.ubg, x, g),
              "objective": float(sol["f"]) / scale,
              "nx": int(tpl.x.numel()), "ng": int(tpl.g.numel()), "np": int(tpl.p.numel())}

@@ -137,7 +137,7 @@ class NlpTemplate:
 
 #: Settings fields that do not change the NLP's structure (solver options and the guess).
 NON_STRUCTURAL = ("ipopt_options", "warm_start", "coarse_N", "expand", "output_dt", "compiled",
-                  "compiler_flags")
+                  "compiler_flags", "derivatives")
 
 _TEMPLATES: dict = {}
 
