@@ -16,10 +16,15 @@ It prints four tables, all measured in this one run (the machine is shared: comp
    time per iteration warm (process).
 4. **joint scaling**: ``ocp-reduced`` per iteration on the planar pair (6 joints), the UR5 pair
    (12) and the xArm7 pair (14) at N = 25.
+5. **derivatives**: the stage-wise derivatives against CasADi's derivatives of the whole
+   (expanded) graph, each cell in a fresh process (cold: no template, empty cache) at the
+   problem's settings (``ocp`` with its warm start, which uses the same derivatives): the wall
+   time, the build of the final solve (template, derivatives, code generation and compiling),
+   its Ipopt iterations and time, the objective and the process's peak resident memory.
 
 Usage::
 
-    python bench/bench_ocp_speed.py [--tables 1 2 3 4] [--problems spinning ur5_pair]
+    python bench/bench_ocp_speed.py [--tables 1 2 3 4 5] [--problems spinning ur5_pair]
 """
 
 from __future__ import annotations
@@ -188,15 +193,60 @@ def table_joint_scaling(names) -> None:
               f"{r['status']}", flush=True)
 
 
+def derivatives_cell(name: str, method: str, derivatives: str, compiled: bool) -> dict:
+    """One cell of table 5, run in this (fresh) process."""
+    import resource  # noqa: PLC0415
+    problem = load_problem(ROOT / "problems" / f"{name}.py")
+    st = settings(problem, method, derivatives=derivatives, compiled=compiled)
+    t0 = time.perf_counter()
+    plan = METHODS[method](st).run(problem)
+    s = plan.stats
+    return {"wall": time.perf_counter() - t0, "build": s["t_template"] + s["t_solver_build"],
+            "iterations": s["iterations"], "t_solve": s["t_solve"], "objective": s["objective"],
+            "status": s["return_status"], "compiled": s["compiled"],
+            "rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}
+
+
+def table_derivatives(problems) -> None:
+    import json  # noqa: PLC0415
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+    print("\n5. stage-wise against whole-graph derivatives (cold, one process per row, problem settings)")
+    print(f"{'problem':<12} {'method':<12} {'derivatives':<10} {'compiled':<9} {'wall s':>7} {'build s':>8} {'iter':>5} "
+          f"{'solve s':>8} {'ms/iter':>8} {'objective':>14} {'peak GB':>8} status")
+    for name in problems:
+        planar = load_problem(ROOT / "problems" / f"{name}.py").robot.planar
+        for method in ("ocp-reduced", "ocp"):
+            for der in ("stagewise", "graph"):
+                with tempfile.TemporaryDirectory() as cache:
+                    env = dict(os.environ, RLOCP_CACHE_DIR=cache)
+                    out = subprocess.run([sys.executable, __file__, "--derivatives-cell", name, method, der,
+                                          "1" if planar else "0"], capture_output=True, text=True, env=env)
+                if out.returncode != 0:
+                    print(f"{name:<12} {method:<12} {der:<10} failed: {(out.stderr.strip().splitlines() or ['?'])[-1]}")
+                    continue
+                r = json.loads(out.stdout.strip().splitlines()[-1])
+                print(f"{name:<12} {method:<12} {der:<10} {str(r['compiled']):<9} {r['wall']:>7.1f} {r['build']:>8.1f} "
+                      f"{r['iterations']:>5} {r['t_solve']:>8.2f} {1e3 * r['t_solve'] / max(r['iterations'], 1):>8.1f} "
+                      f"{r['objective']:>14.8g} {r['rss_gb']:>8.2f} {r['status']}", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tables", type=int, nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--tables", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--problems", nargs="+", default=["spinning", "ur5_pair"])
     ap.add_argument("--naive-N", type=int, default=100)
     ap.add_argument("--naive-iterations", type=int, default=30)
     ap.add_argument("--N", type=int, nargs="+", default=[50, 100, 200, 400])
     ap.add_argument("--joint-problems", nargs="+", default=["spinning", "ur5_pair", "xarm7_pair"])
+    ap.add_argument("--derivatives-cell", nargs=4, metavar=("PROBLEM", "METHOD", "DERIVATIVES", "COMPILED"),
+                    help="run one cell of table 5 and print it as JSON (used by table 5)")
     args = ap.parse_args(argv)
+    if args.derivatives_cell:
+        import json  # noqa: PLC0415
+        name, method, der, comp = args.derivatives_cell
+        print(json.dumps(derivatives_cell(name, method, der, comp == "1")))
+        return 0
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)")
     if 1 in args.tables:
         table_cold_warm(args.problems)
@@ -206,6 +256,8 @@ def main(argv=None) -> int:
         table_n_scaling(args.N)
     if 4 in args.tables:
         table_joint_scaling(args.joint_problems)
+    if 5 in args.tables:
+        table_derivatives(args.problems)
     print(f"\nload average at the end: {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -100,7 +100,7 @@ class OcpMethod(Method):
         t_setup = time.perf_counter() - t0 - t_guess
         out = solve_template(tpl, values, st.ipopt(warm=guess.source != "interpolation"),
                              compiled=st.use_compiled(problem), expand=st.expand, flags=st.compiler_flags,
-                             label=solve_label(self.name, st.N), derivatives=st.derivatives)
+                             label=solve_label(self.name, st.N), derivatives=st.use_derivatives(problem))
         plan = values.decode(out.x)
         S, gjm = self._indices(fns, plan["q"])
         xh = self._task_velocities(fns, plan["q"], plan["v"])

@@ -19,7 +19,6 @@ from __future__ import annotations
 from functools import cached_property
 
 import casadi as ca
-import numpy as np
 
 
 class KinematicReduced:

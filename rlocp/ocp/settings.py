@@ -141,12 +141,15 @@ class OcpSettings:
     solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
     it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
     did not converge in 150 s (docs/ocp.md)."""
-    derivatives: str = "stagewise"
+    derivatives: str | None = None
     """How the constraint Jacobian and the Hessian of the Lagrangian are built: ``"stagewise"``,
     one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
     the NLP itself is not expanded), or ``"graph"``, CasADi's derivatives of the whole NLP (expanded
-    to one SX graph with ``expand``). Both are exact; docs/ocp.md ("Stage-wise derivatives")
-    measures them."""
+    to one SX graph with ``expand``). Both are exact, to round-off. None (the default): stage-wise
+    for spatial robots (on the dual UR5 ``ocp-reduced`` built in 29 s and 0.65 GB against 67 s and
+    5.3 GB), the graph for planar ones, whose paper problems were validated on it: the stationary
+    problem's ``ocp`` is sensitive to round-off at N = 40–60 with either (docs/ocp.md, "Stage-wise
+    derivatives")."""
     expand: bool = True
     """Interpreted solver with ``derivatives="graph"``: expand the MX NLP into one SX graph before solving.
     Slower to build, faster per iteration; both reach the same optimum by different round-off
@@ -175,6 +178,13 @@ class OcpSettings:
         if isinstance(self.objective, str):
             return {self.objective: 1.0}
         return dict(self.objective)
+
+    def use_derivatives(self, problem=None) -> str:
+        """``derivatives``, or for None ``"graph"`` on a planar ``problem``'s robot and
+        ``"stagewise"`` otherwise (see ``derivatives``)."""
+        if self.derivatives is not None:
+            return self.derivatives
+        return "graph" if problem is not None and problem.robot.planar else "stagewise"
 
     def use_compiled(self, problem=None) -> bool:
         """Whether to compile: ``compiled``; for None, a planar ``problem``'s robot unless
@@ -268,8 +278,8 @@ class OcpSettings:
                 raise InputError(f"{tag}: warm_start: {exc}") from None
         if self.compiled is not None and not isinstance(self.compiled, bool):
             raise InputError(f"{tag}: compiled must be True, False or None, got {self.compiled!r}")
-        if self.derivatives not in ("stagewise", "graph"):
-            raise InputError(f"{tag}: derivatives must be 'stagewise' or 'graph', got {self.derivatives!r}")
+        if self.derivatives not in (None, "stagewise", "graph"):
+            raise InputError(f"{tag}: derivatives must be None, 'stagewise' or 'graph', got {self.derivatives!r}")
         if not isinstance(self.compiler_flags, str):
             raise InputError(f"{tag}: compiler_flags must be a string such as '-O1', got {self.compiler_flags!r}")
 

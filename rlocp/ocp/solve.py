@@ -4,8 +4,7 @@ solve, and the statistics of the result."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from typing import Any, Callable
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
