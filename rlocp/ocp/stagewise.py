@@ -98,13 +98,18 @@ def _blockdiag(m: ca.MX, width: int, count: int) -> ca.MX:
 
 def _stage_derivatives(fn: ca.Function, xdep: list[int]):
     """SX Functions ``jac(ins…) -> ∂F/∂z`` and ``hess(ins…, w) -> ∇²_zz(wᵀF)`` of one stage,
-    ``z`` the inputs ``xdep`` stacked."""
+    ``z`` the inputs ``xdep`` stacked.
+
+    Without CSE: the stage Function is already eliminated, and CasADi's derivative graphs share
+    their subexpressions; on the UR5 pair's node CSE took 9.7 s of the 10 s build for 2 % fewer
+    instructions (662 k against 675 k) and no faster evaluation (4.03 against 4.08 ms).
+    """
     ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
     out = ca.vertcat(*fn.call(ins))
     z = ca.vertcat(*[ins[i] for i in xdep])
     w = ca.SX.sym("w", out.numel())
-    jac = ca.Function(f"{fn.name()}_jac", ins, [ca.jacobian(out, z)], {"cse": True})
-    hess = ca.Function(f"{fn.name()}_hess", ins + [w], [ca.hessian(ca.dot(w, out), z)[0]], {"cse": True})
+    jac = ca.Function(f"{fn.name()}_jac", ins, [ca.jacobian(out, z)])
+    hess = ca.Function(f"{fn.name()}_hess", ins + [w], [ca.hessian(ca.dot(w, out), z)[0]])
     return jac, hess
 
 
