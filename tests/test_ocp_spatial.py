@@ -23,8 +23,8 @@ from conftest import PROBLEMS
 from ocp_checks import accept_at_nodes, simulated
 
 #: Grids for CI (both problems' defaults are N = 25 × 4; docs/ocp.md has those runs). The xArm7
-#: pair at N = 10 × 4 took, idle: ocp-reduced 101 s (116 iterations) and ocp 78 s (56 iterations),
-#: their simulations 26–29 s each, 8.2 GB at the peak.
+#: pair at N = 10 × 4, both OCPs, took 89 s with the stage-wise derivatives (load about 2), its
+#: simulations 27–28 s each; with the expanded graph it was 179 s and 8.2 GB at the peak.
 N_CI = {"ur5_pair": 25, "xarm7_pair": 10}
 
 
@@ -65,8 +65,8 @@ def test_spatial_iterations_stay_close_to_planar(spatial, request):
     """Warm-started iteration counts of the same order as on the planar problems (14–20)."""
     p, red, full, _ = spatial
     if p.name == "xarm7_pair":
-        request.applymarker(pytest.mark.xfail(strict=True, reason="the redundant pair's ocp-reduced took 116 "
-                                              "iterations at N = 10 (issue 9, open: docs/ocp.md)"))
+        request.applymarker(pytest.mark.xfail(strict=True, reason="the redundant pair's iteration counts are "
+                                              "above these bounds at N = 10 (issue 9, open: docs/ocp.md)"))
     assert full.stats["iterations"] <= 40, full.message
     assert red.stats["iterations"] <= 100, red.message
 

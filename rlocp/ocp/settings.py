@@ -159,9 +159,10 @@ class OcpSettings:
     """Generate C for the NLP and its derivatives, compile it and cache the library on disk
     (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
     compiles planar robots unless the environment sets ``RLOCP_COMPILE=0``, and does not compile
-    spatial ones: there the C of the singularity bounds' Hessians was 155 MB on the UR5 pair, more
-    than the compiler could build in 10 minutes and 7.5 GB (docs/ocp.md). Without a working
-    compiler the interpreted solver is used after one warning."""
+    spatial ones: their stage-wise derivatives build in seconds interpreted, while compiling the
+    UR5 pair's ``ocp-reduced`` took 140 s for 25 % less time per iteration (the whole graph's C
+    was 155 MB and did not compile in 10 minutes; docs/ocp.md). Without a working compiler the
+    interpreted solver is used after one warning."""
     compiler_flags: str = "-O0"
     """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). -O0: on the planar
     spinning problem -O1 compiled 5× longer (150 s against 28 s) for no measurable gain per
