@@ -28,6 +28,11 @@ from rlocp.registry import get_method
 #: Methods whose failure makes ``rlocp solve`` exit with code 3.
 OCP_METHODS = ("ocp-reduced", "ocp")  # in this order, so that ocp can start from the ocp-reduced plan
 
+#: Figure jobs drawn at once beside the planning (:class:`rlocp.report.background.BackgroundJobs`):
+#: with one, a method's submit waited for the previous method's figures (5–7 s each on
+#: problems/spinning.py), and the comparison figures for the last method's.
+FIGURE_JOBS = 2
+
 
 @dataclass
 class MethodRun:
@@ -211,7 +216,7 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
     started = datetime.now(timezone.utc).isoformat()
     runs = []
     # A method's figures and animation are drawn in a forked child while the next method plans.
-    with BackgroundJobs(max_running=1 if figures else 0) as drawing:
+    with BackgroundJobs(max_running=FIGURE_JOBS if figures else 0) as drawing:
         for name in methods:
             run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
             log(f"[{name}] writing its results{' (figures and animation in the background)' if figures else ''} ...")

@@ -146,8 +146,8 @@ class OcpSettings:
     one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
     the NLP itself is not expanded), or ``"graph"``, CasADi's derivatives of the whole NLP (expanded
     to one SX graph with ``expand``). Both are exact, to round-off. None (the default): stage-wise
-    for spatial robots (on the dual UR5 ``ocp-reduced`` built in 29 s and 0.65 GB against 67 s and
-    5.3 GB), the graph for planar ones, whose paper problems were validated on it: the stationary
+    for spatial robots (on the dual UR5 ``ocp-reduced`` took 17 s and 0.34 GB from scratch against
+    93 s and 5.1 GB), the graph for planar ones, whose paper problems were validated on it: the stationary
     problem's ``ocp`` is sensitive to round-off at N = 40–60 with either (docs/ocp.md, "Stage-wise
     derivatives")."""
     expand: bool = True
