@@ -156,17 +156,18 @@ def table_naive(N: int, max_iter: int) -> None:
     rows = []
     with tempfile.TemporaryDirectory() as cache:
         os.environ["RLOCP_CACHE_DIR"] = cache
-        for label, comp in (("rlocp compiled", True), ("rlocp interpreted", False)):
+        for label, comp, der in (("compiled, graph", True, "graph"), ("compiled, stagewise", True, "stagewise"),
+                                 ("interp., graph", False, "graph"), ("interp., stagewise", False, "stagewise")):
             clear_templates()
-            st = replace(base, compiled=comp)
+            st = replace(base, compiled=comp, derivatives=der)
             timed(ReducedOcp, st, problem)  # build (and compile) once
             r = timed(ReducedOcp, st, problem)
             rows.append((label, r["iterations"], r["t_solve"], r["ms_per_it"], r["status"]))
     nv = naive_reduced(problem, N, 2, max_iter)
     rows.append(("naive Opti/MX", nv["iterations"], nv["t_solve"], nv["ms_per_it"], nv["status"]))
-    print(f"{'solver':<18} {'iter':>5} {'solve s':>8} {'ms/iter':>8}  naive/this  status")
+    print(f"{'solver':<20} {'iter':>5} {'solve s':>8} {'ms/iter':>8}  naive/this  status")
     for label, it, ts, ms, status in rows:
-        print(f"{label:<18} {it:>5} {ts:>8.2f} {ms:>8.1f}  {nv['ms_per_it'] / ms:>9.1f}x  {status}", flush=True)
+        print(f"{label:<20} {it:>5} {ts:>8.2f} {ms:>8.1f}  {nv['ms_per_it'] / ms:>9.1f}x  {status}", flush=True)
 
 
 def table_n_scaling(Ns) -> None:
