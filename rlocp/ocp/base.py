@@ -90,7 +90,7 @@ class OcpMethod(Method):
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
         continuation = []
-        guess = initial_guess(fns, t, initial_plan)
+        guess = initial_guess(fns, t, initial_plan, plan_t=self.guess_times(st, float(problem.T)))
         if guess.source == "interpolation" and st.coarse_N is not None and st.N > st.coarse_N:
             unusable = guess.note
             guess, continuation = self._continuation(problem, fns, t, guess)
@@ -144,10 +144,15 @@ class OcpMethod(Method):
         if plan is None:
             guess.note = f"grid continuation failed at N = {grid}; started from the interpolation"
             return guess, record
-        out = plan_guess(fns, t, plan)
+        out = plan_guess(fns, self.guess_times(st, float(problem.T)), plan)
         out.source = "grid-continuation"  # from the interpolation through the grids in the record
         out.note = "grid continuation from N = " + ", ".join(str(r["N"]) for r in record if r["return_status"] in SUCCESS_STATUSES)
         return out, record
+
+    @staticmethod
+    def guess_times(st, T: float) -> np.ndarray:
+        """Where a plan is sampled for the guess, s: the nodes (N + 1,); ``ocp`` overrides it."""
+        return np.linspace(0.0, T, st.N + 1)
 
     @staticmethod
     def _indices(fns: OcpFunctions, Q: np.ndarray):

@@ -96,6 +96,16 @@ class FullOcp(OcpMethod):
     settings_class = OcpSettings
 
     @staticmethod
+    def guess_times(st, T: float) -> np.ndarray:
+        """The piece boundaries (N·substeps + 1,), s: where a plan is sampled for the guess.
+
+        Sampled at the nodes only, the guess interpolated φ and φ̇ linearly in between, which are
+        not one motion: from the dual xArm7's reduced plan (N = 10) the guess then broke the
+        configuration continuity by 0.45 and the base rows by 2.5 (scaled), and ``ocp`` took 56
+        iterations; sampled at the pieces, 36, to a 1.2 % lower objective (docs/ocp.md)."""
+        return np.linspace(0.0, T, st.N * st.substeps + 1)
+
+    @staticmethod
     def guess_states(fns, kin, guess, t):
         """Full states of a joint-motion guess, linearly interpolated to the times ``t``.
 

@@ -123,7 +123,8 @@ def interpolation_guess(fns, t: np.ndarray) -> Guess:
 
 
 def plan_guess(fns, t: np.ndarray, plan) -> Guess:
-    """Resample a heuristic plan's joint motion on the node grid (linear interpolation).
+    """Resample a plan's joint motion at the times ``t`` (linear interpolation;
+    :meth:`rlocp.ocp.base.OcpMethod.guess_times`).
 
     Raises
     ------
@@ -151,8 +152,9 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method, tau=tau)
 
 
-def initial_guess(fns, t: np.ndarray, initial_plan=None) -> Guess:
-    """The guess from ``initial_plan`` (:func:`plan_guess`), else the interpolation.
+def initial_guess(fns, t: np.ndarray, initial_plan=None, plan_t: np.ndarray | None = None) -> Guess:
+    """The guess from ``initial_plan`` (:func:`plan_guess`, sampled at ``plan_t`` if given, else at
+    ``t``), else the interpolation at ``t``.
 
     ``initial_plan`` is the plan of the settings' ``warm_start``, resolved by
     :func:`rlocp.method.resolve_warm_start`, or one given to ``run``. A plan that is unusable
@@ -162,7 +164,7 @@ def initial_guess(fns, t: np.ndarray, initial_plan=None) -> Guess:
     if initial_plan is None:
         return interpolation_guess(fns, t)
     try:
-        return plan_guess(fns, t, initial_plan)
+        return plan_guess(fns, t if plan_t is None else plan_t, initial_plan)
     except WarmStartUnavailable as exc:
         g = interpolation_guess(fns, t)
         g.note = f"initial plan unusable ({str(exc).splitlines()[0]}); used the interpolation"
