@@ -159,8 +159,7 @@ class FullOcp(OcpMethod):
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
         nodes = list(range(P, M, P))
         NODE = par["node"]
-        _, sing, clear = calls(path, N - 1, QR[:, nodes], DQ[:, nodes], V[:, nodes], NODE[:, :N - 1]) \
-            if N > 1 else (ca.MX(0, 1),) * 3
+        _, sing, clear = calls(path, N - 1, QR[:, nodes], DQ[:, nodes], V[:, nodes], NODE[:, :N - 1])
         _, sf, cf = calls(path_final, 1, QR[:, M], DQ[:, M], V[:, M], NODE[:, N - 1])
         react, = calls(react_fn, M, QR[:, 1:], DQ[:, 1:], V[:, 1:])
         c.add("reactionless", ca.vec(react), 0.0, 0.0, par["reaction_scale"] * sv)

@@ -77,8 +77,7 @@ class ReducedOcp(OcpMethod):
         nodes = list(range(P, M, P))
         inner = [i for i in range(1, M) if i % P]
         NODE = par["node"]
-        react, sing, clear = calls(node, N - 1, PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1]) \
-            if N > 1 else (ca.MX(0, 1),) * 3
+        react, sing, clear = calls(node, N - 1, PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1])
         rf, sf, cf = calls(node_final, 1, PHI[:, M], DP[:, M], base, NODE[:, N - 1])
         rin = calls(react_fn, len(inner), PHI[:, inner], DP[:, inner], base)[0] if inner else ca.MX(0, 1)
         c.add("reactionless", ca.vertcat(ca.vec(react), rf, ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)

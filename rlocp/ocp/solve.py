@@ -257,7 +257,8 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     stats = {"return_status": status, "iterations": int(st.get("iter_count", -1)),
              "t_solve": t_solve, "t_solver_build": info["t_solver_build"],
              "compiled": info.get("compiled", False), "solver_cache": info.get("cache"),
-             "derivatives": info["derivatives"], "t_stagewise": tpl.data.get("t_stagewise"),
+             "derivatives": info["derivatives"],
+             "t_stagewise": tpl.data.get("t_stagewise") if info["derivatives"] == "stagewise" else None,
              "constraint_violation": violation(values.lbx, values.ubx, tpl.lbg, tpl.ubg, x, g),
              "objective": float(sol["f"]) / scale,
              "nx": int(tpl.x.numel()), "ng": int(tpl.g.numel()), "np": int(tpl.p.numel())}
