@@ -17,7 +17,8 @@ Constraints: the initial state; H̃bm(q)·φ̇ = 0 (3b) at every node and piece 
 EE positions and velocities equal to the moving grapple points' at T; torque, joint-rate and
 joint-limit bounds; singularity lower bounds and link–target clearance at the nodes.
 
-Decision vector: ``[vec(δQ), vec(V)/s_v, vec(A)/s_a]`` with ``s_v = 1/T`` and ``s_a = 1/T²``.
+Decision vector: ``[vec(δQ), vec(V)/s_v, vec(A)/s_a, vec(Z)]`` with ``s_v = 1/T`` and ``s_a = 1/T²``;
+``Z`` are the lifted singularity bound's variables at nodes 1..N (``OcpSettings.lift_singularity``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp.base import OcpMethod
+from rlocp.ocp.guess import lift_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.solve import Constraints, bounds, finish_template, scale_values
@@ -149,7 +151,8 @@ class FullOcp(OcpMethod):
 
         DQ, Vs, As = ca.MX.sym("dq", nv, M + 1), ca.MX.sym("v", nv, M + 1), ca.MX.sym("a", nv, M)
         V, A = sv * Vs, sa * As
-        x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As))
+        Z = ca.MX.sym("z", fns.lift_size, N)  # the lifted singularity bound's variables, nodes 1..N
+        x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As), ca.vec(Z))
         QR = par["qref"]
 
         c, calls = Constraints(), StageCalls()
@@ -159,12 +162,15 @@ class FullOcp(OcpMethod):
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
         nodes = list(range(P, M, P))
         NODE = par["node"]
-        _, sing, clear = calls(path, N - 1, QR[:, nodes], DQ[:, nodes], V[:, nodes], NODE[:, :N - 1])
-        _, sf, cf = calls(path_final, 1, QR[:, M], DQ[:, M], V[:, M], NODE[:, N - 1])
+        zn, zf = ((Z[:, :N - 1],), (Z[:, N - 1],)) if fns.lifted else ((), ())
+        _, sing, clear, *lift = calls(path, N - 1, QR[:, nodes], DQ[:, nodes], V[:, nodes], NODE[:, :N - 1], *zn)
+        _, sf, cf, *lift_f = calls(path_final, 1, QR[:, M], DQ[:, M], V[:, M], NODE[:, N - 1], *zf)
         react, = calls(react_fn, M, QR[:, 1:], DQ[:, 1:], V[:, 1:])
         c.add("reactionless", ca.vec(react), 0.0, 0.0, par["reaction_scale"] * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
+        if fns.lifted:
+            c.add("singularity_lift", ca.vertcat(ca.vec(lift[0]), lift_f[0]), 0.0, 0.0)
         c.add_terminal(calls(term, 1, QR[:, M], DQ[:, M], V[:, M], par["goal"]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
@@ -204,10 +210,11 @@ class FullOcp(OcpMethod):
         lb_v, ub_v = np.full((nv, M + 1), -np.inf), np.full((nv, M + 1), np.inf)
         lb_v[nb:, :], ub_v[nb:, :] = (dlo / sv)[:, None], (dhi / sv)[:, None]
         lb_v[:, 0] = ub_v[:, 0] = 0.0
-        free = np.full(nv * M, np.inf)
+        free = np.full(nv * M + fns.lift_size * N, np.inf)
         lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])
         ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), free])
-        x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F")])
+        z0 = lift_guess(fns, [Qref[:, P * k] for k in range(1, N + 1)])
+        x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F"), z0])
         pvals = {"qref": Qref, **fns.problem_values(N, stau)}
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
@@ -223,7 +230,7 @@ class FullOcp(OcpMethod):
         r = max(1, int(np.ceil(hp / fns.settings.output_dt - 1e-9)))
         DQ = xs[:nv * (M + 1)].reshape(M + 1, nv).T
         V = sv * xs[nv * (M + 1):2 * nv * (M + 1)].reshape(M + 1, nv).T
-        A = sa * xs[2 * nv * (M + 1):].reshape(M, nv).T
+        A = sa * xs[2 * nv * (M + 1):2 * nv * (M + 1) + nv * M].reshape(M, nv).T
         Q = np.asarray(fns.chart.retract.map(M + 1)(Qref, DQ))
         TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp)[3])
         K = M * r + 1

@@ -122,6 +122,25 @@ def interpolation_guess(fns, t: np.ndarray) -> Guess:
     return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source="interpolation")
 
 
+def lift_guess(fns, configurations) -> np.ndarray:
+    """The lifted singularity variables at the guess: ``vec(Z)`` at each configuration, stacked
+    (:meth:`rlocp.ocp.stages.OcpFunctions.lift_value`); empty when the bound is not lifted.
+
+    Parameters
+    ----------
+    fns : OcpFunctions
+    configurations : sequence of ndarray, each shape (nq,)
+        The node configurations 1..N.
+
+    Returns
+    -------
+    ndarray, shape (N·lift_size,)
+    """
+    if not fns.lifted:
+        return np.zeros(0)
+    return np.concatenate([fns.lift_value(np.asarray(q, dtype=float).ravel()) for q in configurations])
+
+
 def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     """Resample a plan's joint motion at the times ``t`` (linear interpolation;
     :meth:`rlocp.ocp.base.OcpMethod.guess_times`).

@@ -87,15 +87,17 @@ class KinematicReduced:
                            ["phi_next", "dphi_next", "base_rows", "tau", "cost"], {"cse": True})
 
     def node(self, final: bool = False) -> ca.Function:
-        """``node(phi, dphi, base, node) -> (reactionless, singular, clearance)`` at a node (see
-        :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`)."""
+        """``node(phi, dphi, base, node[, z]) -> (reactionless, singular, clearance[, lift])`` at a
+        node (see :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`; ``z`` and ``lift`` when
+        the singularity bound is lifted)."""
         phi, dphi, base = self._syms()
-        pn = ca.SX.sym("node", self.fns.n_node_values)
+        path = self.fns.node_constraints_p(final)
+        extra = [ca.SX.sym(path.name_in(i), path.sparsity_in(i)) for i in range(2, path.n_in())]
         q = self.q_of_phi(phi, base)
-        react, sing, clear = self.fns.node_constraints_p(final)(q, ca.vertcat(ca.SX.zeros(self.nb), dphi), pn)
-        return ca.Function("kin_node_final" if final else "kin_node", [phi, dphi, base, pn],
-                           [react, sing, clear], ["phi", "dphi", "base", "node"],
-                           ["reactionless", "singular", "clearance"], {"cse": True})
+        outs = path(q, ca.vertcat(ca.SX.zeros(self.nb), dphi), *extra)
+        return ca.Function("kin_node_final" if final else "kin_node", [phi, dphi, base, *extra], list(outs),
+                           ["phi", "dphi", "base"] + [path.name_in(i) for i in range(2, path.n_in())],
+                           [path.name_out(j) for j in range(path.n_out())], {"cse": True})
 
     def terminal(self) -> ca.Function:
         """``terminal(phi, dphi, base, goal) -> (position, velocity, orientation)`` of

@@ -13,8 +13,9 @@ mass matrix and no null-space projector is differentiated: on the spatial dual a
 of one interval of the earlier projector form had 4.9 M instructions (docs/ocp.md). The
 singularity and clearance bounds hold at the nodes.
 
-Decision vector: ``[vec(Φ), vec(Φ̇)/s_v, vec(U)/s_u, vec(A_b)/s_u]`` with ``s_v = 1/T``,
-``s_u = 1/T²`` (rad, rad/s, rad/s²); ``U`` and ``A_b`` have one column per piece.
+Decision vector: ``[vec(Φ), vec(Φ̇)/s_v, vec(U)/s_u, vec(A_b)/s_u, vec(Z)]`` with ``s_v = 1/T``,
+``s_u = 1/T²`` (rad, rad/s, rad/s²); ``U`` and ``A_b`` have one column per piece, ``Z`` one per
+node 1..N when the singularity bound is lifted (``OcpSettings.lift_singularity``), else none.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.kinematic import KinematicReduced
+from rlocp.ocp.guess import lift_guess
 from rlocp.ocp.settings import OcpReducedSettings
 from rlocp.ocp.stagewise import StageCalls
 from rlocp.ocp.solve import Constraints, bounds, finish_template, scale_values
@@ -67,7 +69,8 @@ class ReducedOcp(OcpMethod):
         PHI, DPs, Us = ca.MX.sym("phi", n, M + 1), ca.MX.sym("dphi", n, M + 1), ca.MX.sym("u", n, M)
         ABs = ca.MX.sym("ab", nb, M)
         DP, U, AB = sv * DPs, su * Us, su * ABs
-        x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs))
+        Z = ca.MX.sym("z", fns.lift_size, N)  # the lifted singularity bound's variables, nodes 1..N
+        x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs), ca.vec(Z))
 
         c, calls = Constraints(), StageCalls()
         phn, dpn, BASE, TAU, cost = calls(F, M, PHI[:, :M], DP[:, :M], U, AB, hp, base)
@@ -77,12 +80,15 @@ class ReducedOcp(OcpMethod):
         nodes = list(range(P, M, P))
         inner = [i for i in range(1, M) if i % P]
         NODE = par["node"]
-        react, sing, clear = calls(node, N - 1, PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1])
-        rf, sf, cf = calls(node_final, 1, PHI[:, M], DP[:, M], base, NODE[:, N - 1])
+        zn, zf = ((Z[:, :N - 1],), (Z[:, N - 1],)) if fns.lifted else ((), ())
+        react, sing, clear, *lift = calls(node, N - 1, PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1], *zn)
+        rf, sf, cf, *lift_f = calls(node_final, 1, PHI[:, M], DP[:, M], base, NODE[:, N - 1], *zf)
         rin = calls(react_fn, len(inner), PHI[:, inner], DP[:, inner], base)[0] if inner else ca.MX(0, 1)
         c.add("reactionless", ca.vertcat(ca.vec(react), rf, ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)
         c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
         c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
+        if fns.lifted:
+            c.add("singularity_lift", ca.vertcat(ca.vec(lift[0]), lift_f[0]), 0.0, 0.0)
         c.add_terminal(calls(term, 1, PHI[:, M], DP[:, M], base, par["goal"]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
@@ -117,11 +123,12 @@ class ReducedOcp(OcpMethod):
         lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
         lb_dp, ub_dp = np.tile((dlo / sv)[:, None], M + 1), np.tile((dhi / sv)[:, None], M + 1)
         lb_dp[:, 0] = ub_dp[:, 0] = 0.0
-        free_u, free_ab = np.full(n * M, np.inf), np.full(sz.nb * M, np.inf)
-        lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free_u, -free_ab])
-        ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free_u, free_ab])
+        free = np.full((n + sz.nb) * M + fns.lift_size * N, np.inf)
+        lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free])
+        ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free])
+        z0 = lift_guess(fns, [fns.phi_to_q()(phi_p[P * k]) for k in range(1, N + 1)])
         x0 = np.concatenate([phi_p.ravel(), (dphi_p / sv).ravel(), (ug / su).ravel(),
-                             (np.asarray(ab_g) / su).ravel("F")])
+                             (np.asarray(ab_g) / su).ravel("F"), z0])
         pvals = {"base": base, **fns.problem_values(N, stau)}
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),

@@ -89,6 +89,13 @@ class OcpSettings:
     """Lower bound on S of H̃bh^d, in S's own units (which depend on the robot: 59 at the paper's
     start pose, 0.016 on the dual UR5). None (the default): ``bound_fraction`` × S at the start
     pose, so the default fits any robot."""
+    lift_singularity: bool = True
+    """Impose the S bound through a lifted variable per node, ``Z = Jg⁺·E_d`` with the equality
+    ``G(q)·Z = B(q)`` (:meth:`rlocp.ocp.stages.OcpFunctions.lifted_singularity`), instead of the
+    symbolic inverse of Jg, whose poles make S a rational function of q. From the interpolation
+    at N = 25 × 4, ``ocp-reduced`` on the paper's problems took 83 against 122 iterations
+    (spinning), 91 against 175 (intermediate), 56 against 76 (stationary) and 98 against 100
+    (fast_spin); docs/ocp.md ("The lifted singularity bound")."""
     gjm_bound: bool = True
     """Impose sqrt(det(Jg_i Jg_iᵀ)) ≥ ``gjm_threshold`` for each arm's GJM at every node."""
     gjm_threshold: float | None = None

@@ -353,9 +353,81 @@ class OcpFunctions:
                     out += self.shape.segment_margins(A, B, need, CasadiOps, size=size)
         return ca.vertcat(*out)
 
-    def node_constraints_p(self, final: bool = False) -> ca.Function:
-        """``path(q, v, node) -> (reactionless, singular, clearance)``, all ``= 0`` or ``≥ 0``;
-        ``node`` (n_node_values,) the node's parameters (:meth:`node_values`).
+    @property
+    def lifted(self) -> bool:
+        """Whether the S bound is imposed in its lifted form (``OcpSettings.lift_singularity``;
+        :meth:`lifted_singularity`)."""
+        return bool(self.settings.lift_singularity and self.settings.singularity_bound)
+
+    @property
+    def lift_size(self) -> int:
+        """Entries of the lifted variable ``Z`` per node: r·d, with r = min(m, n) (m task rows of
+        all arms, n joints) and d the dependent task velocities; 0 when not lifted."""
+        if not self.lifted:
+            return 0
+        return self._lift_rows * len(self.sym.layout.dependent)
+
+    @property
+    def _lift_rows(self) -> int:
+        return min(len(self.robot.task_rows) * self.sizes.n_arms, self.sizes.n)
+
+    def _lift_matrices(self, Jg, Ed):
+        """``(G, B)`` with ``Z = G⁻¹·B`` the dependent columns of Jg's right inverse
+        (:func:`rlocp.dynamics.quantities.right_inverse`): square Jg: G = Jg, B = E_d; wide
+        (redundant arms): G = Jg·Jgᵀ, B = E_d (then H̃bh^d = H̃bm·Jgᵀ·Z); tall: G = JgᵀJg,
+        B = Jgᵀ·E_d (then H̃bh^d = H̃bm·Z, as for a square Jg). Numeric or SX."""
+        m, n = Jg.shape
+        if m == n:
+            return Jg, Ed
+        if m < n:
+            return Jg @ Jg.T, Ed
+        return Jg.T @ Jg, Jg.T @ Ed
+
+    def _dependent_selector(self, m: int) -> np.ndarray:
+        """E_d (m, d): the columns of the identity at the dependent task velocities."""
+        dep = list(self.sym.layout.dependent)
+        Ed = np.zeros((m, len(dep)))
+        Ed[dep, range(len(dep))] = 1.0
+        return Ed
+
+    def lifted_singularity(self, q, Z, sign, threshold):
+        """The S bound (14) on H̃bh^d without the symbolic inverse of Jg.
+
+        ``H̃bh^d = H̃bm·Jg⁺·E_d`` (E_d selects the dependent task velocities) has poles where Jg is
+        singular, and its Hessian grows with the inverse. With the decision ``Z`` standing
+        for ``Jg⁺·E_d`` through the bilinear equality ``G(q)·Z = B(q)`` (:meth:`_lift_matrices`),
+        the bound is a polynomial in q and Z.
+
+        Parameters
+        ----------
+        q : casadi.SX, shape (nq,)
+        Z : casadi.SX, shape (min(m, n), d)
+        sign, threshold : casadi.SX
+            The bound's sign at the start pose and its threshold (:meth:`node_values`).
+
+        Returns
+        -------
+        measure : casadi.SX
+            ``sign·det(H̃bh^d) − threshold`` (square H̃bh^d), else ``det(H̃bh^d H̃bh^dᵀ) −
+            threshold²``; ``≥ 0``.
+        residual : casadi.SX, shape (lift_size,)
+            ``vec(G·Z − B)``, ``= 0``.
+        """
+        Jg, Hm = self.sym["Jg"](q), self.sym["H_bm_tilde"](q)
+        G, B = self._lift_matrices(Jg, ca.DM(self._dependent_selector(Jg.shape[0])))
+        Hd = Hm @ (Jg.T @ Z) if Jg.shape[0] < Jg.shape[1] else Hm @ Z
+        return _barrier_measure(Hd, sign, threshold), ca.vec(G @ Z - B)
+
+    def lift_value(self, q) -> np.ndarray:
+        """``vec(Z) = vec(G⁻¹·B)`` at a numeric configuration ``q`` (nq,): the guess of the lifted
+        variable, (lift_size,)."""
+        Jg = np.asarray(self.sym["Jg"](q))
+        G, B = self._lift_matrices(Jg, self._dependent_selector(Jg.shape[0]))
+        return np.linalg.solve(G, B).ravel("F")
+
+    def node_constraints_p(self, final: bool = False, lift: bool | None = None) -> ca.Function:
+        """``path(q, v, node[, z]) -> (reactionless, singular, clearance[, lift])``, all ``= 0`` or
+        ``≥ 0``; ``node`` (n_node_values,) the node's parameters (:meth:`node_values`).
 
         Returns
         -------
@@ -365,14 +437,24 @@ class OcpFunctions:
             ``clearance`` (shape margins per link segment; fewer at the final node, or none), m²,
             ``≥ 0``: each arm's last link is split into its body (margin, none at the final
             node) and its grasping tip (:meth:`tip_margins`; not checked at the final node).
+            When :attr:`lifted`, the input ``z`` (:attr:`lift_size`,) and the output ``lift``
+            (the same size, ``= 0``) of :meth:`lifted_singularity`, which then gives S's row;
+            ``lift=False`` forces the unlifted form (None: :attr:`lifted`).
         """
         st, q, v = self.settings, self._q, self._v
         pn = ca.SX.sym("node", self.n_node_values)
         signs, thr, _, _, _ = self._node_parts(pn)
         nb = self.sizes.nb
         react = self.reaction_map(q) @ v[nb:]
-        sing = []
-        if st.singularity_bound:
+        lifted = self.lifted if lift is None else bool(lift and self.lifted)
+        sing, ins, outs = [], [q, v, pn], []
+        if lifted:
+            z = ca.SX.sym("z", self.lift_size)
+            r = self._lift_rows
+            measure, residual = self.lifted_singularity(q, ca.reshape(z, r, self.lift_size // r), signs[0], thr[0])
+            sing.append(measure)
+            ins, outs = ins + [z], [residual]
+        elif st.singularity_bound:
             sing.append(_barrier_measure(self.sym["H_bh_d"](q), signs[0], thr[0]))
         if st.gjm_bound:
             jg = self.sym["Jg"](q)
@@ -382,15 +464,16 @@ class OcpFunctions:
                 sing.append(_barrier_measure(blk, signs[1 + i], thr[1 + i]))
         clear = self._clearance(q, final, pn) if st.clearance else ca.SX(0, 1)
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
-        return _function("path_final" if final else "path", [q, v, pn], [react, sing, clear],
-                         ["q", "v", "node"], ["reactionless", "singular", "clearance"])
+        names_in = ["q", "v", "node"] + (["z"] if lifted else [])
+        names_out = ["reactionless", "singular", "clearance"] + (["lift"] if lifted else [])
+        return _function("path_final" if final else "path", ins, [react, sing, clear, *outs], names_in, names_out)
 
     def node_constraints(self, final: bool = False, t: float | None = None) -> ca.Function:
         """``path(q, v) -> (reactionless, singular, clearance)``: :meth:`node_constraints_p` with
-        this problem's node parameters at time ``t`` (default T)."""
+        this problem's node parameters at time ``t`` (default T), in the unlifted form."""
         pn = ca.DM(self.node_values(float(self.problem.T) if t is None else t)[:, 0])
         q, v = self._q, self._v
-        return _function("path0", [q, v], list(self.node_constraints_p(final)(q, v, pn)),
+        return _function("path0", [q, v], list(self.node_constraints_p(final, lift=False)(q, v, pn)),
                          ["q", "v"], ["reactionless", "singular", "clearance"])
 
     def reactionless_constraint(self) -> ca.Function:
