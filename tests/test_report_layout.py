@@ -215,3 +215,21 @@ def test_only_an_ocp_bound_is_drawn_on_S(stationary_run, monkeypatch):
     labels = [[ln.get_label() for ln in fig.axes[0].get_lines()] for fig in drawn]
     assert not any(lb.startswith("OCP bound") for lb in labels[0])
     assert "OCP bound 0.5" in labels[1]
+
+
+@pytest.mark.parametrize("which", ["planar", "spatial"])
+def test_blitted_animation_has_the_pixels_of_a_full_redraw(which, stationary_run, spatial_run, tmp_path):
+    """Drawing the axes once and the moving artists per frame gives every frame's pixels exactly
+    as redrawing the whole figure does, on 2-D and 3-D axes."""
+    from PIL import Image, ImageSequence
+    problem, _, sim = stationary_run if which == "planar" else spatial_run
+    frames = {}
+    for blit in (True, False):
+        gif = write_animation(tmp_path / f"{blit}.gif", problem, sim, label="x", frames=5, blit=blit)
+        with Image.open(gif) as im:
+            frames[blit] = [np.asarray(f.convert("RGB")).copy() for f in ImageSequence.Iterator(im)]
+    assert len(frames[True]) == len(frames[False]) == min(5, len(sim.t))
+    for a, b in zip(frames[True], frames[False]):
+        np.testing.assert_array_equal(a, b)
+    # the frames differ from each other: the arms move
+    assert any(np.any(frames[True][0] != f) for f in frames[True][1:])
