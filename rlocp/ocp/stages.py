@@ -18,6 +18,7 @@ import numpy as np
 from rlocp.dynamics.chart import RootChart
 from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import symbolic_model
+from rlocp.ocp.singularity import barrier_measure, lift_value, lifted_singularity
 
 
 #: Time before T over which the grasping tips' clearance shrinks from half the margin to zero, s
@@ -96,15 +97,6 @@ def check_start(problem, settings, fns) -> None:
 
 def _sign(x: float) -> float:
     return 1.0 if x >= 0 else -1.0
-
-
-def _barrier_measure(A, sign0: float, threshold: float):
-    """Smooth form of ``measure(A) − threshold ≥ 0``: for a square A, ``sign0·det A − thr``
-    (a continuous path above the threshold cannot change the sign); else ``det(AAᵀ) − thr²``."""
-    r, c = A.shape
-    if r == c:
-        return sign0 * ca.det(A) - threshold
-    return ca.det(A @ A.T) - threshold ** 2
 
 
 @dataclass
@@ -371,59 +363,13 @@ class OcpFunctions:
     def _lift_rows(self) -> int:
         return min(len(self.robot.task_rows) * self.sizes.n_arms, self.sizes.n)
 
-    def _lift_matrices(self, Jg, Ed):
-        """``(G, B)`` with ``Z = G⁻¹·B`` the dependent columns of Jg's right inverse
-        (:func:`rlocp.dynamics.quantities.right_inverse`): square Jg: G = Jg, B = E_d; wide
-        (redundant arms): G = Jg·Jgᵀ, B = E_d (then H̃bh^d = H̃bm·Jgᵀ·Z); tall: G = JgᵀJg,
-        B = Jgᵀ·E_d (then H̃bh^d = H̃bm·Z, as for a square Jg). Numeric or SX."""
-        m, n = Jg.shape
-        if m == n:
-            return Jg, Ed
-        if m < n:
-            return Jg @ Jg.T, Ed
-        return Jg.T @ Jg, Jg.T @ Ed
-
-    def _dependent_selector(self, m: int) -> np.ndarray:
-        """E_d (m, d): the columns of the identity at the dependent task velocities."""
-        dep = list(self.sym.layout.dependent)
-        Ed = np.zeros((m, len(dep)))
-        Ed[dep, range(len(dep))] = 1.0
-        return Ed
-
     def lifted_singularity(self, q, Z, sign, threshold):
-        """The S bound (14) on H̃bh^d without the symbolic inverse of Jg.
-
-        ``H̃bh^d = H̃bm·Jg⁺·E_d`` (E_d selects the dependent task velocities) has poles where Jg is
-        singular, and its Hessian grows with the inverse. With the decision ``Z`` standing
-        for ``Jg⁺·E_d`` through the bilinear equality ``G(q)·Z = B(q)`` (:meth:`_lift_matrices`),
-        the bound is a polynomial in q and Z.
-
-        Parameters
-        ----------
-        q : casadi.SX, shape (nq,)
-        Z : casadi.SX, shape (min(m, n), d)
-        sign, threshold : casadi.SX
-            The bound's sign at the start pose and its threshold (:meth:`node_values`).
-
-        Returns
-        -------
-        measure : casadi.SX
-            ``sign·det(H̃bh^d) − threshold`` (square H̃bh^d), else ``det(H̃bh^d H̃bh^dᵀ) −
-            threshold²``; ``≥ 0``.
-        residual : casadi.SX, shape (lift_size,)
-            ``vec(G·Z − B)``, ``= 0``.
-        """
-        Jg, Hm = self.sym["Jg"](q), self.sym["H_bm_tilde"](q)
-        G, B = self._lift_matrices(Jg, ca.DM(self._dependent_selector(Jg.shape[0])))
-        Hd = Hm @ (Jg.T @ Z) if Jg.shape[0] < Jg.shape[1] else Hm @ Z
-        return _barrier_measure(Hd, sign, threshold), ca.vec(G @ Z - B)
+        """:func:`rlocp.ocp.singularity.lifted_singularity` of this robot and partition."""
+        return lifted_singularity(self.sym, q, Z, sign, threshold)
 
     def lift_value(self, q) -> np.ndarray:
-        """``vec(Z) = vec(G⁻¹·B)`` at a numeric configuration ``q`` (nq,): the guess of the lifted
-        variable, (lift_size,)."""
-        Jg = np.asarray(self.sym["Jg"](q))
-        G, B = self._lift_matrices(Jg, self._dependent_selector(Jg.shape[0]))
-        return np.linalg.solve(G, B).ravel("F")
+        """:func:`rlocp.ocp.singularity.lift_value` of this robot and partition at ``q`` (nq,)."""
+        return lift_value(self.sym, q)
 
     def node_constraints_p(self, final: bool = False, lift: bool | None = None) -> ca.Function:
         """``path(q, v, node[, z]) -> (reactionless, singular, clearance[, lift])``, all ``= 0`` or
@@ -455,13 +401,13 @@ class OcpFunctions:
             sing.append(measure)
             ins, outs = ins + [z], [residual]
         elif st.singularity_bound:
-            sing.append(_barrier_measure(self.sym["H_bh_d"](q), signs[0], thr[0]))
+            sing.append(barrier_measure(self.sym["H_bh_d"](q), signs[0], thr[0]))
         if st.gjm_bound:
             jg = self.sym["Jg"](q)
             k = self.robot.task_dim
             for i, s in enumerate(self.robot.arm_phi_slices):
                 blk = jg[i * k:(i + 1) * k, s.start:s.stop]
-                sing.append(_barrier_measure(blk, signs[1 + i], thr[1 + i]))
+                sing.append(barrier_measure(blk, signs[1 + i], thr[1 + i]))
         clear = self._clearance(q, final, pn) if st.clearance else ca.SX(0, 1)
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
         names_in = ["q", "v", "node"] + (["z"] if lifted else [])
