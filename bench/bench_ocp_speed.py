@@ -11,7 +11,7 @@ It prints four tables, all measured in this one run (the machine is shared: comp
    ``naive`` is the same reduced NLP written with ``casadi.Opti`` and MX symbols, the bridge's
    Functions called once per piece and node (no stage Function, no map, no expand, no compiled
    code), from the same guess, with Ipopt's default options and at most ``--naive-iterations``
-   iterations.
+   iterations; with the settings' default ``lift_singularity`` it has the same lifted S bound.
 3. **N scaling**: ``ocp-reduced`` on the planar problem at N = 50 … 400 (two pieces each), the
    time per iteration warm (process).
 4. **joint scaling**: ``ocp-reduced`` per iteration on the planar pair (6 joints), the UR5 pair
@@ -104,6 +104,7 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
     opti.subject_to(PHI[:, 0] == np.asarray(problem.phi0))
     opti.subject_to(DP[:, 0] == 0)
     times = np.linspace(0.0, T, N + 1)
+    lifted = []
     for i in range(M):
         phi, dphi, u = PHI[:, i], DP[:, i], U[:, i]
         qm = q_of_phi(phi + 0.5 * hp * dphi + 0.125 * hp ** 2 * u)
@@ -116,7 +117,14 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
         v1 = ca.vertcat(ca.MX.zeros(nb), DP[:, i + 1])
         if (i + 1) % substeps == 0:
             k = (i + 1) // substeps
-            react, sing, clear = fns.node_constraints(k == N, times[k])(q1, v1)
+            pn = fns.node_values(np.array([times[k]]))[:, 0]
+            if fns.lifted:  # the same lifted S bound as rlocp's NLP (OcpSettings.lift_singularity)
+                Z = opti.variable(fns.lift_size)
+                lifted.append((Z, (i + 1)))
+                react, sing, clear, lift = fns.node_constraints_p(k == N)(q1, v1, pn, Z)
+                opti.subject_to(lift == 0)
+            else:
+                react, sing, clear = fns.node_constraints_p(k == N)(q1, v1, pn)
             opti.subject_to(sing >= 0)
             opti.subject_to(clear >= 0)
         else:
@@ -135,6 +143,8 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
     opti.set_initial(PHI, phi_p.T)
     opti.set_initial(DP, dphi_p.T)
     opti.set_initial(U, (np.diff(dphi_p, axis=0) / hp).T)
+    for Z, i in lifted:
+        opti.set_initial(Z, fns.lift_value(np.asarray(q_of_phi(phi_p[i])).ravel()))
     opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
                 {"print_level": 0, "sb": "yes", "max_iter": max_iter})
     t_setup = time.perf_counter() - t0
