@@ -126,7 +126,8 @@ class ReducedOcp(OcpMethod):
         free = np.full((n + sz.nb) * M + fns.lift_size * N, np.inf)
         lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free])
         ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free])
-        z0 = lift_guess(fns, [fns.phi_to_q()(phi_p[P * k]) for k in range(1, N + 1)])
+        q_nodes = np.asarray(fns.phi_to_q().map(N)(phi_p[P::P].T)).T  # nodes 1..N, (N, nq)
+        z0 = lift_guess(fns, q_nodes)
         x0 = np.concatenate([phi_p.ravel(), (dphi_p / sv).ravel(), (ug / su).ravel(),
                              (np.asarray(ab_g) / su).ravel("F"), z0])
         pvals = {"base": base, **fns.problem_values(N, stau)}
