@@ -22,10 +22,10 @@ from rlocp.simulation.collision import capsule_ball_clearance
 from conftest import PROBLEMS
 from ocp_checks import accept_at_nodes, simulated
 
-#: Grids for CI (both problems' defaults are N = 25 × 4; docs/ocp.md has those runs). The xArm7
-#: pair at N = 10 × 4, both OCPs, took 89 s with the stage-wise derivatives (load about 2), its
-#: simulations 27–28 s each; with the expanded graph it was 179 s and 8.2 GB at the peak.
-N_CI = {"ur5_pair": 25, "xarm7_pair": 10}
+#: Grids for CI: both problems' defaults, N = 25 × 4. With the grasping tip's radius relaxed near
+#: its grapple point (rlocp.ocp.clearance) the xArm7 pair's ``ocp-reduced`` took 55 iterations and
+#: 42 s there, against 138 iterations at N = 10 (a worse local optimum; docs/ocp.md).
+N_CI = {"ur5_pair": 25, "xarm7_pair": 25}
 
 
 def _accept(problem, plan, N):
@@ -61,12 +61,11 @@ def test_spatial_full_ocp_captures(spatial):
     _accept(p, full, N)
 
 
-def test_spatial_iterations_stay_close_to_planar(spatial, request):
-    """Warm-started iteration counts of the same order as on the planar problems (14–20)."""
-    p, red, full, _ = spatial
-    if p.name == "xarm7_pair":
-        request.applymarker(pytest.mark.xfail(strict=True, reason="the redundant pair's iteration counts are "
-                                              "above these bounds at N = 10 (issue 9, open: docs/ocp.md)"))
+def test_spatial_iterations_stay_close_to_planar(spatial):
+    """Iteration counts within 2× of the planar problems': ``ocp-reduced`` from the interpolation
+    at N = 25 × 4 took 56–98 iterations on the paper's problems (docs/ocp.md), and ``ocp`` from
+    the reduced plan 14–20."""
+    _, red, full, _ = spatial
     assert full.stats["iterations"] <= 40, full.message
     assert red.stats["iterations"] <= 100, red.message
 

@@ -18,13 +18,8 @@ import numpy as np
 from rlocp.dynamics.chart import RootChart
 from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import symbolic_model
+from rlocp.ocp.clearance import link_clearances, tip_margins
 from rlocp.ocp.singularity import barrier_measure, lift_value, lifted_singularity
-
-
-#: Time before T over which the grasping tips' clearance shrinks from half the margin to zero, s
-#: (:meth:`OcpFunctions.tip_margins`): 0.01 m at T − 5 s asks for a relative approach
-#: acceleration of at least 8e-4 m/s² (docs/ocp.md, "Open after issue 9").
-TIP_APPROACH_TIME = 5.0
 
 
 def _function(name, ins, outs, names_in, names_out) -> ca.Function:
@@ -220,36 +215,34 @@ class OcpFunctions:
     @property
     def n_node_values(self) -> int:
         """Length of :meth:`node_values`."""
-        return 2 * (1 + self.sizes.n_arms) + 12 + self.shape.size_vector().size + 1
+        return 2 * (1 + self.sizes.n_arms) + 12 + self.shape.size_vector().size + 3 * self.sizes.n_arms + 1
 
     def node_values(self, t) -> np.ndarray:
         """Node parameters at the times ``t``, shape (n_node_values, len(t)): the signs of the
         square singularity measures at the start (1 + n_arms), the bounds actually imposed
         (1 + n_arms), the target's centre (3,), m, and rotation body → world (9, column-major)
-        at each time, the shape's size vector (m), and the tips' clearance (m,
-        :meth:`tip_margins`)."""
+        at each time, the shape's size vector (m), the grapple points (3 per arm, m, world) and
+        the tips' clearance (m, :meth:`tip_margins`)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        centers, rots = self.problem.target.poses(t, float(self.problem.T))
+        T = float(self.problem.T)
+        centers, rots = self.problem.target.poses(t, T)
         c3 = np.zeros((len(t), 3))
         c3[:, :centers.shape[1]] = centers
         fixed = np.concatenate([[self.sign_S], self.sign_gjm, [self.singularity_threshold], self.gjm_thresholds])
         tip = self.tip_margins(t)
-        cols = [np.concatenate([fixed, c3[k], rots[k].ravel("F"), self.shape.size_vector(), [tip[k]]])
-                for k in range(len(t))]
+        cols = []
+        for k in range(len(t)):
+            g = np.asarray(self.problem.target.grapple_positions(float(t[k]), T), dtype=float)
+            g3 = np.zeros((g.shape[0], 3))
+            g3[:, :g.shape[1]] = g
+            cols.append(np.concatenate([fixed, c3[k], rots[k].ravel("F"), self.shape.size_vector(), g3.ravel(),
+                                        [tip[k]]]))
         return np.column_stack(cols)
 
     def tip_margins(self, t) -> np.ndarray:
-        """The clearance the grasping tips keep at the times ``t`` (s) before T, m, shape (len(t),):
-        half the margin, shrinking as (T − t)² over the last :data:`TIP_APPROACH_TIME` s.
-
-        An EE that arrives with its grapple point's velocity approaches the surface with zero
-        relative velocity, so its distance to it falls as (T − t)². A fixed margin at the nodes
-        before T is not consistent with that: it asked for the margin one interval h before T, so
-        the approach stiffened as N grew, and an N = 100 grid started from the N = 50 optimum
-        began 7 mm inside the margin at T − h and ended Infeasible_Problem_Detected (docs/ocp.md).
-        """
-        go = np.maximum(float(self.problem.T) - np.asarray(t, dtype=float), 0.0)
-        return 0.5 * self.settings.clearance_margin * np.minimum(1.0, (go / TIP_APPROACH_TIME) ** 2)
+        """The clearance the grasping tips keep at the times ``t`` (s), m, shape (len(t),)
+        (:func:`rlocp.ocp.clearance.tip_margins`)."""
+        return tip_margins(float(self.problem.T), t, self.settings.clearance_margin)
 
     def problem_blocks(self, N: int) -> list:
         """The parameter blocks both transcriptions share, after their own start block: ``goal``,
@@ -299,51 +292,25 @@ class OcpFunctions:
     # --- node constraints ----------------------------------------------------------------
     def _node_parts(self, pn):
         """Split a node parameter vector (:meth:`node_values` layout) into
-        ``(signs, thresholds, centre (3,), R (3, 3), size)``; the last entry is the tips'
-        clearance (:meth:`tip_margins`)."""
+        ``(signs, thresholds, centre (3,), R (3, 3), size)``; :meth:`_node_grapple` and the last
+        entry, the tips' clearance (:meth:`tip_margins`), follow."""
         k = 1 + self.sizes.n_arms
         signs, thr = pn[:k], pn[k:2 * k]
         c = pn[2 * k:2 * k + 3]
         R = ca.reshape(pn[2 * k + 3:2 * k + 12], 3, 3)
-        return signs, thr, c, R, pn[2 * k + 12:-1]
+        return signs, thr, c, R, pn[2 * k + 12:-1 - 3 * self.sizes.n_arms]
+
+    def _node_grapple(self, pn, arm: int):
+        """Grapple point of ``arm`` (0-based) at the node's time in world axes, m, (3,)."""
+        start = pn.numel() - 1 - 3 * self.sizes.n_arms + 3 * arm
+        return pn[start:start + 3]
 
     def _clearance(self, q, final: bool, pn):
-        """Clearance margins of every link capsule to the target's shape at the node's pose, m²,
-        each ``≥ 0`` (:meth:`rlocp.models.shapes.Shape.segment_margins`); ``pn`` the node
-        parameters.
-
-        A link of capsule radius r keeps ``r + clearance_margin`` from the surface. The grasping
-        tip of each arm's last link (its last ``Arm.tip_length`` m, at most half the link, as in
-        the simulator's metric) is not checked at the final node, where it touches the grapple
-        point; before T it keeps ``r`` plus :meth:`tip_margins` (half the margin, shrinking to
-        zero over the last seconds: without a margin, the tip dipped 3e-5 m into the disc between
-        the nodes on fast_spin).
-        """
-        from rlocp.dynamics.quantities import CasadiOps  # noqa: PLC0415
-        from rlocp.simulation.collision import tip_cut_fraction  # noqa: PLC0415
-        d = self.sizes.dim
+        """Clearance margins of every link capsule at the node's pose, m², each ``≥ 0``
+        (:func:`rlocp.ocp.clearance.link_clearances`); ``pn`` the node parameters."""
         _, _, c, R, size = self._node_parts(pn)
-        tip_margin = pn[-1]
-        margin = self.settings.clearance_margin
-
-        def body(x):  # a world point (dim,) in the target's body frame (3,)
-            x3 = ca.vertcat(x, ca.SX.zeros(3 - d)) if d < 3 else x
-            return R.T @ (x3 - c)
-
-        out = []
-        for a, lengths in zip(self.robot.arms, self.link_lengths):
-            pts = [body(self.sym[f"placement_{f}"](q)[0][:d]) for f in a.link_frames]
-            for j in range(len(pts) - 1):
-                A, B = pts[j], pts[j + 1]
-                need = a.link_radius + margin
-                if j == len(pts) - 2 and lengths[j] > 0:
-                    Bm = A + (1.0 - tip_cut_fraction(lengths[j], a.tip_length)) * (B - A)
-                    out += self.shape.segment_margins(A, Bm, a.link_radius if final else need, CasadiOps, size=size)
-                    if not final:
-                        out += self.shape.segment_margins(Bm, B, a.link_radius + tip_margin, CasadiOps, size=size)
-                else:
-                    out += self.shape.segment_margins(A, B, need, CasadiOps, size=size)
-        return ca.vertcat(*out)
+        grapple = [self._node_grapple(pn, i) for i in range(self.sizes.n_arms)]
+        return link_clearances(self, q, final, c, R, size, grapple, pn[-1])
 
     @property
     def lifted(self) -> bool:

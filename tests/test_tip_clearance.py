@@ -1,0 +1,88 @@
+"""The grasping tip's clearance bound before T (rlocp.ocp.clearance): its capsule radius relaxes as
+the EE nears its grapple point, where the simulator's metric exempts the tip, and it is the full
+capsule clearance from ``tip_length`` on. docs/ocp.md ("The grasping tip's radius") has the solves.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rlocp.ocp import OcpSettings
+from rlocp.ocp.clearance import link_clearances, tip_radius_share
+from rlocp.ocp.stages import OcpFunctions
+from rlocp.problem import load_problem
+from rlocp.simulation.collision import capsule_ball_clearance, tip_cut_fraction
+
+from conftest import PROBLEMS
+
+
+def test_tip_radius_share_is_one_from_the_tip_length_and_c1():
+    ell = 0.1
+    f = lambda d: float(tip_radius_share(d * d, ell))  # noqa: E731
+    assert f(0.0) == 0.0
+    for d in (0.1, 0.1 + 1e-9, 0.2, 3.0):
+        assert f(d) == 1.0
+    ds = np.linspace(0.0, 0.0999, 200)
+    vals = np.array([f(d) for d in ds])
+    assert np.all(np.diff(vals) > 0) and vals.max() < 1.0
+    slope = (f(ell) - f(ell - 1e-6)) / 1e-6  # C¹ at ℓ: the slope from below tends to 0
+    assert abs(slope) < 1e-3, slope  # against 15 /m at d = ℓ/2
+    assert tip_radius_share(0.0, 0.0) == 1.0  # no exempt tip, no relaxation
+
+
+def _tip_rows(fns, p, q, grapple):
+    """The two grasping-tip rows of a node before T, with the given grapple points (world)."""
+    c = ca.DM(np.asarray(p.target.center, dtype=float))
+    R = ca.DM(np.eye(3))
+    size = ca.DM(fns.shape.size_vector())
+    rows = np.asarray(ca.evalf(link_clearances(fns, ca.DM(q), False, c, R, size,
+                                               [ca.DM(g) for g in grapple], ca.DM(0.0)))).ravel()
+    per_arm = len(rows) // p.robot.n_arms
+    return rows[per_arm - 1::per_arm]
+
+
+@pytest.mark.parametrize("name", ["ur5_pair", "xarm7_pair"])
+def test_tip_keeps_its_full_radius_away_from_its_grapple_point(name):
+    """From tip_length on, the tip row is the simulator's capsule clearance with the full link
+    radius; at the grapple point itself, the clearance of the bare segment (radius 0)."""
+    p = load_problem(PROBLEMS / f"{name}.py")
+    fns = OcpFunctions(p, OcpSettings(clearance_margin=0.0))
+    Rt = p.target.radius
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = p.robot.configuration(np.asarray(p.phi0) + rng.normal(scale=0.3, size=p.robot.n_phi))
+        tips, ees = [], []
+        for arm in p.robot.arms:
+            P = [np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel() for f in arm.link_frames]
+            a, b = P[-2], P[-1]
+            cut = a + (1 - tip_cut_fraction(np.linalg.norm(b - a), arm.tip_length)) * (b - a)
+            tips.append((cut, b, arm.link_radius))
+            ees.append(b)
+        far = [e + np.array([0.0, 0.0, 0.1 + 1e-6]) for e in ees]  # just beyond tip_length
+        rows = _tip_rows(fns, p, q, far)  # each |closest point − centre|² − (R + need)²
+        assert rows.size == p.robot.n_arms
+        for g, (a, b, r) in zip(rows, tips):
+            want = capsule_ball_clearance(a, b, np.asarray(p.target.center), Rt, r)
+            np.testing.assert_allclose(np.sqrt(g + (Rt + r) ** 2) - Rt - r, want, atol=1e-9)
+        for g, (a, b, _) in zip(_tip_rows(fns, p, q, ees), tips):
+            want = capsule_ball_clearance(a, b, np.asarray(p.target.center), Rt, 0.0)
+            np.testing.assert_allclose(np.sqrt(g + Rt ** 2) - Rt, want, atol=1e-9)
+
+
+def test_spatial_energy_converges_under_refinement():
+    """The dual UR5's ``ocp-reduced`` optimum changes by under 2 % from N = 25 to 50 (× 4 pieces).
+    With the tip's full radius kept up to T − h, it grew 6-fold (7.9e-4 → 4.8e-3 N²·m²·s), since
+    the tip had to cover its 5 cm radius within h (docs/ocp.md)."""
+    from dataclasses import replace
+
+    from rlocp.ocp import ReducedOcp
+    p = load_problem(PROBLEMS / "ur5_pair.py")
+    base = replace(p.settings_for("ocp-reduced"), coarse_N=None)
+    J = []
+    for N in (25, 50):
+        plan = ReducedOcp(replace(base, N=N)).run(p)
+        assert plan.success, plan.message
+        J.append(plan.stats["objective"])
+    assert abs(J[1] - J[0]) <= 0.02 * J[0], J
