@@ -61,6 +61,38 @@ def test_stagewise_derivatives_equal_the_whole_graphs(name, cls, N, substeps):
     assert not np.tril(H1, -1).any()  # Ipopt's upper triangle
 
 
+def test_threaded_maps_give_the_same_derivatives():
+    """``threads`` (OcpSettings.threads) maps the stage derivatives on threads: the same numbers as
+    the serial maps, to the last bit, on the dual UR5; the solver key and the stats carry it."""
+    tpl, vals, x, lam_g = _template_at_random_point("ur5_pair", ReducedOcp, 3, 2)
+    one, two = stagewise_functions(tpl, 1), stagewise_functions(tpl, 2)
+    assert one is not two and stagewise_functions(tpl, 2) is two
+    for a, b in ((one["jac_g"](x, vals.p)[1], two["jac_g"](x, vals.p)[1]),
+                 (one["hess_lag"](x, vals.p, 0.7, lam_g), two["hess_lag"](x, vals.p, 0.7, lam_g))):
+        assert np.array_equal(_dense(a), _dense(b))
+    from rlocp.ocp.solve import solver_for
+    s1, _, i1 = solver_for(tpl, {"max_iter": 0}, False, True, threads=1)
+    s2, _, i2 = solver_for(tpl, {"max_iter": 0}, False, True, threads=2)
+    assert s1 is not s2 and (i1["threads"], i2["threads"]) == (1, 2)
+
+
+def test_threads_setting_resolves_and_is_validated(monkeypatch):
+    from rlocp.errors import InputError
+    from rlocp.ocp import OcpSettings
+    from rlocp.ocp.settings import MAX_THREADS
+    monkeypatch.delenv("RLOCP_THREADS", raising=False)
+    assert 1 <= OcpSettings().use_threads() <= MAX_THREADS
+    assert OcpSettings(threads=3).use_threads() == 3
+    monkeypatch.setenv("RLOCP_THREADS", "1")
+    assert OcpSettings().use_threads() == 1
+    monkeypatch.setenv("RLOCP_THREADS", "two")
+    with pytest.raises(InputError, match="RLOCP_THREADS"):
+        OcpSettings().use_threads()
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(InputError, match="threads"):
+            OcpSettings(threads=bad).validate()
+
+
 def test_derivatives_setting_chooses_the_solver_derivatives():
     tpl, vals, _, _ = _template_at_random_point("spinning", ReducedOcp, 4, 2)
     from rlocp.ocp.solve import solver_for

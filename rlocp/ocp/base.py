@@ -142,7 +142,8 @@ class OcpMethod(Method):
         t_setup = time.perf_counter() - t0 - t_guess
         out = solve_template(tpl, values, st.ipopt(warm=guess.source != "interpolation"),
                              compiled=st.use_compiled(problem), expand=st.expand, flags=st.compiler_flags,
-                             label=solve_label(self.name, st.N), derivatives=st.use_derivatives(problem))
+                             label=solve_label(self.name, st.N), derivatives=st.use_derivatives(problem),
+                             threads=st.use_threads())
         plan = values.decode(out.x)
         names = [jn for arm in problem.robot.arms for jn in arm.joint_names]
         shares = rate_bound_shares(plan["v"][:, problem.robot.phi_indices], st.joint_velocity_bounds)

@@ -15,6 +15,9 @@ from typing import Any, ClassVar, Mapping
 
 from rlocp.errors import InputError
 
+#: Most threads :meth:`OcpSettings.use_threads` picks by itself.
+MAX_THREADS = 4
+
 #: Objective terms and what they integrate over [0, T]: ‖τ‖² (N²·m²·s), ‖φ̈‖² (rad²/s³), ‖φ⃛‖² (rad²/s⁵),
 #: ‖φ̇‖² (rad²/s).
 OBJECTIVE_TERMS = ("energy", "acceleration", "jerk", "rate")
@@ -177,6 +180,13 @@ class OcpSettings:
     """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). -O0: on the planar
     spinning problem -O1 compiled 5× longer (150 s against 28 s) for no measurable gain per
     iteration (73 against 85 ms, machine loaded; docs/ocp.md)."""
+    threads: int | None = None
+    """Threads that evaluate the mapped stage-wise Jacobians and Hessians of an interpreted solver
+    (CasADi's ``map(K, "thread", threads)``); the compiled path evaluates them in one thread. None
+    (the default): ``$RLOCP_THREADS``, else the CPUs this process may use, at most
+    :data:`MAX_THREADS`. On the dual xArm7 at N = 25 × 4, two threads took Ipopt from 40.8 to 25.3 s
+    (the Hessian 27.6 → 14.6 s) on the idle 2-core machine, to the same iterates (docs/ocp.md).
+    A sweep's workers run with one thread each."""
 
     def __post_init__(self):
         if not isinstance(self.objective, str):
@@ -203,6 +213,24 @@ class OcpSettings:
         if os.environ.get("RLOCP_COMPILE", "1").strip().lower() in ("0", "false", "no", "off"):
             return False
         return problem is not None and bool(problem.robot.planar)
+
+    def use_threads(self) -> int:
+        """``threads``, or for None ``$RLOCP_THREADS``, else the CPUs this process may use, at
+        most :data:`MAX_THREADS` (see ``threads``)."""
+        if self.threads is not None:
+            return int(self.threads)
+        import os  # noqa: PLC0415
+        env = os.environ.get("RLOCP_THREADS", "").strip()
+        if env:
+            try:
+                n = int(env)
+            except ValueError:
+                raise InputError(f"RLOCP_THREADS must be a positive integer, got {env!r}") from None
+            if n < 1:
+                raise InputError(f"RLOCP_THREADS must be a positive integer, got {env!r}")
+            return n
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        return max(1, min(MAX_THREADS, cpus))
 
     def ipopt(self, warm: bool = False) -> dict[str, Any]:
         """The Ipopt options to pass: defaults (and, for a ``warm`` start,
@@ -290,6 +318,9 @@ class OcpSettings:
             raise InputError(f"{tag}: derivatives must be None, 'stagewise' or 'graph', got {self.derivatives!r}")
         if not isinstance(self.compiler_flags, str):
             raise InputError(f"{tag}: compiler_flags must be a string such as '-O1', got {self.compiler_flags!r}")
+        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
+                                         or self.threads < 1):
+            raise InputError(f"{tag}: threads must be None or a positive integer, got {self.threads!r}")
 
 
 @dataclass(frozen=True)

@@ -172,22 +172,24 @@ def violation(lbx, ubx, lbg, ubg, x: np.ndarray, g: np.ndarray) -> float:
     return float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
 
 
-def stagewise_functions(tpl: NlpTemplate) -> dict | None:
+def stagewise_functions(tpl: NlpTemplate, threads: int = 1) -> dict | None:
     """The template's stage-wise ``jac_g`` and ``hess_lag`` Functions
-    (:func:`rlocp.ocp.stagewise.stagewise_derivatives`), built once; None for a template whose
-    transcription did not record its stage calls."""
+    (:func:`rlocp.ocp.stagewise.stagewise_derivatives`) with their maps on ``threads`` threads,
+    built once per thread count; None for a template whose transcription did not record its
+    stage calls."""
     if "stagewise" not in tpl.data:
         return None
-    if "stagewise_functions" not in tpl.data:
+    built = tpl.data.setdefault("stagewise_functions", {})
+    if threads not in built:
         (f_lin, g_lin), calls = tpl.data["stagewise"]
         t0 = time.perf_counter()
-        tpl.data["stagewise_functions"] = stagewise_derivatives(tpl.x, tpl.p, f_lin, g_lin, calls)
+        built[threads] = stagewise_derivatives(tpl.x, tpl.p, f_lin, g_lin, calls, threads=threads)
         tpl.data["t_stagewise"] = time.perf_counter() - t0
-    return tpl.data["stagewise_functions"]
+    return built[threads]
 
 
 def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str = "-O0",
-               derivatives: str = "stagewise"):
+               derivatives: str = "stagewise", threads: int = 1):
     """The Ipopt solver of ``tpl`` for these options, built once per option set.
 
     Parameters
@@ -207,6 +209,8 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
         Jacobian and Hessian per stage Function (:mod:`rlocp.ocp.stagewise`), with the MX NLP
         not expanded; ``graph``: CasADi's derivatives of the whole NLP graph (expanded to SX with
         ``expand``).
+    threads : int
+        Threads of the interpreted solver's stage-wise maps (the compiled path uses one).
 
     Returns
     -------
@@ -217,7 +221,8 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
         How the solver was obtained (``compiled``, ``cache``, build and compile times, s).
     """
     stagewise = derivatives == "stagewise" and "stagewise" in tpl.data
-    key = (repr(sorted(ipopt_options.items())), bool(compiled), bool(expand), flags, stagewise)
+    threads = max(1, int(threads)) if stagewise and not compiled else 1
+    key = (repr(sorted(ipopt_options.items())), bool(compiled), bool(expand), flags, stagewise, threads)
     if key in tpl.solvers:
         solver, reporter, info = tpl.solvers[key]
         return solver, reporter, dict(info, cache="process")
@@ -233,28 +238,29 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     if solver is None:
         nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
         if stagewise:
-            opts.update(stagewise_functions(tpl))
+            opts.update(stagewise_functions(tpl, threads))
         solver = ca.nlpsol("ocp", "ipopt", nlp, dict(opts, expand=expand and not stagewise))
-    info = dict(info, t_solver_build=time.perf_counter() - t0, derivatives="stagewise" if stagewise else "graph")
+    info = dict(info, t_solver_build=time.perf_counter() - t0, derivatives="stagewise" if stagewise else "graph",
+                threads=threads if not info.get("compiled") else 1)
     tpl.solvers[key] = (solver, reporter, info)
     return solver, reporter, info
 
 
 def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, compiled: bool = False,
                    expand: bool = True, flags: str = "-O0", label: str = "ocp",
-                   derivatives: str = "stagewise") -> SolveOutcome:
+                   derivatives: str = "stagewise", threads: int = 1) -> SolveOutcome:
     """Solve ``tpl`` with the numbers ``values`` (Ipopt with MUMPS) and collect the statistics.
 
     Parameters
     ----------
     tpl : NlpTemplate
     values : NlpValues
-    ipopt_options, compiled, expand, flags, derivatives
+    ipopt_options, compiled, expand, flags, derivatives, threads
         See :func:`solver_for`.
     label : str
         Name in the progress lines (:mod:`rlocp.ocp.progress`), written if a sink is set.
     """
-    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives)
+    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives, threads)
     scale = float(tpl.layout.unpack(values.p, "objective_scale")[0, 0])
     rebind(reporter, label, scale)
     t0 = time.perf_counter()
@@ -269,7 +275,7 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     stats = {"return_status": status, "iterations": int(st.get("iter_count", -1)),
              "t_solve": t_solve, "t_solver_build": info["t_solver_build"],
              "compiled": info.get("compiled", False), "solver_cache": info.get("cache"),
-             "derivatives": info["derivatives"],
+             "derivatives": info["derivatives"], "threads": info["threads"],
              "t_stagewise": tpl.data.get("t_stagewise") if info["derivatives"] == "stagewise" else None,
              "constraint_violation": violation(values.lbx, values.ubx, tpl.lbg, tpl.ubg, x, g),
              "objective": float(sol["f"]) / scale,

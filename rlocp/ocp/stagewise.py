@@ -96,6 +96,11 @@ def _blockdiag(m: ca.MX, width: int, count: int) -> ca.MX:
     return ca.diagcat(*ca.horzsplit(m, width))
 
 
+def _mapped(fn: ca.Function, count: int, threads: int) -> ca.Function:
+    """``fn`` mapped over ``count`` instances, on ``threads`` threads when more than one."""
+    return fn.map(count, "thread", min(int(threads), count)) if threads > 1 else fn.map(count)
+
+
 def _stage_derivatives(fn: ca.Function, xdep: list[int]):
     """SX Functions ``jac(ins…) -> ∂F/∂z`` and ``hess(ins…, w) -> ∇²_zz(wᵀF)`` of one stage,
     ``z`` the inputs ``xdep`` stacked.
@@ -113,7 +118,8 @@ def _stage_derivatives(fn: ca.Function, xdep: list[int]):
     return jac, hess
 
 
-def stagewise_derivatives(x: ca.MX, p: ca.MX, f_lin: ca.MX, g_lin: ca.MX, calls: StageCalls) -> dict:
+def stagewise_derivatives(x: ca.MX, p: ca.MX, f_lin: ca.MX, g_lin: ca.MX, calls: StageCalls,
+                          threads: int = 1) -> dict:
     """The constraint Jacobian and the Hessian of the Lagrangian, stage by stage.
 
     Parameters
@@ -124,6 +130,9 @@ def stagewise_derivatives(x: ca.MX, p: ca.MX, f_lin: ca.MX, g_lin: ca.MX, calls:
         Objective (scalar) and constraints (ng,) in terms of ``x``, ``p`` and the placeholders of
         ``calls``; linear in the placeholders.
     calls : StageCalls
+    threads : int
+        Threads of each mapped stage Jacobian and Hessian (``map(K, "thread", threads)``); 1 maps
+        them serially (the form the compiled path generates C for).
 
     Returns
     -------
@@ -164,8 +173,7 @@ def stagewise_derivatives(x: ca.MX, p: ca.MX, f_lin: ca.MX, g_lin: ca.MX, calls:
             raise ValueError(f"stagewise derivatives: the NLP is not linear in the outputs of {fn.name()}")
         GY = ca.jacobian(g_lin, c.placeholder)
         jac_fn, hess_fn = _stage_derivatives(fn, xdep)
-        jmap = jac_fn.map(K) if K > 1 else jac_fn
-        hmap = hess_fn.map(K) if K > 1 else hess_fn
+        jmap, hmap = (_mapped(jac_fn, K, threads), _mapped(hess_fn, K, threads)) if K > 1 else (jac_fn, hess_fn)
         if GY.nnz() > 0:
             jac = jac + ca.mtimes([GY, _blockdiag(jmap(*c.args), nz, K), D])
         hess = hess + ca.mtimes([D.T, _blockdiag(hmap(*c.args, W), nz, K), D])

@@ -182,8 +182,11 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         return
     # the worker processes inherit an ignored SIGINT, so a Ctrl-C reaches only this process, which
     # cancels the cells and closes the cluster (a worker the nanny restarts later does not inherit it)
+    # and one OCP thread each (OcpSettings.threads), as the workers already share the cores
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    threads_env = os.environ.get("RLOCP_THREADS")
+    os.environ.setdefault("RLOCP_THREADS", "1")
     try:
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=logging.ERROR,
@@ -191,6 +194,8 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, previous)
+        if threads_env is None:
+            os.environ.pop("RLOCP_THREADS", None)
     client = Client(cluster)
     try:
         yield client
