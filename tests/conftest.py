@@ -19,6 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # One cache of compiled OCP solvers for the whole session (tests of the cache itself use their
 # own folders): a second test of the same robot and settings loads the library.
 os.environ.setdefault("RLOCP_CACHE_DIR", tempfile.mkdtemp(prefix="rlocp-test-cache-"))
+# the two xdist workers already use both cores: one OCP thread each (OcpSettings.threads; the
+# threaded maps give the same derivatives bit for bit, tests/test_stagewise.py)
+os.environ.setdefault("RLOCP_THREADS", "1")
 PROBLEMS = ROOT / "problems"
 
 
