@@ -296,3 +296,16 @@ def test_killed_worker_loses_no_finished_cell(tmp_path):
     ran = [r for r in rows if r["outcome"] != "worker-lost"]
     assert all(r["status"] in ("success", "singular", "missed", "collision") for r in ran), \
         [(r["key"], r["status"]) for r in ran]
+
+
+def test_local_cluster_workers_run_one_ocp_thread(monkeypatch):
+    """The LocalCluster's workers get ``RLOCP_THREADS=1`` (they already share the cores), and the
+    driver's own environment is left as it was."""
+    import os
+
+    from rlocp.sweep.engine import open_client
+    monkeypatch.delenv("RLOCP_THREADS", raising=False)
+    with open_client(workers=1) as client:
+        seen = list(client.run(lambda: os.environ.get("RLOCP_THREADS")).values())
+    assert seen == ["1"]
+    assert "RLOCP_THREADS" not in os.environ
