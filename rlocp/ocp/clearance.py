@@ -31,8 +31,9 @@ def tip_margins(T: float, t, clearance_margin: float) -> np.ndarray:
     """The margin the grasping tips keep at the times ``t`` (s) before the capture time ``T`` (s),
     m, shape (len(t),): ``0.5·clearance_margin·min(1, ((T − t)/TIP_APPROACH_TIME)²)``.
 
-    A fixed margin asked for it one interval h before T, so the approach stiffened as N grew: an
-    N = 100 grid started from the N = 50 optimum began 7 mm inside the margin at T − h and ended
+    Without a margin the tip dipped 3e-5 m into the disc between the nodes on fast_spin. A fixed
+    margin asked for it one interval h before T, so the approach stiffened as N grew: an N = 100
+    grid started from the N = 50 optimum began 7 mm inside the margin at T − h and ended
     Infeasible_Problem_Detected (docs/ocp.md).
     """
     go = np.maximum(float(T) - np.asarray(t, dtype=float), 0.0)

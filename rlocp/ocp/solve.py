@@ -241,7 +241,7 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
             opts.update(stagewise_functions(tpl, threads))
         solver = ca.nlpsol("ocp", "ipopt", nlp, dict(opts, expand=expand and not stagewise))
     info = dict(info, t_solver_build=time.perf_counter() - t0, derivatives="stagewise" if stagewise else "graph",
-                threads=threads if not info.get("compiled") else 1)
+                threads=threads)
     tpl.solvers[key] = (solver, reporter, info)
     return solver, reporter, info
 
