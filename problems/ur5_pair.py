@@ -15,6 +15,7 @@ import pinocchio as pin
 from rlocp import Problem, Target, dual_arm_from_urdf
 from rlocp.models.urdf import example_robot_urdf
 from rlocp.ocp import OcpReducedSettings, OcpSettings
+from rlocp.planners import StrategyASettings, StrategyBSettings, StrategyCSettings, TaskLevelSettings
 
 
 _MOUNTS = tuple(pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([0.5, y, 0.0])) for y in (0.4, -0.4))
@@ -28,5 +29,8 @@ problem = Problem(
                   grapple_points=((1.1, 0.2, 0.25), (1.1, -0.2, 0.25)), points_at="capture"),
     phi0=(1.9502, 4.8419, 0.9529, 0.4884, -1.1914, 0.0, 1.1914, -1.7003, -0.9529, 2.6532, 1.1914, 0.0),
     T=60.0,
-    methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
+    # the heuristics at their defaults (no intermediate points or stages: B and C follow A's path), so
+    # that `rlocp solve` compares them with the OCPs; docs/spatial-problems.md has their results
+    methods=(TaskLevelSettings(), StrategyASettings(), StrategyBSettings(), StrategyCSettings(),
+             OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
 )

@@ -18,6 +18,7 @@ import pinocchio as pin
 from rlocp import Problem, Target, dual_arm_from_urdf
 from rlocp.models.urdf import example_robot_urdf
 from rlocp.ocp import OcpReducedSettings, OcpSettings
+from rlocp.planners import StrategyASettings, StrategyBSettings, StrategyCSettings, TaskLevelSettings
 from rlocp.simulation import SimulationSettings
 
 
@@ -32,6 +33,9 @@ problem = Problem(
                   grapple_points=((1.1, 0.2, 0.25), (1.1, -0.2, 0.25)), points_at="capture"),
     phi0=(1.7852, 1.2946, 2.4677, 2.0627, 3.1416, -1.69, 0.0, 1.1873, -1.906, 0.1651, 1.494, 0.4395, 1.7431, 0.0),
     T=60.0,
-    methods=(OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
+    # the heuristics at their defaults (no intermediate points or stages: B and C follow A's path), so
+    # that `rlocp solve` compares them with the OCPs; docs/spatial-problems.md has their results
+    methods=(TaskLevelSettings(), StrategyASettings(), StrategyBSettings(), StrategyCSettings(),
+             OcpReducedSettings(N=25, substeps=4), OcpSettings(N=25, substeps=4)),
     simulation=SimulationSettings(kd=0.2),
 )
