@@ -42,7 +42,8 @@ from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
 #: A joint whose rate sits at a bound for more than this share of the plan's samples is named in
 #: the result's message: the bound, not the objective, shapes its motion. On the dual xArm7 the
-#: light wrist rolls act as reaction wheels and ride the ±0.2 rad/s bounds (docs/ocp.md).
+#: light wrist rolls can act as reaction wheels at the ±0.2 rad/s bounds (7–25 % of its default
+#: plans; docs/ocp.md).
 RATE_BOUND_SHARE = 0.25
 
 

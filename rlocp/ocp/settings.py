@@ -18,6 +18,15 @@ from rlocp.errors import InputError
 #: Most threads :meth:`OcpSettings.use_threads` picks by itself.
 MAX_THREADS = 4
 
+
+def available_cpus() -> int:
+    """The number of CPUs this process may use (its affinity where the OS has one)."""
+    import os  # noqa: PLC0415
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
 #: Objective terms and what they integrate over [0, T]: ‖τ‖² (N²·m²·s), ‖φ̈‖² (rad²/s³), ‖φ⃛‖² (rad²/s⁵),
 #: ‖φ̇‖² (rad²/s).
 OBJECTIVE_TERMS = ("energy", "acceleration", "jerk", "rate")
@@ -229,8 +238,7 @@ class OcpSettings:
             if n < 1:
                 raise InputError(f"RLOCP_THREADS must be a positive integer, got {env!r}")
             return n
-        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-        return max(1, min(MAX_THREADS, cpus))
+        return max(1, min(MAX_THREADS, available_cpus()))
 
     def ipopt(self, warm: bool = False) -> dict[str, Any]:
         """The Ipopt options to pass: defaults (and, for a ``warm`` start,

@@ -31,6 +31,7 @@ from datetime import datetime, timezone
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from rlocp.errors import RlocpError
+from rlocp.ocp.settings import available_cpus
 from rlocp.sweep.table import cell_id, cell_key, write_row
 from rlocp.sweep.variants import VariantError, load_base, make_variant
 
@@ -153,10 +154,7 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
 
 def default_workers() -> int:
     """The number of cores this process may use (the default LocalCluster size)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+    return available_cpus()
 
 
 @contextmanager
@@ -181,8 +179,8 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             client.close()
         return
     # the worker processes inherit an ignored SIGINT, so a Ctrl-C reaches only this process, which
-    # cancels the cells and closes the cluster (a worker the nanny restarts later does not inherit it)
-    # and one OCP thread each (OcpSettings.threads), as the workers already share the cores
+    # cancels the cells and closes the cluster (a worker the nanny restarts later does not inherit it);
+    # they also inherit RLOCP_THREADS=1 (OcpSettings.threads), as the workers already share the cores
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
     threads_env = os.environ.get("RLOCP_THREADS")
