@@ -175,7 +175,57 @@ def singularity_measure(A, ops):
     return ops.sqrt(ops.det(A @ A.T))
 
 
-def floating_base_terms(M, ee_jacobians, R_base, layout: Layout, ops) -> dict:
+@dataclass(frozen=True)
+class CentroidalInputs:
+    """What :func:`floating_base_terms` needs to take the momentum maps from the centroidal map
+    instead of from M (the symbolic layer's choice: docs/ocp.md, "Jg from the centroidal map").
+
+    Attributes
+    ----------
+    Ag : array, shape (6, nv)
+        Centroidal momentum map (linear then angular momentum about the CoM, world axes).
+    com : array, shape (3,)
+        System CoM, m, world.
+    base_position : array, shape (3,)
+        Origin of the base frame, m, world.
+    mass : float
+        Total mass, kg.
+    """
+
+    Ag: object
+    com: object
+    base_position: object
+    mass: float
+
+
+def centroidal_base_map(c: CentroidalInputs, T, layout: Layout, ops):
+    """``(X, H̃bm)`` from the centroidal map: ``X = Hb⁻¹·Hbm`` (nb, n), so that zero momentum
+    gives ``ẋ_b = −X·φ̇``, and ``H̃bm`` (na, n) of (3b).
+
+    In world axes a rigid motion ``(v_b, ω)`` of the locked system has the momentum
+    ``(m·v_b + m·ω × r, I_G·ω)`` about the CoM, r = CoM − base origin, and I_G its locked inertia
+    there. That block-triangular map is inverted in closed form, with one solve of I_G
+    (3 × 3; a division when planar) in place of the solve of Hb (6 × 6) from M.
+    """
+    nb, n = layout.nb, layout.n_phi
+    lin_rows, ang_rows = ((0, 1), (5,)) if layout.planar else ((0, 1, 2), (3, 4, 5))
+    joints = range(nb, nb + n)
+    A_lin, A_ang = ops.sub(c.Ag, lin_rows, joints), ops.sub(c.Ag, ang_rows, joints)
+    I_G = ops.sub(ops.sub(c.Ag, ang_rows, range(nb)) @ T, range(len(ang_rows)), layout.base_angular)
+    r = c.com - c.base_position
+    if layout.planar:
+        W = A_ang / I_G[0, 0]
+        omega_x_r = ops.vcat([-r[1], r[0]])  # ω × r per unit ω about z
+    else:
+        W = ops.solve(I_G, A_ang)
+        omega_x_r = ops.vcat([ops.hcat([0.0 * r[0], r[2], -r[1]]), ops.hcat([-r[2], 0.0 * r[0], r[0]]),
+                              ops.hcat([r[1], -r[0], 0.0 * r[0]])])  # ω × r = −[r]×·ω
+    X = ops.vcat([A_lin / c.mass - omega_x_r @ W, W])
+    return X, A_ang
+
+
+def floating_base_terms(M, ee_jacobians, R_base, layout: Layout, ops,
+                        centroidal: CentroidalInputs | None = None) -> dict:
     """Every configuration-dependent matrix of the paper's sections II–III.
 
     Parameters
@@ -188,6 +238,10 @@ def floating_base_terms(M, ee_jacobians, R_base, layout: Layout, ops) -> dict:
         Base rotation in the world.
     layout : Layout
     ops : NumpyOps or CasadiOps
+    centroidal : CentroidalInputs, optional
+        Take ``H̃bm`` and ``Hb⁻¹·Hbm`` (hence ``Jg``, ``H_bh_*``, ``S``, the GJM indices) from the
+        centroidal map (:func:`centroidal_base_map`) instead of from M. The same matrices; the
+        symbolic layer's expressions, and their derivatives, are then smaller.
 
     Returns
     -------
@@ -211,12 +265,16 @@ def floating_base_terms(M, ee_jacobians, R_base, layout: Layout, ops) -> dict:
     Hb_w = ops.sub(Hb, ang, ang)
     Hbm_v = ops.sub(Hbm, lin, range(n))
     Hbm_w = ops.sub(Hbm, ang, range(n))
-    # (3b), with the product order of model-notes: Hbm_ω − Hbc·Hbv⁻¹·Hbm_v
-    H_bm_tilde = Hbm_w - Hb_c @ ops.solve(Hb_v, Hbm_v)
     Jb = ops.vcat([ops.sub(J, layout.task_rows, base_idx) @ T for J in ee_jacobians])
     Jm = ops.vcat([ops.sub(J, layout.task_rows, phi_idx) for J in ee_jacobians])
+    if centroidal is None:
+        # (3b), with the product order of model-notes: Hbm_ω − Hbc·Hbv⁻¹·Hbm_v
+        H_bm_tilde = Hbm_w - Hb_c @ ops.solve(Hb_v, Hbm_v)
+        X = ops.solve(Hb, Hbm)
+    else:
+        X, H_bm_tilde = centroidal_base_map(centroidal, T, layout, ops)
     # (5)–(6) in one: Jg = Jm − Jb·Hb⁻¹·Hbm (the coupling blocks carry the minus sign)
-    Jg = Jm - Jb @ ops.solve(Hb, Hbm)
+    Jg = Jm - Jb @ X
     H_bh_tilde = H_bm_tilde @ right_inverse(Jg, ops)
     k = len(layout.task_rows)
     gjm = []

@@ -8,7 +8,7 @@ from typing import Sequence
 import casadi as ca
 
 from rlocp import bridge
-from rlocp.dynamics.quantities import CasadiOps, base_twist, floating_base_terms, layout_of
+from rlocp.dynamics.quantities import CasadiOps, CentroidalInputs, base_twist, floating_base_terms, layout_of
 from rlocp.models.robot import BASE_FRAME, Robot
 
 #: Quantity Functions of :meth:`SymbolicModel.quantity_functions`, all of q only.
@@ -46,8 +46,15 @@ class SymbolicModel:
     def _terms(self, q):
         M = self.pinocchio["crba"](q)
         J = [self.pinocchio[f"jacobian_{f}"](q) for f in self.robot.ee_frames]
-        _, R = self.pinocchio[f"placement_{BASE_FRAME}"](q)
-        return floating_base_terms(M, J, R, self.layout, CasadiOps)
+        p_base, R = self.pinocchio[f"placement_{BASE_FRAME}"](q)
+        centroidal = CentroidalInputs(Ag=self.pinocchio["centroidal_map"](q), com=self.pinocchio["com"](q),
+                                      base_position=p_base, mass=self.mass)
+        return floating_base_terms(M, J, R, self.layout, CasadiOps, centroidal)
+
+    @cached_property
+    def mass(self) -> float:
+        """Total mass of the robot, kg."""
+        return float(sum(inertia.mass for inertia in self.robot.model.inertias))
 
     @cached_property
     def quantity_functions(self) -> dict[str, ca.Function]:

@@ -20,6 +20,8 @@ from functools import cached_property
 
 import casadi as ca
 
+from rlocp.models.robot import BASE_FRAME
+
 
 def rate_square_mean(rate, acc, h):
     """Mean of ‖φ̇(t)‖² over a piece of length ``h`` (s) with constant acceleration ``acc``:
@@ -57,14 +59,18 @@ class KinematicReduced:
         ``base`` as in :meth:`rlocp.ocp.stages.OcpFunctions.base_values`."""
         phi, dphi, base = self._syms()
         return ca.Function("kin_reactionless", [phi, dphi, base],
-                           [self.reaction(self.q_of_phi(phi, base), dphi)],
+                           [self.reaction(self.fns.untranslated(self.q_of_phi(phi, base)), dphi)],
                            ["phi", "dphi", "base"], ["reactionless"], {"cse": True})
 
     def velocity(self, q, dphi):
-        """Generalized velocity (nv,) with ω_b = 0 and zero linear momentum (the base's linear
-        block of the centroidal map, m·R_b, solved at q); SX or MX."""
+        """Generalized velocity (nv,) with ω_b = 0 and zero linear momentum, SX or MX.
+
+        The base's linear block of the centroidal map is m·R_b (m the total mass), so the base
+        velocity in its own frame is ``−R_bᵀ·A_g,lin,φ·φ̇/m``, with no solve to differentiate."""
         Ag = self.fns.sym["centroidal_map"](q)
-        vlin = -ca.solve(Ag[self.lin_rows, self.lin_cols], Ag[self.lin_rows, self.nb:] @ dphi)
+        _, R = self.fns.sym[f"placement_{BASE_FRAME}"](q)
+        R = R[self.lin_rows, self.lin_rows]
+        vlin = -(R.T @ (Ag[self.lin_rows, self.nb:] @ dphi)) / self.fns.sym.mass
         return ca.vertcat(vlin, ca.DM.zeros(self.nb - len(self.lin_cols)), dphi)
 
     def interval(self) -> ca.Function:
@@ -82,7 +88,9 @@ class KinematicReduced:
         n, nb = self.n, self.nb
         phi, dphi, base = self._syms()
         u, ab, h = ca.SX.sym("u", n), ca.SX.sym("ab", nb), ca.SX.sym("h")
-        qm = self.q_of_phi(phi + 0.5 * h * dphi + 0.125 * h ** 2 * u, base)
+        # the base translation changes neither the momentum maps nor RNEA (rlocp.ocp.stages.
+        # OcpFunctions.untranslated), so the piece's dynamics need no CoM solve for it
+        qm = self.fns.untranslated(self.q_of_phi(phi + 0.5 * h * dphi + 0.125 * h ** 2 * u, base))
         vm = self.velocity(qm, dphi + 0.5 * h * u)
         r = self.fns.sym["rnea"](qm, vm, ca.vertcat(ab, u))
         wts = self.fns.settings.objective_weights()

@@ -258,6 +258,17 @@ class OcpFunctions:
                 "torque_scale": torque_scale,
                 "reaction_scale": float(np.linalg.norm(np.asarray(self.reaction_map(self.q0))))}
 
+    def untranslated(self, q):
+        """``q`` (SX, (nq,)) with the base translation coordinates set to zero.
+
+        The momentum maps, the generalized Jacobian and the singularity measures of a free-floating
+        system do not change under a translation of the whole system; evaluated at this ``q``
+        their expressions do not hold the base position at all, so their derivatives skip it
+        (in ``ocp-reduced`` the base position is a function of φ through the fixed CoM).
+        """
+        k = len(self.robot.base_linear)
+        return ca.vertcat(ca.SX.zeros(k), q[k:])
+
     def reaction_map(self, q):
         """H̃bm(q) (na, n) of (3b) as the centroidal map's angular rows on the joint columns
         (numeric or SX). It equals (3b)'s Schur complement: at zero linear momentum the angular
@@ -358,19 +369,20 @@ class OcpFunctions:
         pn = ca.SX.sym("node", self.n_node_values)
         signs, thr, _, _, _ = self._node_parts(pn)
         nb = self.sizes.nb
-        react = self.reaction_map(q) @ v[nb:]
+        qi = self.untranslated(q)
+        react = self.reaction_map(qi) @ v[nb:]
         lifted = self.lifted if lift is None else bool(lift and self.lifted)
         sing, ins, outs = [], [q, v, pn], []
         if lifted:
             z = ca.SX.sym("z", self.lift_size)
             r = self._lift_rows
-            measure, residual = self.lifted_singularity(q, ca.reshape(z, r, self.lift_size // r), signs[0], thr[0])
+            measure, residual = self.lifted_singularity(qi, ca.reshape(z, r, self.lift_size // r), signs[0], thr[0])
             sing.append(measure)
             ins, outs = ins + [z], [residual]
         elif st.singularity_bound:
-            sing.append(barrier_measure(self.sym["H_bh_d"](q), signs[0], thr[0]))
+            sing.append(barrier_measure(self.sym["H_bh_d"](qi), signs[0], thr[0]))
         if st.gjm_bound:
-            jg = self.sym["Jg"](q)
+            jg = self.sym["Jg"](qi)
             k = self.robot.task_dim
             for i, s in enumerate(self.robot.arm_phi_slices):
                 blk = jg[i * k:(i + 1) * k, s.start:s.stop]
