@@ -22,6 +22,9 @@ os.environ.setdefault("RLOCP_CACHE_DIR", tempfile.mkdtemp(prefix="rlocp-test-cac
 # the two xdist workers already use both cores: one OCP thread each (OcpSettings.threads; the
 # threaded maps give the same derivatives bit for bit, tests/test_stagewise.py)
 os.environ.setdefault("RLOCP_THREADS", "1")
+# spatial robots are compiled by default (OcpSettings.compiled), about 2 min of gcc per grid and
+# settings: the tests keep them interpreted, except the ones that test the compiled path
+os.environ.setdefault("RLOCP_COMPILE", "planar")
 PROBLEMS = ROOT / "problems"
 
 

@@ -48,7 +48,10 @@ def test_rate_term_adds_to_the_energy_in_both_transcriptions(name):
         return KinematicReduced(fns).interval()
 
     def red_args(fns):
-        return phi, dphi, u, np.zeros(fns.sizes.nb), h, fns.base_values()
+        kin = KinematicReduced(fns)
+        phim, dphim = kin.midpoint(phi, dphi, u, h)
+        vb = np.asarray(kin.velocity(fns.robot.configuration(phim), dphim)).ravel()[:kin.n_lin]
+        return phim, dphim, u, np.zeros(fns.sizes.nb), vb, h, fns.base_values()
 
     e = _costs(p, OcpReducedSettings, "energy", reduced, red_args)
     both = _costs(p, OcpReducedSettings, (("energy", 1.0), ("rate", w)), reduced, red_args)

@@ -290,3 +290,18 @@ def test_the_template_cache_drops_the_least_recently_used(spinning, monkeypatch)
     assert not reused and b2 is not b
     assert len(template._TEMPLATES) == 2
     clear_templates()
+
+
+def test_the_default_compiles_every_robot_as_the_environment_allows(monkeypatch, spinning):
+    """``compiled=None``: every robot unless ``RLOCP_COMPILE`` says 0 (none) or planar (the
+    planar ones); an explicit setting wins, and an unknown value is a one-line input error."""
+    from rlocp.errors import InputError
+    ur5 = load_problem(PROBLEMS / "ur5_pair.py")
+    st = OcpReducedSettings()
+    for env, want in (("", (True, True)), ("1", (True, True)), ("planar", (True, False)), ("0", (False, False))):
+        monkeypatch.setenv("RLOCP_COMPILE", env)
+        assert (st.use_compiled(spinning), st.use_compiled(ur5)) == want, env
+        assert replace(st, compiled=True).use_compiled(ur5) and not replace(st, compiled=False).use_compiled(spinning)
+    monkeypatch.setenv("RLOCP_COMPILE", "sometimes")
+    with pytest.raises(InputError, match="RLOCP_COMPILE must be 0, planar or 1"):
+        st.use_compiled(ur5)

@@ -54,7 +54,8 @@ def tip_radius_share(gap_sq, tip_length: float):
     return ca.if_else(x2 < 1, 1 - (1 - x2) ** 2, 1)
 
 
-def link_clearances(fns, q, final: bool, center, R, size, grapple, tip_margin):
+def link_clearances(fns, q, final: bool | None, center, R, size, grapple, tip_margin, body_margin=None,
+                    tip_offset=None):
     """The clearance rows of one node (module docstring), m², each ``≥ 0``
     (:meth:`rlocp.models.shapes.Shape.segment_margins`).
 
@@ -63,8 +64,9 @@ def link_clearances(fns, q, final: bool, center, R, size, grapple, tip_margin):
     fns : rlocp.ocp.stages.OcpFunctions
         Its robot, target shape, symbolic placements and settings.
     q : casadi.SX, shape (nq,)
-    final : bool
-        The node at T (no grasping tips, the last links' bodies without the margin).
+    final : bool or None
+        The node at T (no grasping tips, the last links' bodies without the margin); None: say
+        so through ``body_margin`` and ``tip_offset`` (one Function for every node).
     center : casadi.SX, shape (3,)
         The target's centre at the node's time, m.
     R : casadi.SX, shape (3, 3)
@@ -75,6 +77,9 @@ def link_clearances(fns, q, final: bool, center, R, size, grapple, tip_margin):
         Each arm's grapple point at the node's time, world, m.
     tip_margin : casadi.SX
         :func:`tip_margins` at the node's time, m.
+    body_margin, tip_offset : casadi.SX, optional
+        With ``final`` None: the last links' body margin, m, and what the tip rows add, m²
+        (:meth:`rlocp.ocp.stages.OcpFunctions.node_values`).
 
     Returns
     -------
@@ -98,12 +103,13 @@ def link_clearances(fns, q, final: bool, center, R, size, grapple, tip_margin):
             need = a.link_radius + margin
             if j == len(pts) - 2 and lengths[j] > 0:
                 Bm = A + (1.0 - tip_cut_fraction(lengths[j], a.tip_length)) * (B - A)
-                out += fns.shape.segment_margins(A, Bm, a.link_radius if final else need, CasadiOps, size=size)
+                body_need = a.link_radius + (body_margin if final is None else 0.0 if final else margin)
+                out += fns.shape.segment_margins(A, Bm, body_need, CasadiOps, size=size)
                 if not final:
                     share = (tip_radius_share(ca.sumsqr(world[-1] - grapple[i][:d]), a.tip_length)
                              if a.link_radius > 0 else 1.0)
-                    out += fns.shape.segment_margins(Bm, B, a.link_radius * share + tip_margin, CasadiOps,
-                                                     size=size)
+                    tip = fns.shape.segment_margins(Bm, B, a.link_radius * share + tip_margin, CasadiOps, size=size)
+                    out += [row + tip_offset for row in tip] if final is None else tip
             else:
                 out += fns.shape.segment_margins(A, B, need, CasadiOps, size=size)
     return ca.vertcat(*out)

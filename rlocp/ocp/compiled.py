@@ -211,6 +211,9 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph",
         with _entry_lock(folder):  # one process compiles; the others wait, then load its library
             if state == "miss" and _valid_entry(folder):
                 return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")
+            from rlocp.ocp.progress import note  # noqa: PLC0415
+            note(f"compiling the NLP to C once for this robot, grid and settings ({int(tpl.x.numel())} "
+                 f"variables; cached in {folder.parent}; RLOCP_COMPILE=0 skips it)")
             info.update(_build_entry(tpl, opts, cc, flags, folder, derivatives))
         return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache=state)
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:

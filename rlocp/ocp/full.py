@@ -145,8 +145,7 @@ class FullOcp(OcpMethod):
         hp, sv, sa = T / M, 1.0 / T, 1.0 / T ** 2
         F = full_interval(fns)
         piece = full_piece(fns, F)
-        path = on_tangent(fns.node_constraints_p(False), fns, "full_path")
-        path_final = on_tangent(fns.node_constraints_p(True), fns, "full_path_final")
+        path = on_tangent(fns.node_constraints_p(), fns, "full_path")
         term = on_tangent(fns.terminal_p(), fns, "full_terminal")
         react_fn = on_tangent(fns.reactionless_constraint(), fns, "full_reactionless")
 
@@ -161,16 +160,14 @@ class FullOcp(OcpMethod):
         c.add("continuity", ca.vec(defect), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
-        nodes = list(range(P, M, P))
-        NODE = par["node"]
-        zn, zf = lift_inputs(fns, Z)
-        _, sing, clear, *lift = calls(path, N - 1, QR[:, nodes], DQ[:, nodes], V[:, nodes], NODE[:, :N - 1], *zn)
-        _, sf, cf, *lift_f = calls(path_final, 1, QR[:, M], DQ[:, M], V[:, M], NODE[:, N - 1], *zf)
+        nodes = list(range(P, M + 1, P))
+        _, sing, clear, *lift = calls(path, N, QR[:, nodes], DQ[:, nodes], V[:, nodes], par["node"],
+                                      *lift_inputs(fns, Z))
         react, = calls(react_fn, M, QR[:, 1:], DQ[:, 1:], V[:, 1:])
         c.add("reactionless", ca.vec(react), 0.0, 0.0, par["reaction_scale"] * sv)
-        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
-        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_lift(lift + lift_f)
+        c.add("singularity", ca.vec(sing), 0.0, np.inf)
+        c.add("clearance", ca.vec(clear), 0.0, np.inf)
+        c.add_lift(lift)
         c.add_terminal(calls(term, 1, QR[:, M], DQ[:, M], V[:, M], par["goal"]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)

@@ -45,6 +45,7 @@ class KinematicReduced:
         # linear rows of the centroidal map and base linear columns of v
         self.lin_rows = [0, 1] if robot.planar else [0, 1, 2]
         self.lin_cols = list(range(len(robot.base_linear)))
+        self.n_lin = len(self.lin_cols)
         self.q_of_phi = fns.phi_to_q_p()
 
     def _syms(self):
@@ -73,44 +74,78 @@ class KinematicReduced:
         vlin = -(R.T @ (Ag[self.lin_rows, self.nb:] @ dphi)) / self.fns.sym.mass
         return ca.vertcat(vlin, ca.DM.zeros(self.nb - len(self.lin_cols)), dphi)
 
-    def interval(self) -> ca.Function:
-        """One shooting piece with a constant joint acceleration ``u`` (exact quadratic φ).
+    @staticmethod
+    def midpoint(phi, dphi, u, h):
+        """Joint angles and rates at the midpoint of a piece of constant acceleration ``u`` and
+        length ``h`` that starts at ``(phi, dphi)``: ``(φ + h/2·φ̇ + h²/8·u, φ̇ + h/2·u)``, SX,
+        MX or numbers. Affine in ``(phi, dphi, u)``, so the transcription forms them and the
+        stage-wise derivatives take them as they are."""
+        return phi + 0.5 * h * dphi + 0.125 * h ** 2 * u, dphi + 0.5 * h * u
 
-        ``F(phi, dphi, u, ab, h, base) -> (phi_next, dphi_next, base_rows, tau, cost)``: ``ab``
-        (nb,) is the base acceleration at the piece's midpoint (Pinocchio's base-frame
-        convention), ``base_rows`` (nb,) the base rows of RNEA there (``= 0`` for an unactuated
-        base), ``tau`` (n,) its joint rows (N·m), and ``cost`` the weighted running cost (energy
-        ∫‖τ‖², acceleration ∫‖φ̈‖²) by the midpoint rule. One (3b) row block per piece (at its
-        end, imposed by the transcription) matches the continuous problem's n − na free joint
-        rates per instant; (3b) at more points per piece over-constrained the quadratic and
-        raised the optimal energy 3× on problems/spinning.py (docs/ocp.md).
+    @staticmethod
+    def piece_end(phi, dphi, u, h):
+        """``(φ, φ̇)`` at the end of the piece of :meth:`midpoint` (exact quadratic φ)."""
+        return phi + h * dphi + 0.5 * h ** 2 * u, dphi + h * u
+
+    def interval(self) -> ca.Function:
+        """The dynamics and cost of one shooting piece with a constant joint acceleration ``u``,
+        from its midpoint state (:meth:`midpoint`; the continuity rows are linear, in the
+        transcription, :meth:`piece_end`).
+
+        ``F(phi_mid, dphi_mid, u, ab, vb, h, base) -> (base_rows, tau, momentum, cost)``: ``ab``
+        (nb,) is the base acceleration at the midpoint and ``vb`` the base's linear velocity
+        there (Pinocchio's base-frame convention, m/s), both decisions; ``base_rows`` (nb,) the
+        base rows of RNEA there (``= 0`` for an unactuated base), ``tau`` (n,) its joint rows
+        (N·m), ``momentum`` the system CoM's velocity, m/s (``= 0``: zero linear momentum, which
+        :meth:`velocity` solves in closed form), and ``cost`` the weighted running cost (energy
+        ∫‖τ‖², acceleration ∫‖φ̈‖², rate ∫‖φ̇‖²) by the midpoint rule for the torque. One (3b)
+        row block per piece (at its end, imposed by the transcription) matches the continuous
+        problem's n − na free joint rates per instant; (3b) at more points per piece
+        over-constrained the quadratic and raised the optimal energy 3× on problems/spinning.py
+        (docs/ocp.md).
+
+        Both the midpoint inputs and the base velocity as a decision keep the Hessian small: the
+        configuration depends on one input instead of three, the accelerations enter RNEA
+        linearly, and RNEA no longer differentiates through the centroidal map (on the dual
+        xArm7 473 k, then 325 k, then 190 k + 19 k instructions, docs/ocp.md).
         """
         n, nb = self.n, self.nb
         phi, dphi, base = self._syms()
         u, ab, h = ca.SX.sym("u", n), ca.SX.sym("ab", nb), ca.SX.sym("h")
+        vb = ca.SX.sym("vb", self.n_lin)
         # the base translation changes neither the momentum maps nor RNEA (rlocp.ocp.stages.
         # OcpFunctions.untranslated), so the piece's dynamics need no CoM solve for it
-        qm = self.fns.untranslated(self.q_of_phi(phi + 0.5 * h * dphi + 0.125 * h ** 2 * u, base))
-        vm = self.velocity(qm, dphi + 0.5 * h * u)
+        qm = self.fns.untranslated(self.q_of_phi(phi, base))
+        vm = ca.vertcat(vb, ca.SX.zeros(nb - len(self.lin_cols)), dphi)
         r = self.fns.sym["rnea"](qm, vm, ca.vertcat(ab, u))
         wts = self.fns.settings.objective_weights()
         cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(u)
-                    + wts.get("rate", 0.0) * rate_square_mean(dphi, u, h))
-        return ca.Function("kin_interval", [phi, dphi, u, ab, h, base],
-                           [phi + h * dphi + 0.5 * h ** 2 * u, dphi + h * u, r[:nb], r[nb:], cost],
-                           ["phi", "dphi", "u", "ab", "h", "base"],
-                           ["phi_next", "dphi_next", "base_rows", "tau", "cost"], {"cse": True})
+                    + wts.get("rate", 0.0) * rate_square_mean(dphi - 0.5 * h * u, u, h))
+        return ca.Function("kin_interval", [phi, dphi, u, ab, vb, h, base],
+                           [r[:nb], r[nb:], self.com_velocity(qm, vb, dphi), cost],
+                           ["phi_mid", "dphi_mid", "u", "ab", "vb", "h", "base"],
+                           ["base_rows", "tau", "momentum", "cost"], {"cse": True})
 
-    def node(self, final: bool = False) -> ca.Function:
-        """``node(phi, dphi, base, node[, z]) -> (reactionless, singular, clearance[, lift])`` at a
-        node (see :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`; ``z`` and ``lift`` when
-        the singularity bound is lifted)."""
+    def com_velocity(self, q, vb, dphi):
+        """Velocity of the system CoM, world, m/s (dim,), when the base translates at ``vb``
+        (base frame) without turning and the joints move at ``dphi``: ``R_b·vb + A_g,lin,φ·φ̇/m``
+        (the base's block of the centroidal map is m·R_b). Zero for :meth:`velocity`'s base."""
+        Ag = self.fns.sym["centroidal_map"](q)
+        _, R = self.fns.sym[f"placement_{BASE_FRAME}"](q)
+        R = R[self.lin_rows, self.lin_rows]
+        return R @ vb + (Ag[self.lin_rows, self.nb:] @ dphi) / self.fns.sym.mass
+
+    def node(self) -> ca.Function:
+        """``node(phi, dphi, base, node[, z]) -> (reactionless, singular, clearance[, lift])`` at
+        any node, the final one included through its parameters (see
+        :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`; ``z`` and ``lift`` when the
+        singularity bound is lifted)."""
         phi, dphi, base = self._syms()
-        path = self.fns.node_constraints_p(final)
+        path = self.fns.node_constraints_p()
         extra = [ca.SX.sym(path.name_in(i), path.sparsity_in(i)) for i in range(2, path.n_in())]
         q = self.q_of_phi(phi, base)
         outs = path(q, ca.vertcat(ca.SX.zeros(self.nb), dphi), *extra)
-        return ca.Function("kin_node_final" if final else "kin_node", [phi, dphi, base, *extra], list(outs),
+        return ca.Function("kin_node", [phi, dphi, base, *extra], list(outs),
                            ["phi", "dphi", "base"] + [path.name_in(i) for i in range(2, path.n_in())],
                            [path.name_out(j) for j in range(path.n_out())], {"cse": True})
 

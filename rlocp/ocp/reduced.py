@@ -13,9 +13,11 @@ mass matrix and no null-space projector is differentiated: on the spatial dual a
 of one interval of the earlier projector form had 4.9 M instructions (docs/ocp.md). The
 singularity and clearance bounds hold at the nodes.
 
-Decision vector: ``[vec(Φ), vec(Φ̇)/s_v, vec(U)/s_u, vec(A_b)/s_u, vec(Z)]`` with ``s_v = 1/T``,
-``s_u = 1/T²`` (rad, rad/s, rad/s²); ``U`` and ``A_b`` have one column per piece, ``Z`` one per
-node 1..N when the singularity bound is lifted (``OcpSettings.lift_singularity``), else none.
+Decision vector: ``[vec(Φ), vec(Φ̇)/s_v, vec(U)/s_u, vec(A_b)/s_u, vec(V_b)/s_v, vec(Z)]`` with
+``s_v = 1/T``, ``s_u = 1/T²`` (rad, rad/s, rad/s², m/s); ``U``, ``A_b`` and the base's linear
+velocity ``V_b`` have one column per piece (at its midpoint, where zero linear momentum is an
+equality), ``Z`` one per node 1..N when the singularity bound is lifted
+(``OcpSettings.lift_singularity``), else none.
 """
 
 from __future__ import annotations
@@ -62,32 +64,33 @@ class ReducedOcp(OcpMethod):
         T, base = par["T"], par["base"]
         hp, sv, su = T / M, 1.0 / T, 1.0 / T ** 2
         F = kin.interval()
-        node, node_final = kin.node(False), kin.node(True)
+        node = kin.node()
         react_fn = kin.reaction_function()
         term = kin.terminal()
 
         PHI, DPs, Us = ca.MX.sym("phi", n, M + 1), ca.MX.sym("dphi", n, M + 1), ca.MX.sym("u", n, M)
-        ABs = ca.MX.sym("ab", nb, M)
-        DP, U, AB = sv * DPs, su * Us, su * ABs
+        ABs, VBs = ca.MX.sym("ab", nb, M), ca.MX.sym("vb", kin.n_lin, M)
+        DP, U, AB, VB = sv * DPs, su * Us, su * ABs, sv * VBs
         Z = ca.MX.sym("z", fns.lift_size, N)  # the lifted singularity bound's variables, nodes 1..N
-        x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs), ca.vec(Z))
+        x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs), ca.vec(VBs), ca.vec(Z))
 
         c, calls = Constraints(), StageCalls()
-        phn, dpn, BASE, TAU, cost = calls(F, M, PHI[:, :M], DP[:, :M], U, AB, hp, base)
+        phm, dpm = kin.midpoint(PHI[:, :M], DP[:, :M], U, hp)
+        phn, dpn = kin.piece_end(PHI[:, :M], DP[:, :M], U, hp)
+        BASE, TAU, MOM, cost = calls(F, M, phm, dpm, U, AB, VB, hp, base)
         c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
         c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
-        nodes = list(range(P, M, P))
+        c.add("momentum", ca.vec(MOM), 0.0, 0.0, sv)
+        nodes = list(range(P, M + 1, P))
         inner = [i for i in range(1, M) if i % P]
-        NODE = par["node"]
-        zn, zf = lift_inputs(fns, Z)
-        react, sing, clear, *lift = calls(node, N - 1, PHI[:, nodes], DP[:, nodes], base, NODE[:, :N - 1], *zn)
-        rf, sf, cf, *lift_f = calls(node_final, 1, PHI[:, M], DP[:, M], base, NODE[:, N - 1], *zf)
+        react, sing, clear, *lift = calls(node, N, PHI[:, nodes], DP[:, nodes], base, par["node"],
+                                          *lift_inputs(fns, Z))
         rin = calls(react_fn, len(inner), PHI[:, inner], DP[:, inner], base)[0] if inner else ca.MX(0, 1)
-        c.add("reactionless", ca.vertcat(ca.vec(react), rf, ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)
-        c.add("singularity", ca.vertcat(ca.vec(sing), sf), 0.0, np.inf)
-        c.add("clearance", ca.vertcat(ca.vec(clear), cf), 0.0, np.inf)
-        c.add_lift(lift + lift_f)
+        c.add("reactionless", ca.vertcat(ca.vec(react), ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)
+        c.add("singularity", ca.vec(sing), 0.0, np.inf)
+        c.add("clearance", ca.vec(clear), 0.0, np.inf)
+        c.add_lift(lift)
         c.add_terminal(calls(term, 1, PHI[:, M], DP[:, M], base, par["goal"]), sv)
         wts = st.objective_weights()
         J = ca.sum2(cost)
@@ -112,8 +115,9 @@ class ReducedOcp(OcpMethod):
         dphi_p = np.column_stack([np.interp(tp, guess.t, guess.dphi[:, j]) for j in range(n)])
         phi_p = np.column_stack([np.interp(tp, guess.t, guess.phi[:, j]) for j in range(n)])
         ug = np.diff(dphi_p, axis=0) / hp
-        phim = phi_p[:-1] + 0.5 * hp * dphi_p[:-1] + 0.125 * hp ** 2 * ug
-        _, _, tau_g, ab_g = kin.samples.map(M)(phim.T, (dphi_p[:-1] + 0.5 * hp * ug).T, ug.T, base)
+        phim, dphim = kin.midpoint(phi_p[:-1], dphi_p[:-1], ug, hp)
+        _, v_g, tau_g, ab_g = kin.samples.map(M)(phim.T, dphim.T, ug.T, base)
+        vb_g = np.asarray(v_g)[:kin.n_lin]
         stau = max(float(np.abs(np.asarray(tau_g)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
@@ -122,13 +126,13 @@ class ReducedOcp(OcpMethod):
         lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
         lb_dp, ub_dp = np.tile((dlo / sv)[:, None], M + 1), np.tile((dhi / sv)[:, None], M + 1)
         lb_dp[:, 0] = ub_dp[:, 0] = 0.0
-        free = np.full((n + sz.nb) * M + fns.lift_size * N, np.inf)
+        free = np.full((n + sz.nb + kin.n_lin) * M + fns.lift_size * N, np.inf)
         lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free])
         ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free])
         q_nodes = np.asarray(fns.phi_to_q().map(N)(phi_p[P::P].T)).T  # nodes 1..N, (N, nq)
         z0 = lift_guess(fns, q_nodes)
         x0 = np.concatenate([phi_p.ravel(), (dphi_p / sv).ravel(), (ug / su).ravel(),
-                             (np.asarray(ab_g) / su).ravel("F"), z0])
+                             (np.asarray(ab_g) / su).ravel("F"), (vb_g / sv).ravel("F"), z0])
         pvals = {"base": base, **fns.problem_values(N, stau)}
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),

@@ -180,10 +180,11 @@ class OcpSettings:
     compiled: bool | None = None
     """Generate C for the NLP and its derivatives, compile it and cache the library on disk
     (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
-    compiles planar robots unless the environment sets ``RLOCP_COMPILE=0``, and does not compile
-    spatial ones: their stage-wise derivatives build in seconds interpreted, while compiling the
-    UR5 pair's ``ocp-reduced`` took 140 s for 25 % less time per iteration (the whole graph's C
-    was 155 MB and did not compile in 10 minutes; docs/ocp.md). Without a working compiler the
+    compiles every robot, once per robot, grid and structural settings; the environment's
+    ``RLOCP_COMPILE`` narrows that: ``0`` never compiles, ``planar`` only planar robots. A
+    spatial robot's first solve then takes the compile (the dual xArm7's ``ocp-reduced``: 2 min
+    on this 2-core machine), and every later one a third of the interpreted time per iteration
+    (docs/ocp.md, "Derivatives that scale, continued"). Without a working compiler the
     interpreted solver is used after one warning."""
     compiler_flags: str = "-O0"
     """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). -O0: on the planar
@@ -214,14 +215,25 @@ class OcpSettings:
         return self.derivatives if self.derivatives is not None else "stagewise"
 
     def use_compiled(self, problem=None) -> bool:
-        """Whether to compile: ``compiled``; for None, a planar ``problem``'s robot unless
-        ``$RLOCP_COMPILE`` is ``0`` (see ``compiled``)."""
+        """Whether to compile: ``compiled``; for None, any ``problem``'s robot, as
+        ``$RLOCP_COMPILE`` allows (see ``compiled``).
+
+        Raises
+        ------
+        InputError
+            ``$RLOCP_COMPILE`` is none of the documented values.
+        """
         if self.compiled is not None:
             return bool(self.compiled)
         import os  # noqa: PLC0415
-        if os.environ.get("RLOCP_COMPILE", "1").strip().lower() in ("0", "false", "no", "off"):
+        mode = os.environ.get("RLOCP_COMPILE", "1").strip().lower()
+        if mode in ("0", "false", "no", "off"):
             return False
-        return problem is not None and bool(problem.robot.planar)
+        if mode == "planar":
+            return problem is not None and bool(problem.robot.planar)
+        if mode not in ("", "1", "true", "yes", "on", "all"):
+            raise InputError(f"RLOCP_COMPILE must be 0, planar or 1, got {mode!r}")
+        return problem is not None
 
     def use_threads(self) -> int:
         """``threads``, or for None ``$RLOCP_THREADS``, else the CPUs this process may use, at

@@ -88,10 +88,10 @@ class Constraints:
         return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
 
 
-def lift_inputs(fns, Z) -> tuple[tuple, tuple]:
-    """The lifted variables ``Z`` (lift_size, N) as extra inputs of the inner node calls (nodes
-    1..N−1) and of the final one; both empty when the singularity bound is not lifted."""
-    return ((Z[:, :-1],), (Z[:, -1],)) if fns.lifted else ((), ())
+def lift_inputs(fns, Z) -> tuple:
+    """The lifted variables ``Z`` (lift_size, N) as the extra input of the node calls (nodes
+    1..N); empty when the singularity bound is not lifted."""
+    return (Z,) if fns.lifted else ()
 
 
 def bounds(pair, n: int):

@@ -215,14 +215,16 @@ class OcpFunctions:
     @property
     def n_node_values(self) -> int:
         """Length of :meth:`node_values`."""
-        return 2 * (1 + self.sizes.n_arms) + 12 + self.shape.size_vector().size + 3 * self.sizes.n_arms + 1
+        return 2 * (1 + self.sizes.n_arms) + 12 + self.shape.size_vector().size + 3 * self.sizes.n_arms + 3
 
     def node_values(self, t) -> np.ndarray:
         """Node parameters at the times ``t``, shape (n_node_values, len(t)): the signs of the
         square singularity measures at the start (1 + n_arms), the bounds actually imposed
         (1 + n_arms), the target's centre (3,), m, and rotation body → world (9, column-major)
-        at each time, the shape's size vector (m), the grapple points (3 per arm, m, world) and
-        the tips' clearance (m, :meth:`tip_margins`)."""
+        at each time, the shape's size vector (m), the grapple points (3 per arm, m, world), the
+        tips' clearance (m, :meth:`tip_margins`), the last links' body margin (m: the clearance
+        margin, 0 at T) and the tips' offset (m²: 0, and at T :meth:`tip_offset`, which switches
+        the tip rows off there)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         T = float(self.problem.T)
         centers, rots = self.problem.target.poses(t, T)
@@ -230,14 +232,24 @@ class OcpFunctions:
         c3[:, :centers.shape[1]] = centers
         fixed = np.concatenate([[self.sign_S], self.sign_gjm, [self.singularity_threshold], self.gjm_thresholds])
         tip = self.tip_margins(t)
+        final = t >= T - 1e-9 * max(1.0, T)
         cols = []
         for k in range(len(t)):
             g = np.asarray(self.problem.target.grapple_positions(float(t[k]), T), dtype=float)
             g3 = np.zeros((g.shape[0], 3))
             g3[:, :g.shape[1]] = g
             cols.append(np.concatenate([fixed, c3[k], rots[k].ravel("F"), self.shape.size_vector(), g3.ravel(),
-                                        [tip[k]]]))
+                                        [tip[k], 0.0 if final[k] else self.settings.clearance_margin,
+                                         self.tip_offset if final[k] else 0.0]]))
         return np.column_stack(cols)
+
+    @property
+    def tip_offset(self) -> float:
+        """What the final node adds to its grasping-tip rows, m²: more than any of them can fall
+        below zero ((size + radius + 1 m)², size the shape's largest dimension), so those rows
+        hold at any pose. One node Function then serves every node, the final one included."""
+        radius = max((a.link_radius for a in self.robot.arms), default=0.0)
+        return float((np.max(np.abs(self.shape.size_vector())) + radius + 1.0) ** 2)
 
     def tip_margins(self, t) -> np.ndarray:
         """The clearance the grasping tips keep at the times ``t`` (s), m, shape (len(t),)
@@ -304,24 +316,26 @@ class OcpFunctions:
     def _node_parts(self, pn):
         """Split a node parameter vector (:meth:`node_values` layout) into
         ``(signs, thresholds, centre (3,), R (3, 3), size)``; :meth:`_node_grapple` and the last
-        entry, the tips' clearance (:meth:`tip_margins`), follow."""
+        three entries, the tips' clearance, the last links' body margin and the tips' offset,
+        follow."""
         k = 1 + self.sizes.n_arms
         signs, thr = pn[:k], pn[k:2 * k]
         c = pn[2 * k:2 * k + 3]
         R = ca.reshape(pn[2 * k + 3:2 * k + 12], 3, 3)
-        return signs, thr, c, R, pn[2 * k + 12:-1 - 3 * self.sizes.n_arms]
+        return signs, thr, c, R, pn[2 * k + 12:-3 - 3 * self.sizes.n_arms]
 
     def _node_grapple(self, pn, arm: int):
         """Grapple point of ``arm`` (0-based) at the node's time in world axes, m, (3,)."""
-        start = pn.numel() - 1 - 3 * self.sizes.n_arms + 3 * arm
+        start = pn.numel() - 3 - 3 * self.sizes.n_arms + 3 * arm
         return pn[start:start + 3]
 
-    def _clearance(self, q, final: bool, pn):
+    def _clearance(self, q, final: bool | None, pn):
         """Clearance margins of every link capsule at the node's pose, m², each ``≥ 0``
-        (:func:`rlocp.ocp.clearance.link_clearances`); ``pn`` the node parameters."""
+        (:func:`rlocp.ocp.clearance.link_clearances`); ``pn`` the node parameters, which say
+        whether the node is the final one when ``final`` is None."""
         _, _, c, R, size = self._node_parts(pn)
         grapple = [self._node_grapple(pn, i) for i in range(self.sizes.n_arms)]
-        return link_clearances(self, q, final, c, R, size, grapple, pn[-1])
+        return link_clearances(self, q, final, c, R, size, grapple, pn[-3], body_margin=pn[-2], tip_offset=pn[-1])
 
     @property
     def lifted(self) -> bool:
@@ -349,18 +363,20 @@ class OcpFunctions:
         """:func:`rlocp.ocp.singularity.lift_value` of this robot and partition at ``q`` (nq,)."""
         return lift_value(self.sym, q)
 
-    def node_constraints_p(self, final: bool = False, lift: bool | None = None) -> ca.Function:
+    def node_constraints_p(self, final: bool | None = None, lift: bool | None = None) -> ca.Function:
         """``path(q, v, node[, z]) -> (reactionless, singular, clearance[, lift])``, all ``= 0`` or
-        ``≥ 0``; ``node`` (n_node_values,) the node's parameters (:meth:`node_values`).
+        ``≥ 0``; ``node`` (n_node_values,) the node's parameters (:meth:`node_values`). With
+        ``final`` None (the transcriptions' form) the parameters make it the final node's or an
+        inner node's; True or False fixes it (the final node has fewer clearance rows then).
 
         Returns
         -------
         casadi.Function
             ``reactionless`` (na,) = H̃bm(q)·φ̇ in kg·m²/s (3b), ``= 0``;
             ``singular`` (0–1 + n_arms,): smooth forms of S ≥ thr and GJM_i ≥ thr, ``≥ 0``;
-            ``clearance`` (shape margins per link segment; fewer at the final node, or none), m²,
-            ``≥ 0``: each arm's last link is split into its body (margin, none at the final
-            node) and its grasping tip (:meth:`tip_margins`; not checked at the final node).
+            ``clearance`` (shape margins per link segment, or none), m², ``≥ 0``: each arm's
+            last link is split into its body (margin, none at the final node) and its grasping
+            tip (:meth:`tip_margins`; not checked at the final node: :meth:`tip_offset`).
             When :attr:`lifted`, the input ``z`` (:attr:`lift_size`,) and the output ``lift``
             (the same size, ``= 0``) of :meth:`lifted_singularity`, which then gives S's row;
             ``lift=False`` forces the unlifted form (None: :attr:`lifted`).
@@ -391,7 +407,8 @@ class OcpFunctions:
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
         names_in = ["q", "v", "node"] + (["z"] if lifted else [])
         names_out = ["reactionless", "singular", "clearance"] + (["lift"] if lifted else [])
-        return _function("path_final" if final else "path", ins, [react, sing, clear, *outs], names_in, names_out)
+        name = {None: "path", False: "path_inner", True: "path_final"}[final]
+        return _function(name, ins, [react, sing, clear, *outs], names_in, names_out)
 
     def node_constraints(self, final: bool = False, t: float | None = None) -> ca.Function:
         """``path(q, v) -> (reactionless, singular, clearance)``: :meth:`node_constraints_p` with
