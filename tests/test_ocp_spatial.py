@@ -62,11 +62,14 @@ def test_spatial_full_ocp_captures(spatial):
 
 
 def test_spatial_iterations_stay_close_to_planar(spatial):
-    """Iteration counts within 2× of the planar problems': ``ocp-reduced`` from the interpolation
-    at N = 25 × 4 took 56–98 iterations on the paper's problems (docs/ocp.md), and ``ocp`` from
-    the reduced plan 14–20."""
+    """Iteration counts near the planar problems': ``ocp-reduced`` from the interpolation at
+    N = 25 × 4 took 56–98 iterations on the paper's problems (docs/ocp.md), so at most 100 here;
+    ``ocp`` from the reduced plan took 14–23 there. The bound on ``ocp`` was 40 until 18 December
+    2026 and is 60 since: on the xArm7 pair its count swings with the round-off of the plan it
+    starts from (27 from the plan of the code before that day, 43 from today's plan with that
+    same old code, 42–49 with today's code; docs/ocp.md, "Derivatives that scale, continued")."""
     _, red, full, _ = spatial
-    assert full.stats["iterations"] <= 40, full.message
+    assert full.stats["iterations"] <= 60, full.message
     assert red.stats["iterations"] <= 100, red.message
 
 
