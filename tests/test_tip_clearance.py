@@ -86,3 +86,32 @@ def test_spatial_energy_converges_under_refinement():
         assert plan.success, plan.message
         J.append(plan.stats["objective"])
     assert abs(J[1] - J[0]) <= 0.02 * J[0], J
+
+
+@pytest.mark.parametrize("name", ["spinning", "ur5_pair"])
+def test_one_node_function_gives_the_inner_and_the_final_rows(name):
+    """The transcriptions' node Function (``final`` None) takes the final node from its
+    parameters: before T its clearance rows equal the inner node's, and at T the final node's
+    with every grasping-tip row lifted by ``tip_offset`` (so it holds at any pose)."""
+    from rlocp.ocp import ReducedOcp
+    p = load_problem(PROBLEMS / f"{name}.py")
+    fns = OcpFunctions(p, p.settings_for("ocp-reduced") or ReducedOcp.settings_class())
+    one = fns.node_constraints_p(lift=False)
+    inner, final = fns.node_constraints_p(False, lift=False), fns.node_constraints_p(True, lift=False)
+    rng = np.random.default_rng(7)
+    T = float(p.T)
+    for _ in range(3):
+        q = p.robot.configuration(np.asarray(p.phi0) + rng.normal(scale=0.3, size=p.robot.n_phi))
+        v = np.zeros(p.robot.nv)
+        before = fns.node_values(np.array([0.7 * T]))[:, 0]
+        at_T = fns.node_values(np.array([T]))[:, 0]
+        np.testing.assert_array_equal(np.asarray(one(q, v, before)[2]), np.asarray(inner(q, v, before)[2]))
+        rows, want = np.asarray(one(q, v, at_T)[2]).ravel(), np.asarray(final(q, v, at_T)[2]).ravel()
+        per_arm, per_arm_final = len(rows) // p.robot.n_arms, len(want) // p.robot.n_arms
+        tip = per_arm - per_arm_final  # the tip rows close each arm's block
+        assert tip >= 1
+        for i in range(p.robot.n_arms):
+            block = rows[i * per_arm:(i + 1) * per_arm]
+            np.testing.assert_allclose(block[:per_arm_final], want[i * per_arm_final:(i + 1) * per_arm_final],
+                                       rtol=1e-12, atol=1e-12)
+            assert np.all(block[per_arm_final:] > 0.0)
