@@ -168,7 +168,8 @@ def _entry_lock(folder: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph", derivatives=None):
+def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph", derivatives=None,
+                    label: str = "ocp"):
     """The template's Ipopt solver from a compiled library: from the cache, else compiled now.
 
     Parameters
@@ -183,6 +184,8 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph",
     derivatives : callable, optional
         Returns the nlpsol options with the derivative Functions (``jac_g``, ``hess_lag``) to
         generate; called only when the library is compiled. None: CasADi's own.
+    label : str
+        Names the solve in the progress note that a library is being compiled.
 
     Returns
     -------
@@ -212,8 +215,8 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph",
             if state == "miss" and _valid_entry(folder):
                 return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")
             from rlocp.ocp.progress import note  # noqa: PLC0415
-            note(f"compiling the NLP to C once for this robot, grid and settings ({int(tpl.x.numel())} "
-                 f"variables; cached in {folder.parent}; RLOCP_COMPILE=0 skips it)")
+            note(f"[{label}] compiling the NLP to C, once for this robot, grid and settings "
+                 f"({int(tpl.x.numel())} variables; cached in {folder.parent}; RLOCP_COMPILE=0 skips it)")
             info.update(_build_entry(tpl, opts, cc, flags, folder, derivatives))
         return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache=state)
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:

@@ -189,7 +189,7 @@ def stagewise_functions(tpl: NlpTemplate, threads: int = 1) -> dict | None:
 
 
 def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str = "-O0",
-               derivatives: str = "stagewise", threads: int = 1):
+               derivatives: str = "stagewise", threads: int = 1, label: str = "ocp"):
     """The Ipopt solver of ``tpl`` for these options, built once per option set.
 
     Parameters
@@ -211,6 +211,8 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
         ``expand``).
     threads : int
         Threads of the interpreted solver's stage-wise maps (the compiled path uses one).
+    label : str
+        Names the solve in the note that a library is being compiled.
 
     Returns
     -------
@@ -234,7 +236,8 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     if compiled:  # the library holds the derivatives; they are built only to generate it
         from rlocp.ocp.compiled import compiled_solver  # noqa: PLC0415
         solver, info = compiled_solver(tpl, opts, flags, variant="stagewise" if stagewise else "graph",
-                                       derivatives=(lambda: stagewise_functions(tpl)) if stagewise else None)
+                                       derivatives=(lambda: stagewise_functions(tpl)) if stagewise else None,
+                                       label=label)
     if solver is None:
         nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
         if stagewise:
@@ -260,7 +263,7 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     label : str
         Name in the progress lines (:mod:`rlocp.ocp.progress`), written if a sink is set.
     """
-    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives, threads)
+    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives, threads, label)
     scale = float(tpl.layout.unpack(values.p, "objective_scale")[0, 0])
     rebind(reporter, label, scale)
     t0 = time.perf_counter()
