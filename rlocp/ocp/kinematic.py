@@ -106,8 +106,8 @@ class KinematicReduced:
 
         Both the midpoint inputs and the base velocity as a decision keep the Hessian small: the
         configuration depends on one input instead of three, the accelerations enter RNEA
-        linearly, and RNEA no longer differentiates through the centroidal map (on the dual
-        xArm7 473 k, then 325 k, then 190 k + 19 k instructions, docs/ocp.md).
+        linearly, and RNEA no longer differentiates through the centroidal map: on the dual
+        xArm7 the piece's Hessian has 213 k instructions against 519 k before (docs/ocp.md).
         """
         n, nb = self.n, self.nb
         phi, dphi, base = self._syms()
