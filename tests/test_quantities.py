@@ -114,3 +114,23 @@ def test_spatial_model_has_three_reactionless_rows(urdf_robot):
     assert t["H_bm_tilde"].shape == (3, urdf_robot.n_phi)
     assert t["Jg"].shape == (12, 12)
     assert degree_of_redundancy(num.layout, len(urdf_robot.task_names)) == 9
+
+
+def test_centroidal_form_equals_the_crba_form_numerically(models):
+    """:func:`centroidal_base_map` with numpy (the symbolic layer's form) gives the same Jg, H̃bm
+    and singularity measures as the CRBA form, on the planar model and the dual UR5."""
+    import pinocchio as pin
+    from rlocp.dynamics.quantities import CentroidalInputs, NumpyOps, floating_base_terms
+    from rlocp.models.robot import BASE_FRAME
+    robot, num, _ = models
+    m, d = robot.model, robot.model.createData()
+    base = m.getFrameId(BASE_FRAME)
+    for q in random_configurations(robot, 5, seed=13):
+        p = num.primitives(q)
+        pin.framesForwardKinematics(m, d, q)
+        c = CentroidalInputs(Ag=p.Ag, com=pin.centerOfMass(m, d, q), base_position=d.oMf[base].translation,
+                             mass=pin.computeTotalMass(m))
+        got = floating_base_terms(p.M, p.ee_jacobians, p.R_base, num.layout, NumpyOps, c)
+        ref = num.terms(q)
+        for name in ("Jg", "H_bm_tilde", "H_bh_tilde", "gjm_index", "S"):
+            assert _rel_err(got[name], np.atleast_2d(ref[name]).reshape(np.shape(got[name]))) < 1e-10, name

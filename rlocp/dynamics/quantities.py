@@ -36,6 +36,12 @@ class NumpyOps:
     fmin = staticmethod(np.minimum)
 
     @staticmethod
+    def skew(r):
+        """[r]×, the cross-product matrix of r (3,)."""
+        x, y, z = np.asarray(r, dtype=float).ravel()
+        return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+    @staticmethod
     def sub(A, rows, cols):
         return np.asarray(A)[np.ix_(list(rows), list(cols))]
 
@@ -67,6 +73,8 @@ class NumpyOps:
 
 class CasadiOps:
     """The same operations on casadi SX/MX."""
+
+    skew = staticmethod(ca.skew)
 
     solve = staticmethod(ca.solve)
     det = staticmethod(ca.det)
@@ -178,7 +186,8 @@ def singularity_measure(A, ops):
 @dataclass(frozen=True)
 class CentroidalInputs:
     """What :func:`floating_base_terms` needs to take the momentum maps from the centroidal map
-    instead of from M (the symbolic layer's choice: docs/ocp.md, "Jg from the centroidal map").
+    instead of from M (the symbolic layer's choice: docs/ocp.md, "Derivatives that scale,
+    continued").
 
     Attributes
     ----------
@@ -218,8 +227,7 @@ def centroidal_base_map(c: CentroidalInputs, T, layout: Layout, ops):
         omega_x_r = ops.vcat([-r[1], r[0]])  # ω × r per unit ω about z
     else:
         W = ops.solve(I_G, A_ang)
-        omega_x_r = ops.vcat([ops.hcat([0.0 * r[0], r[2], -r[1]]), ops.hcat([-r[2], 0.0 * r[0], r[0]]),
-                              ops.hcat([r[1], -r[0], 0.0 * r[0]])])  # ω × r = −[r]×·ω
+        omega_x_r = -ops.skew(r)  # ω × r = −[r]×·ω
     X = ops.vcat([A_lin / c.mass - omega_x_r @ W, W])
     return X, A_ang
 
