@@ -106,4 +106,3 @@ def test_lifted_rows_are_in_the_stagewise_derivatives():
     x = ca.DM.ones(tpl.x.numel())
     _, J = sw["jac_g"](x, ca.DM.ones(tpl.p.numel()))
     assert J.shape == (tpl.g.numel(), tpl.x.numel())
-

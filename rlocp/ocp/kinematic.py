@@ -68,11 +68,15 @@ class KinematicReduced:
 
         The base's linear block of the centroidal map is m·R_b (m the total mass), so the base
         velocity in its own frame is ``−R_bᵀ·A_g,lin,φ·φ̇/m``, with no solve to differentiate."""
+        R, joints = self._linear_momentum_parts(q, dphi)
+        return ca.vertcat(-(R.T @ joints), ca.DM.zeros(self.nb - self.n_lin), dphi)
+
+    def _linear_momentum_parts(self, q, dphi):
+        """``(R_b, A_g,lin,φ·φ̇/m)``: the base rotation's linear block (the centroidal map's base
+        block is m·R_b) and the joints' share of the CoM velocity, m/s, world."""
         Ag = self.fns.sym["centroidal_map"](q)
         _, R = self.fns.sym[f"placement_{BASE_FRAME}"](q)
-        R = R[self.lin_rows, self.lin_rows]
-        vlin = -(R.T @ (Ag[self.lin_rows, self.nb:] @ dphi)) / self.fns.sym.mass
-        return ca.vertcat(vlin, ca.DM.zeros(self.nb - len(self.lin_cols)), dphi)
+        return R[self.lin_rows, self.lin_rows], (Ag[self.lin_rows, self.nb:] @ dphi) / self.fns.sym.mass
 
     @staticmethod
     def midpoint(phi, dphi, u, h):
@@ -116,7 +120,7 @@ class KinematicReduced:
         # the base translation changes neither the momentum maps nor RNEA (rlocp.ocp.stages.
         # OcpFunctions.untranslated), so the piece's dynamics need no CoM solve for it
         qm = self.fns.untranslated(self.q_of_phi(phi, base))
-        vm = ca.vertcat(vb, ca.SX.zeros(nb - len(self.lin_cols)), dphi)
+        vm = ca.vertcat(vb, ca.SX.zeros(nb - self.n_lin), dphi)
         r = self.fns.sym["rnea"](qm, vm, ca.vertcat(ab, u))
         wts = self.fns.settings.objective_weights()
         cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(u)
@@ -130,10 +134,8 @@ class KinematicReduced:
         """Velocity of the system CoM, world, m/s (dim,), when the base translates at ``vb``
         (base frame) without turning and the joints move at ``dphi``: ``R_b·vb + A_g,lin,φ·φ̇/m``
         (the base's block of the centroidal map is m·R_b). Zero for :meth:`velocity`'s base."""
-        Ag = self.fns.sym["centroidal_map"](q)
-        _, R = self.fns.sym[f"placement_{BASE_FRAME}"](q)
-        R = R[self.lin_rows, self.lin_rows]
-        return R @ vb + (Ag[self.lin_rows, self.nb:] @ dphi) / self.fns.sym.mass
+        R, joints = self._linear_momentum_parts(q, dphi)
+        return R @ vb + joints
 
     def node(self) -> ca.Function:
         """``node(phi, dphi, base, node[, z]) -> (reactionless, singular, clearance[, lift])`` at
