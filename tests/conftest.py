@@ -25,6 +25,9 @@ os.environ.setdefault("RLOCP_THREADS", "1")
 # spatial robots are compiled by default (OcpSettings.compiled), about 2 min of gcc per grid and
 # settings: the tests keep them interpreted, except the ones that test the compiled path
 os.environ.setdefault("RLOCP_COMPILE", "planar")
+# the planar libraries would be compiled with -O2 (OcpSettings.compiler_flags): 3× the gcc time
+# for the same iterates; the tests compile -O0, except the one of the automatic flags
+os.environ.setdefault("RLOCP_COMPILER_FLAGS", "-O0")
 PROBLEMS = ROOT / "problems"
 
 

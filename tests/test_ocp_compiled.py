@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import OcpReducedSettings, OcpSettings, FullOcp, ReducedOcp
-from rlocp.ocp.compiled import CompileWarning, cache_dir
+from rlocp.ocp.compiled import OPTIMIZE_UP_TO, CompileWarning, cache_dir, resolve_flags, stage_instructions
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.ocp.template import clear_templates
 from rlocp.problem import load_problem
@@ -45,10 +45,12 @@ def solve_and_print_cache(settings: dict) -> str:
 
 @pytest.fixture()
 def cache(tmp_path, monkeypatch):
-    """A fresh cache folder and no templates kept from earlier tests."""
+    """A fresh cache folder, the automatic compiler flags and no templates kept from earlier
+    tests."""
     folder = tmp_path / "cache"
     monkeypatch.setenv("RLOCP_CACHE_DIR", str(folder))
     monkeypatch.delenv("CC", raising=False)
+    monkeypatch.delenv("RLOCP_COMPILER_FLAGS", raising=False)
     clear_templates()
     yield folder
     clear_templates()
@@ -67,6 +69,7 @@ def compiled_once(tmp_path_factory, spinning):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("RLOCP_CACHE_DIR", str(folder))
         mp.delenv("CC", raising=False)
+        mp.delenv("RLOCP_COMPILER_FLAGS", raising=False)  # the automatic flags, as users get them
         clear_templates()
         plan = solve(spinning, compiled=True)
         clear_templates()
@@ -107,6 +110,7 @@ def test_a_miss_compiles_one_entry(compiled_once):
     assert first.success, first.message
     assert first.stats["compiled"] and first.stats["solver_cache"] == "miss"
     assert first.stats["t_compile"] > 0
+    assert first.stats["compiler_flags"] == "-O2"  # the planar model's stage Functions are small
     entries = [p for p in folder.iterdir() if p.is_dir()]
     assert len(entries) == 1 and (entries[0] / "nlp.so").is_file() and (entries[0] / "meta.json").is_file()
 
@@ -305,3 +309,29 @@ def test_the_default_compiles_every_robot_as_the_environment_allows(monkeypatch,
     monkeypatch.setenv("RLOCP_COMPILE", "sometimes")
     with pytest.raises(InputError, match="RLOCP_COMPILE must be 0, planar or 1"):
         st.use_compiled(ur5)
+
+
+def test_the_automatic_flags_optimize_small_stage_functions_only(monkeypatch, spinning):
+    """``compiler_flags=None``: -O2 up to :data:`OPTIMIZE_UP_TO` stage instructions (the planar
+    model), -O0 above (a synthetic larger stage); ``$RLOCP_COMPILER_FLAGS`` overrides the
+    choice, and explicit flags override both."""
+    import casadi as ca
+    from types import SimpleNamespace
+    from rlocp.ocp.stagewise import StageCalls
+    monkeypatch.delenv("RLOCP_COMPILER_FLAGS", raising=False)
+    st = replace(OcpReducedSettings(), **SMALL)
+    tpl, _ = ReducedOcp(st).template(OcpFunctions(spinning, ReducedOcp(st).resolve_settings(spinning)))
+    assert 0 < stage_instructions(tpl) <= OPTIMIZE_UP_TO
+    assert resolve_flags(None, tpl) == "-O2"
+    z = ca.SX.sym("z")
+    e = z
+    for k in range(OPTIMIZE_UP_TO):  # one instruction per step
+        e = ca.sin(e) if k % 2 else e * 1.0001
+    calls = StageCalls()
+    calls(ca.Function("big", [z], [e]), 3, ca.MX.sym("x", 1, 3))
+    big = SimpleNamespace(data={"stagewise": (None, calls)})
+    assert stage_instructions(big) > OPTIMIZE_UP_TO and resolve_flags(None, big) == "-O0"
+    assert resolve_flags(None, SimpleNamespace(data={})) == "-O0"  # nothing recorded: not optimized
+    monkeypatch.setenv("RLOCP_COMPILER_FLAGS", "-O1 -march=native")
+    assert resolve_flags(None, tpl) == resolve_flags(None, big) == "-O1 -march=native"
+    assert resolve_flags("-O3", big) == "-O3"

@@ -9,7 +9,7 @@ A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem, i
 2. without ``initial_plan``, the ``warm_start`` setting gives it
    (:func:`rlocp.method.resolve_warm_start`, which runs that method and says so in one line);
 3. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`), and the initial guess
-   is made from ``initial_plan`` (:func:`rlocp.ocp.guess.initial_guess`); from the interpolation
+   is made from ``initial_plan`` (:func:`rlocp.ocp.guess.usable_plan_guess`); from the interpolation
    (no plan, or an unusable one) by grid continuation (``coarse_N``: solves at N = 25, 50, ...
    below N, each from the last);
 4. the subclass transcribes the problem into a parametrized :class:`rlocp.ocp.template.NlpTemplate`
@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from rlocp.method import Method, resolve_warm_start
-from rlocp.ocp.guess import initial_guess, plan_guess
+from rlocp.ocp.guess import interpolation_guess, plan_guess, usable_plan_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.progress import note, solve_label
 from rlocp.ocp.solve import SUCCESS_STATUSES, solve_template
@@ -133,11 +133,13 @@ class OcpMethod(Method):
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
         continuation = []
-        guess = initial_guess(fns, t, initial_plan, plan_t=self.guess_times(st, float(problem.T)))
-        if guess.source == "interpolation" and st.coarse_N is not None and st.N > st.coarse_N:
-            unusable = guess.note
-            guess, continuation = self._continuation(problem, fns, t, guess)
+        guess, unusable = usable_plan_guess(fns, self.guess_times(st, float(problem.T)), initial_plan)
+        if guess is None and st.coarse_N is not None and st.N > st.coarse_N:
+            guess, continuation = self._continuation(problem, fns, t)
             guess.note = "; ".join(n for n in (unusable, guess.note) if n)
+        elif guess is None:
+            guess = interpolation_guess(fns, t)
+            guess.note = unusable
         t_guess = time.perf_counter() - t_g + t_warm
         values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
@@ -173,10 +175,11 @@ class OcpMethod(Method):
                           t=plan["t"], q=plan["q"], v=plan["v"], task_velocities=xh,
                           singularity_index=S, failure_time=None, tau_ff=plan["tau"], stats=stats)
 
-    def _continuation(self, problem, fns: OcpFunctions, t: np.ndarray, guess):
+    def _continuation(self, problem, fns: OcpFunctions, t: np.ndarray):
         """Grid continuation from the interpolation: solve at ``coarse_N``, then at twice that,
         and so on below N, each from the previous solution; return the guess for N from the last
-        success (or the interpolation if the first coarse solve fails) and a record per solve."""
+        success (or the interpolation at ``t`` if the first coarse solve fails) and a record per
+        solve. The interpolation at N is only built in that case: its IK is the first grid's."""
         from dataclasses import replace  # noqa: PLC0415
         st, plan, record = fns.settings, None, []
         grid = st.coarse_N
@@ -190,6 +193,7 @@ class OcpMethod(Method):
                 break
             plan, grid = trial, 2 * grid
         if plan is None:
+            guess = interpolation_guess(fns, t)
             guess.note = f"grid continuation failed at N = {grid}; started from the interpolation"
             return guess, record
         out = plan_guess(fns, self.guess_times(st, float(problem.T)), plan)

@@ -38,6 +38,15 @@ import casadi as ca
 #: Version of the cache layout; part of every key.
 CACHE_FORMAT = 2
 
+#: The automatic flags (:func:`resolve_flags`) optimize a library whose distinct stage Functions
+#: have at most this many SX instructions in all. The planar paper model has 2.3 k (its N = 50 × 4
+#: library: gcc -O2 18 s against 5 s at -O0, and a third of the -O0 evaluation time); the dual UR5
+#: 12 k and the dual xArm7 24 k, whose derivative code at -O0 already takes 0.5–1.5 min of gcc.
+OPTIMIZE_UP_TO = 5000
+
+#: Optimization flags of :func:`resolve_flags` for small and for large libraries.
+SMALL_FLAGS, LARGE_FLAGS = "-O2", "-O0"
+
 
 class CompileWarning(UserWarning):
     """The NLP could not be compiled; the interpreted solver is used."""
@@ -60,6 +69,30 @@ def compiler() -> str | None:
     if cc is not None:
         return shutil.which(cc)
     return shutil.which("cc") or shutil.which("gcc")
+
+
+def stage_instructions(tpl) -> int | None:
+    """SX instructions of the template's distinct stage Functions, summed (each counted once,
+    however often the transcription maps it); None if the template recorded no stage calls."""
+    if "stagewise" not in tpl.data:
+        return None
+    _, calls = tpl.data["stagewise"]
+    sizes = {c.function.name(): int(c.function.n_instructions()) for c in calls.calls}
+    return sum(sizes.values())
+
+
+def resolve_flags(flags: str | None, tpl) -> str:
+    """The compiler flags for ``tpl``: ``flags`` if given, else ``$RLOCP_COMPILER_FLAGS`` if set,
+    else :data:`SMALL_FLAGS` when :func:`stage_instructions` is at most :data:`OPTIMIZE_UP_TO`
+    and :data:`LARGE_FLAGS` otherwise (the compile time grows much faster with the stage size
+    than the gain per evaluation; docs/ocp.md, "Compiler flags by size")."""
+    if flags is not None:
+        return flags
+    env = os.environ.get("RLOCP_COMPILER_FLAGS")
+    if env is not None and env.strip():
+        return env.strip()
+    n = stage_instructions(tpl)
+    return SMALL_FLAGS if n is not None and n <= OPTIMIZE_UP_TO else LARGE_FLAGS
 
 
 def _compiler_id(cc: str) -> str:
@@ -168,7 +201,7 @@ def _entry_lock(folder: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph", derivatives=None,
+def compiled_solver(tpl, opts: dict, flags: str | None = None, variant: str = "graph", derivatives=None,
                     label: str = "ocp"):
     """The template's Ipopt solver from a compiled library: from the cache, else compiled now.
 
@@ -177,8 +210,8 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph",
     tpl : NlpTemplate
     opts : dict
         nlpsol options (Ipopt's as ``ipopt.<name>``).
-    flags : str
-        Compiler flags besides ``-shared -fPIC``.
+    flags : str or None
+        Compiler flags besides ``-shared -fPIC``; None chooses them (:func:`resolve_flags`).
     variant : str
         How the derivatives are built (part of the cache key): ``graph`` or ``stagewise``.
     derivatives : callable, optional
@@ -193,15 +226,16 @@ def compiled_solver(tpl, opts: dict, flags: str = "-O0", variant: str = "graph",
         None if there is no compiler or compiling failed (after one :class:`CompileWarning`).
     info : dict
         ``compiled``, ``cache`` ("hit", "miss" or "rebuilt": a corrupt entry), ``library``,
-        and on a miss ``t_codegen`` and ``t_compile`` in s.
+        ``flags``, and on a miss ``t_codegen`` and ``t_compile`` in s.
     """
+    flags = resolve_flags(flags, tpl)
     cc = compiler()
     if cc is None:
         warnings.warn("no C compiler found (set CC); the OCP uses the interpreted solver", CompileWarning,
                       stacklevel=2)
         return None, {"compiled": False, "cache": "no-compiler"}
     folder = cache_dir() / cache_key(tpl, cc, flags, variant)
-    info = {"compiled": True, "library": str(folder / "nlp.so")}
+    info = {"compiled": True, "library": str(folder / "nlp.so"), "flags": flags}
     if _valid_entry(folder):
         try:
             return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")

@@ -171,6 +171,24 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method, tau=tau)
 
 
+def usable_plan_guess(fns, t: np.ndarray, plan) -> tuple[Guess | None, str]:
+    """:func:`plan_guess` of ``plan`` at ``t``, or None and why it is unusable.
+
+    Returns
+    -------
+    guess : Guess or None
+        None when ``plan`` is None, failed or does not cover [0, T].
+    note : str
+        "" or ``"initial plan unusable (<why>); used the interpolation"``.
+    """
+    if plan is None:
+        return None, ""
+    try:
+        return plan_guess(fns, t, plan), ""
+    except WarmStartUnavailable as exc:
+        return None, f"initial plan unusable ({str(exc).splitlines()[0]}); used the interpolation"
+
+
 def initial_guess(fns, t: np.ndarray, initial_plan=None, plan_t: np.ndarray | None = None) -> Guess:
     """The guess from ``initial_plan`` (:func:`plan_guess`, sampled at ``plan_t`` if given, else at
     ``t``), else the interpolation at ``t``.
@@ -180,11 +198,8 @@ def initial_guess(fns, t: np.ndarray, initial_plan=None, plan_t: np.ndarray | No
     (:class:`~rlocp.errors.WarmStartUnavailable`: it failed or does not cover [0, T]) falls back
     to :func:`interpolation_guess`, and ``Guess.note`` says why.
     """
-    if initial_plan is None:
-        return interpolation_guess(fns, t)
-    try:
-        return plan_guess(fns, t if plan_t is None else plan_t, initial_plan)
-    except WarmStartUnavailable as exc:
-        g = interpolation_guess(fns, t)
-        g.note = f"initial plan unusable ({str(exc).splitlines()[0]}); used the interpolation"
-        return g
+    guess, why = usable_plan_guess(fns, t if plan_t is None else plan_t, initial_plan)
+    if guess is None:
+        guess = interpolation_guess(fns, t)
+        guess.note = why
+    return guess

@@ -186,10 +186,14 @@ class OcpSettings:
     on this 2-core machine), and every later one a third of the interpreted time per iteration
     (docs/ocp.md, "Derivatives that scale, continued"). Without a working compiler the
     interpreted solver is used after one warning."""
-    compiler_flags: str = "-O0"
-    """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). -O0: on the planar
-    spinning problem -O1 compiled 5× longer (150 s against 28 s) for no measurable gain per
-    iteration (73 against 85 ms, machine loaded; docs/ocp.md)."""
+    compiler_flags: str | None = None
+    """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). None (the default):
+    ``$RLOCP_COMPILER_FLAGS`` if set, else -O2 for small stage Functions (the planar paper model)
+    and -O0 for large ones (the spatial dual arms), by
+    :func:`rlocp.ocp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
+    evaluations 3× faster (N = 50 × 4: 0.39 → 0.13 s in 19 iterations) for 13 s more of gcc;
+    on a spatial arm pair it would add minutes to the first solve (docs/ocp.md, "Compiler flags
+    by size")."""
     threads: int | None = None
     """Threads that evaluate the mapped stage-wise Jacobians and Hessians of an interpreted solver
     (CasADi's ``map(K, "thread", threads)``); the compiled path evaluates them in one thread. None
@@ -336,8 +340,9 @@ class OcpSettings:
             raise InputError(f"{tag}: compiled must be True, False or None, got {self.compiled!r}")
         if self.derivatives not in (None, "stagewise", "graph"):
             raise InputError(f"{tag}: derivatives must be None, 'stagewise' or 'graph', got {self.derivatives!r}")
-        if not isinstance(self.compiler_flags, str):
-            raise InputError(f"{tag}: compiler_flags must be a string such as '-O1', got {self.compiler_flags!r}")
+        if self.compiler_flags is not None and not isinstance(self.compiler_flags, str):
+            raise InputError(f"{tag}: compiler_flags must be None or a string such as '-O1', "
+                             f"got {self.compiler_flags!r}")
         if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
                                          or self.threads < 1):
             raise InputError(f"{tag}: threads must be None or a positive integer, got {self.threads!r}")

@@ -188,7 +188,7 @@ def stagewise_functions(tpl: NlpTemplate, threads: int = 1) -> dict | None:
     return built[threads]
 
 
-def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str = "-O0",
+def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str | None = None,
                derivatives: str = "stagewise", threads: int = 1, label: str = "ocp"):
     """The Ipopt solver of ``tpl`` for these options, built once per option set.
 
@@ -202,8 +202,9 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
         (:mod:`rlocp.ocp.compiled`); falls back to the interpreted solver with one warning.
     expand : bool
         Interpreted solver: expand the MX NLP to SX first.
-    flags : str
-        Compiler optimization flags.
+    flags : str or None
+        Compiler optimization flags; None chooses them by the size of the stage Functions
+        (:func:`rlocp.ocp.compiled.resolve_flags`).
     derivatives : {"stagewise", "graph"}
         ``stagewise``: the constraint Jacobian and the Hessian of the Lagrangian from one SX
         Jacobian and Hessian per stage Function (:mod:`rlocp.ocp.stagewise`), with the MX NLP
@@ -250,7 +251,7 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
 
 
 def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, compiled: bool = False,
-                   expand: bool = True, flags: str = "-O0", label: str = "ocp",
+                   expand: bool = True, flags: str | None = None, label: str = "ocp",
                    derivatives: str = "stagewise", threads: int = 1) -> SolveOutcome:
     """Solve ``tpl`` with the numbers ``values`` (Ipopt with MUMPS) and collect the statistics.
 
@@ -286,6 +287,8 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     for k in ("t_codegen", "t_compile", "library"):
         if k in info:
             stats[k] = info[k]
+    if "flags" in info:
+        stats["compiler_flags"] = info["flags"]
     for k, v in st.items():
         if k.startswith(("t_wall_", "t_proc_", "n_call_")) and isinstance(v, (int, float)):
             stats[k] = float(v) if k.startswith("t_") else int(v)
