@@ -15,6 +15,9 @@ entry whose library is missing, differs or fails to load is rebuilt, never used.
 written to a temporary folder and renamed into place, so a crash leaves no half entry, and a lock
 file per entry makes concurrent processes (a sweep's workers) compile it once.
 
+The flags are the settings' ``compiler_flags``, else ``$RLOCP_COMPILER_FLAGS``, else chosen by the
+size of the stage Functions (:func:`resolve_flags`: -O2 for small ones, -O0 for large ones).
+
 Without a compiler, or when compiling fails, :func:`compiled_solver` warns in one line and
 returns None: the caller then uses the interpreted solver.
 """
