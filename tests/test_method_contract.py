@@ -181,3 +181,25 @@ def test_solve_announces_the_warm_start_once(tmp_path):
     warm = [ln for ln in proc.stdout.splitlines() if "warm start" in ln]
     assert len(warm) == 1 and "running ocp-reduced first" in warm[0], proc.stdout
     assert (tmp_path / "out" / "run.json").is_file()
+
+
+@pytest.mark.parametrize("first_grid_converges", [True, False])
+def test_the_grid_continuation_builds_one_interpolation(monkeypatch, first_grid_converges):
+    """From no plan, ``N > coarse_N``: the first grid's interpolation is the only one (one IK),
+    unless that grid fails; then the run starts from the interpolation at N, and says so."""
+    import rlocp.ocp.guess as guess_module
+    problem = load_problem(PROBLEMS / "stationary.py")
+    iterations = {} if first_grid_converges else {"max_iter": 2}
+    st = OcpReducedSettings(N=8, substeps=1, coarse_N=4, compiled=False, warm_start=None, ipopt_options=iterations)
+    calls = []
+    real = guess_module.terminal_joint_angles
+    monkeypatch.setattr(guess_module, "terminal_joint_angles", lambda fns: calls.append(fns.settings.N) or real(fns))
+    plan = ReducedOcp(st).run(problem)
+    assert [r["N"] for r in plan.stats["continuation"]] == [4]
+    if first_grid_converges:
+        assert plan.success and calls == [4], calls
+        assert plan.stats["warm_start"] == "grid-continuation"
+    else:
+        assert calls == [4, 8], calls
+        assert plan.stats["warm_start"] == "interpolation"
+        assert "grid continuation failed at N = 4; started from the interpolation" in plan.message
