@@ -199,7 +199,14 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, first_grid_
     if first_grid_converges:
         assert plan.success and calls == [4], calls
         assert plan.stats["warm_start"] == "grid-continuation"
+        assert plan.stats["mu_init"] == 1e-5  # from its own optimum on the coarser grid (REFINE_IPOPT_OPTIONS)
+        again = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None)).run(problem, initial_plan=plan)
+        assert again.stats["warm_start"] == "ocp-reduced" and again.stats["mu_init"] == 1e-5
+        mine = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None, ipopt_options={"mu_init": 1e-3}))
+        assert mine.run(problem, initial_plan=plan).stats["mu_init"] == 1e-3  # the settings win
+        full = FullOcp(OcpSettings(N=8, substeps=1, compiled=False, warm_start=None, ipopt_options={"max_iter": 2}))
+        assert full.run(problem, initial_plan=plan).stats["mu_init"] == 1e-4  # another method's plan
     else:
         assert calls == [4, 8], calls
-        assert plan.stats["warm_start"] == "interpolation"
+        assert plan.stats["warm_start"] == "interpolation" and plan.stats["mu_init"] is None
         assert "grid continuation failed at N = 4; started from the interpolation" in plan.message

@@ -143,7 +143,9 @@ class OcpMethod(Method):
         t_guess = time.perf_counter() - t_g + t_warm
         values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
-        out = solve_template(tpl, values, st.ipopt(warm=guess.source != "interpolation"),
+        refine = guess.source in ("grid-continuation", self.name)  # this method's optimum, another grid
+        ipopt = st.ipopt(warm=guess.source != "interpolation", refine=refine)
+        out = solve_template(tpl, values, ipopt,
                              compiled=st.use_compiled(problem), expand=st.expand, flags=st.compiler_flags,
                              label=solve_label(self.name, st.N), derivatives=st.use_derivatives(problem),
                              threads=st.use_threads())
@@ -153,7 +155,7 @@ class OcpMethod(Method):
         S, gjm = self._indices(fns, plan["q"])
         xh = self._task_velocities(fns, plan["q"], plan["v"])
         stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, t_template=0.0 if reused else tpl.t_build,
-                     template_reused=reused, warm_start=guess.source,
+                     template_reused=reused, warm_start=guess.source, mu_init=ipopt.get("mu_init"),
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
                      continuation=continuation,
                      rate_bound_share={n: float(v) for n, v in zip(names, shares) if v > 0},

@@ -41,6 +41,12 @@ DEFAULT_IPOPT_OPTIONS = (("print_level", 0), ("max_iter", 1000), ("tol", 1e-8),
 #: optimum (262 iterations at N = 100); with 1e-4, 14 iterations to the same optimum (docs/ocp.md).
 WARM_START_IPOPT_OPTIONS = (("mu_init", 1e-4),)
 
+#: Ipopt options that replace those when the guess is the same method's optimum on another grid
+#: (the grid continuation, a refinement study), unless the settings set them. From the N = 25
+#: optimum, the N = 50 solves of the five planar problems took 16, 13, 14, 14 and 11 iterations
+#: instead of 19, 22, 23, 23 and 11, to the same optima (docs/ocp.md, "Compiler flags by size").
+REFINE_IPOPT_OPTIONS = (("mu_init", 1e-5),)
+
 
 def _pairs(value, name: str) -> tuple[tuple[str, Any], ...]:
     """A mapping or a sequence of (key, value) pairs as a sorted tuple of pairs."""
@@ -256,12 +262,15 @@ class OcpSettings:
             return n
         return max(1, min(MAX_THREADS, available_cpus()))
 
-    def ipopt(self, warm: bool = False) -> dict[str, Any]:
+    def ipopt(self, warm: bool = False, refine: bool = False) -> dict[str, Any]:
         """The Ipopt options to pass: defaults (and, for a ``warm`` start,
-        ``WARM_START_IPOPT_OPTIONS``) updated by ``ipopt_options``."""
+        ``WARM_START_IPOPT_OPTIONS``; for a ``refine`` start, from the same method's optimum on
+        another grid, ``REFINE_IPOPT_OPTIONS``) updated by ``ipopt_options``."""
         out = dict(DEFAULT_IPOPT_OPTIONS)
-        if warm:
+        if warm or refine:
             out.update(dict(WARM_START_IPOPT_OPTIONS))
+        if refine:
+            out.update(dict(REFINE_IPOPT_OPTIONS))
         out.update(dict(self.ipopt_options))
         return out
 
