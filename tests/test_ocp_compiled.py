@@ -226,6 +226,7 @@ def test_spatial_problem_through_the_compiled_path(cache):
                  singularity_bound=False, gjm_bound=False)
     a = ReducedOcp(replace(st, compiled=True)).run(p)
     assert a.stats["compiled"] and a.stats["solver_cache"] == "miss"
+    assert a.stats["compiler_flags"] == "-O0"  # the automatic flags: a spatial arm's stages are large
     b = ReducedOcp(replace(st, compiled=False, expand=False)).run(p)
     assert a.success and b.success, (a.message, b.message)
     assert a.stats["iterations"] == b.stats["iterations"]

@@ -73,6 +73,14 @@ def test_spatial_iterations_stay_close_to_planar(spatial):
     assert red.stats["iterations"] <= 100, red.message
 
 
+def test_the_barrier_starts_by_the_kind_of_guess(spatial):
+    """μ₀: Ipopt's default from the interpolation, ``WARM_START_IPOPT_OPTIONS`` (1e-4) from another
+    method's plan (the planar refinement case is in test_method_contract.py)."""
+    _, red, full, _ = spatial
+    assert red.stats["warm_start"] == "interpolation" and red.stats["mu_init"] is None
+    assert full.stats["warm_start"] == "ocp-reduced" and full.stats["mu_init"] == 1e-4
+
+
 def test_joints_riding_their_rate_bounds_are_named(spatial):
     """Every joint at a rate bound for over RATE_BOUND_SHARE of the plan is named in the message
     with its share, and no other (on the xArm7 pair the wrist rolls ride them: docs/ocp.md)."""
