@@ -225,6 +225,9 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     """
     stagewise = derivatives == "stagewise" and "stagewise" in tpl.data
     threads = max(1, int(threads)) if stagewise and not compiled else 1
+    if compiled:  # resolved now, so that the process's solver cache tells flags apart
+        from rlocp.ocp.compiled import resolve_flags  # noqa: PLC0415
+        flags = resolve_flags(flags, tpl)
     key = (repr(sorted(ipopt_options.items())), bool(compiled), bool(expand), flags, stagewise, threads)
     if key in tpl.solvers:
         solver, reporter, info = tpl.solvers[key]
