@@ -53,8 +53,8 @@ class SymbolicModel:
 
     @cached_property
     def mass(self) -> float:
-        """Total mass of the robot, kg."""
-        return float(sum(inertia.mass for inertia in self.robot.model.inertias))
+        """Total mass of the robot, kg (:meth:`rlocp.models.robot.Robot.total_mass`)."""
+        return self.robot.total_mass()
 
     @cached_property
     def quantity_functions(self) -> dict[str, ca.Function]:
