@@ -184,11 +184,13 @@ def test_solve_announces_the_warm_start_once(tmp_path):
 
 
 @pytest.mark.parametrize("first_grid_converges", [True, False])
-def test_the_grid_continuation_builds_one_interpolation(monkeypatch, first_grid_converges):
+@pytest.mark.parametrize("problem_file", ["stationary.py", "ur5_pair.py"])
+def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_file, first_grid_converges):
     """From no plan, ``N > coarse_N``: the first grid's interpolation is the only one (one IK),
-    unless that grid fails; then the run starts from the interpolation at N, and says so."""
+    unless that grid fails; then the run starts from the interpolation at N, and says so. On the
+    planar model and on the dual UR5."""
     import rlocp.ocp.guess as guess_module
-    problem = load_problem(PROBLEMS / "stationary.py")
+    problem = load_problem(PROBLEMS / problem_file)
     iterations = {} if first_grid_converges else {"max_iter": 2}
     st = OcpReducedSettings(N=8, substeps=1, coarse_N=4, compiled=False, warm_start=None, ipopt_options=iterations)
     calls = []
