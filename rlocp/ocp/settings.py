@@ -31,10 +31,14 @@ def available_cpus() -> int:
 #: ‖φ̇‖² (rad²/s).
 OBJECTIVE_TERMS = ("energy", "acceleration", "jerk", "rate")
 
-#: Ipopt options every solve gets unless the settings override them.
+#: Ipopt options every solve gets unless the settings override them. ``mumps_mem_percent`` is
+#: MUMPS's workspace beyond its estimate (Ipopt's default 1000 %; Ipopt doubles it and factorizes
+#: again if MUMPS runs short). It changes no iterate; the tenfold workspace cost system time in every
+#: factorization: warm, the dual xArm7's ``ocp-reduced`` took 9.46 s against 10.17 s and the planar
+#: N = 400 grid 7.85 s against 9.63 s (docs/ocp.md, "The first grid's slow start").
 DEFAULT_IPOPT_OPTIONS = (("print_level", 0), ("max_iter", 1000), ("tol", 1e-8),
                          ("constr_viol_tol", 1e-9), ("acceptable_tol", 1e-6),
-                         ("max_cpu_time", 600.0))
+                         ("max_cpu_time", 600.0), ("mumps_mem_percent", 100))
 
 #: Ipopt options added when the guess is a plan (a warm start), unless the settings set them. With
 #: Ipopt's default μ₀ = 0.1 the barrier first pushed the full transcription far from the reduced
