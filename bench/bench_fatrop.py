@@ -10,8 +10,8 @@ the same guess and bounds, to both solvers. Both get CasADi's derivatives of the
 the difference is the solver alone. The lifted S bound is off here: its variables live at the
 nodes only and would make the controls' size vary from stage to stage.
 
-Per stage, with n joints and nb base coordinates: the state is (φ, φ̇/v_s) (2n), the control
-(φ̈/a_s, a_b/a_s) (n + nb).
+Per stage, with n joints, nb base coordinates and nl base linear-velocity coordinates: the state
+is (φ, φ̇/v_s) (2n), the control (φ̈/a_s, a_b/a_s, v_b/v_s) (n + nb + nl).
 
 Usage::
 
@@ -38,21 +38,24 @@ from rlocp.problem import load_problem
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def stage_order(n: int, nb: int, M: int) -> list[np.ndarray]:
+def stage_order(n: int, nb: int, nl: int, M: int) -> list[np.ndarray]:
     """Indices into the template's decision vector, stage by stage: for k < M the state
-    (φ_k, φ̇_k) and the control (u_k, a_b,k), for k = M the state alone."""
+    (φ_k, φ̇_k) and the control (u_k, a_b,k, v_b,k), for k = M the state alone (``nl``: the
+    base's linear velocity coordinates, a decision per piece)."""
     o_dp, o_u = n * (M + 1), 2 * n * (M + 1)
     o_ab = o_u + n * M
+    o_vb = o_ab + nb * M
     stages = []
     for k in range(M + 1):
         idx = [np.arange(k * n, (k + 1) * n), o_dp + np.arange(k * n, (k + 1) * n)]
         if k < M:
-            idx += [o_u + np.arange(k * n, (k + 1) * n), o_ab + np.arange(k * nb, (k + 1) * nb)]
+            idx += [o_u + np.arange(k * n, (k + 1) * n), o_ab + np.arange(k * nb, (k + 1) * nb),
+                    o_vb + np.arange(k * nl, (k + 1) * nl)]
         stages.append(np.concatenate(idx))
     return stages
 
 
-def staged_nlp(tpl, vals, n: int, nb: int, M: int):
+def staged_nlp(tpl, vals, n: int, nb: int, nl: int, M: int):
     """The template's NLP at ``vals.p`` with decisions and rows in stage order.
 
     Returns
@@ -66,7 +69,7 @@ def staged_nlp(tpl, vals, n: int, nb: int, M: int):
     perm : numpy.ndarray
         ``x_template = x_staged[inverse(perm)]``, i.e. ``x_staged = x_template[perm]``.
     """
-    stages = stage_order(n, nb, M)
+    stages = stage_order(n, nb, nl, M)
     perm = np.concatenate(stages)
     if tpl.x.numel() != perm.size:
         raise SystemExit(f"the template has {tpl.x.numel()} decisions, the stage order {perm.size}: "
@@ -139,8 +142,9 @@ def main(argv=None) -> int:
     guess = initial_guess(fns, np.linspace(0.0, float(problem.T), st.N + 1), None)
     vals = method.values(fns, tpl, guess)
     n, nb, M = fns.sizes.n, fns.sizes.nb, st.N * st.substeps
+    nl = tpl.data["kin"].n_lin
     t0 = time.perf_counter()
-    nlp, x0, lbx, ubx, lbg, ubg, eq, perm = staged_nlp(tpl, vals, n, nb, M)
+    nlp, x0, lbx, ubx, lbg, ubg, eq, perm = staged_nlp(tpl, vals, n, nb, nl, M)
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)")
     print(f"{args.problem}, ocp-reduced, N = {st.N} x {st.substeps} ({M} stages), {perm.size} decisions, "
           f"{len(lbg)} rows ({sum(eq)} equalities), direct S bound; staged in {time.perf_counter() - t0:.1f} s")
