@@ -201,7 +201,7 @@ class OcpSettings:
     ``$RLOCP_COMPILER_FLAGS`` if set, else -O2 for small stage Functions (the planar paper model)
     and -O0 for large ones (the spatial dual arms), by
     :func:`rlocp.ocp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
-    evaluations 3× faster (N = 50 × 4: 0.39 → 0.13 s in 19 iterations) for 13 s more of gcc;
+    evaluations about 4× faster (N = 50 × 4: 0.39 → 0.10 s in 19 iterations) for 13 s more of gcc;
     on a spatial arm pair it would add minutes to the first solve (docs/ocp.md, "Compiler flags
     by size")."""
     threads: int | None = None
