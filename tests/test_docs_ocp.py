@@ -1,0 +1,112 @@
+"""docs/ocp.md against the code: every setting with its default, the Ipopt defaults, the solver
+statistics' keys, and the headings that code comments cite."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import fnmatch
+import re
+
+import pytest
+
+from conftest import ROOT
+from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS, OcpReducedSettings, OcpSettings
+
+DOC = ROOT / "docs" / "ocp.md"
+NOTES = ROOT / "docs" / "notes" / "ocp-measurements.md"
+
+#: Statistics only a compiled solve has (tested in tests/test_ocp_compiled.py, not solved here).
+COMPILED_ONLY = {"compiler_flags", "library", "t_codegen", "t_compile"}
+
+
+def _section(text: str, heading: str) -> str:
+    start = text.index(f"\n## {heading}\n")
+    end = text.find("\n## ", start + 1)
+    return text[start:end if end > 0 else len(text)]
+
+
+def _table_rows(section: str) -> list[list[str]]:
+    rows = []
+    for line in section.splitlines():
+        if line.startswith("| `"):
+            rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return rows
+
+
+def _literal(cell: str):
+    assert cell.startswith("`") and cell.endswith("`"), cell
+    return ast.literal_eval(cell.strip("`"))
+
+
+def test_every_setting_is_documented_with_its_defaults():
+    rows = _table_rows(_section(DOC.read_text(), "Settings").split("**Ipopt defaults**")[0])
+    documented = {r[0].strip("`"): r for r in rows}
+    fields = [f.name for f in dataclasses.fields(OcpSettings)]
+    assert sorted(documented) == sorted(fields), "docs/ocp.md's settings table and OcpSettings' fields differ"
+    full, reduced = OcpSettings(), OcpReducedSettings()
+    for name, row in documented.items():
+        assert _literal(row[1]) == getattr(full, name), f"ocp default of {name}: docs say {row[1]}"
+        assert _literal(row[2]) == getattr(reduced, name), f"ocp-reduced default of {name}: docs say {row[2]}"
+        assert row[3], f"{name} has no meaning in docs/ocp.md"
+
+
+def test_ipopt_defaults_are_documented():
+    section = _section(DOC.read_text(), "Settings").split("**Ipopt defaults**")[1]
+    documented = {r[0].strip("`"): _literal(r[1]) for r in _table_rows(section)}
+    assert documented == dict(DEFAULT_IPOPT_OPTIONS)
+
+
+def _documented_stats() -> list[str]:
+    keys = []
+    for row in _table_rows(_section(DOC.read_text(), "Result and solver statistics")):
+        keys += re.findall(r"`([A-Za-z_*]+)`", row[0])
+    return keys
+
+
+@pytest.fixture(scope="module")
+def small_stats():
+    from rlocp import load_problem
+    from rlocp.ocp import FullOcp, ReducedOcp
+    problem = load_problem(ROOT / "problems" / "spinning.py")
+    common = dict(N=6, substeps=2, coarse_N=None, compiled=False)
+    reduced = ReducedOcp(OcpReducedSettings(normalize_rows=True, **common)).run(problem)
+    assert reduced.success, reduced.message
+    full = FullOcp(OcpSettings(**common)).run(problem, initial_plan=reduced)
+    assert full.success, full.message
+    return reduced.stats, full.stats
+
+
+def test_solver_statistics_keys_are_documented(small_stats):
+    documented = _documented_stats()
+    for stats in small_stats:
+        missing = [k for k in stats if not any(fnmatch.fnmatchcase(k, d) for d in documented)]
+        assert not missing, f"solver statistics not in docs/ocp.md: {missing}"
+    seen = set(small_stats[0]) | set(small_stats[1]) | COMPILED_ONLY
+    stale = [d for d in documented if not any(fnmatch.fnmatchcase(k, d) for k in seen)]
+    assert not stale, f"docs/ocp.md documents statistics the solver does not write: {stale}"
+
+
+def _cited_headings():
+    """(file, doc, heading) for every citation of a docs/ocp.md or docs/notes/ section by its quoted heading."""
+    pattern = re.compile(r"(docs/(?:ocp|notes/[\w-]+)\.md)[,:]?\s*\(?\s*\"([^\"]+)\"")
+    for folder in ("rlocp", "bench", "tests", "problems", "scripts"):
+        for path in sorted(p for p in (ROOT / folder).rglob("*.py") if p.name != "test_docs_ocp.py"):
+            text = re.sub(r"\s*\n\s*#*:?\s*", " ", path.read_text())
+            for doc, heading in pattern.findall(text):
+                yield path.relative_to(ROOT), doc, heading
+
+
+def test_cited_headings_exist():
+    bad = []
+    for path, doc, heading in _cited_headings():
+        text = (ROOT / doc).read_text()
+        headings = [h.replace("`", "") for h in re.findall(r"^#{2,4} (.*)$", text, re.M)]
+        bold = re.findall(r"\*\*([^*]+?)\.?\*\*", text)
+        if not any(h.startswith(heading) for h in headings + bold):
+            bad.append(f"{path}: {doc}, \"{heading}\"")
+    assert not bad, "citations of missing sections: " + "; ".join(bad)
+
+
+def test_reference_stays_a_reference():
+    assert len(DOC.read_text().splitlines()) <= 450, "docs/ocp.md is a reference; measurements go to docs/notes/"
