@@ -6,7 +6,7 @@ succeed or report Ipopt's reason.
 
 ``ocp`` uses 6 pieces per interval here, (3b) every 0.4 s: at its default 4 (every 0.6 s) the
 simulated max |ω_base| was 1.05e-5 rad/s against the 1e-5 aimed at, with 6 it was 4.9e-6
-(docs/ocp.md, "Open after issue 9"). The spin is twice the paper's, and the arms move faster.
+(docs/notes/ocp-measurements.md, "Open after issue 9"). The spin is twice the paper's, and the arms move faster.
 """
 
 from rlocp import PAPER_START_PHI, Problem, paper_robot, paper_target

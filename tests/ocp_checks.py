@@ -37,7 +37,7 @@ def accept_at_nodes(problem, plan, N: int) -> dict:
 
 def check(problem, plan, settings):
     """:func:`accept_at_nodes` on a planar problem, where S between the nodes also stays within
-    the discretization error of the bound (docs/ocp.md); return the metrics."""
+    the discretization error of the bound (docs/notes/ocp-measurements.md, "Measured"); return the metrics."""
     m = accept_at_nodes(problem, plan, settings.N)
     assert m["min_singularity_index"] >= 0.75 * plan.stats["singularity_threshold"], m
     return m

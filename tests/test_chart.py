@@ -76,7 +76,8 @@ def test_chart_hessians_are_exact_at_zero_rotation(robot):
 
 
 def test_bridge_integrate_hessian_is_wrong_at_zero_rotation(planar_robot):
-    """Documents the reason for the chart (docs/ocp.md): at a zero rotation the bridge's
+    """Documents the reason for the chart (docs/notes/ocp-measurements.md,
+    "Why the full transcription did not converge before"): at a zero rotation the bridge's
     Hessian of integrate differs from finite differences by a large fraction of its size. If a
     future Pinocchio fixes its expansion, this test fails and the note can go."""
     from rlocp import bridge

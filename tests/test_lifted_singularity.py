@@ -75,7 +75,8 @@ def test_the_direct_optimum_is_an_optimum_of_the_lifted_form(cls):
 
     The converse is not tested: from the interpolation the lifted reduced form reached another
     optimum (0.00762 against 0.00817) whose capture pose is nearly Jg-singular (det Jg = −5e-7),
-    where the direct S has a pole, and the direct form started there moved away (docs/ocp.md)."""
+    where the direct S has a pole, and the direct form started there moved away (measured when the lifted bound was
+    added; command/commit not recorded)."""
     p = load_problem(PROBLEMS / "spinning.py")
 
     def settings(method, lift):

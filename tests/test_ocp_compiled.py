@@ -218,7 +218,8 @@ def test_node_parameters_carry_the_target_pose(spinning):
 
 def test_spatial_problem_through_the_compiled_path(cache):
     """The UR5 pair through compiled code (a coarse grid, without the singularity bounds: their
-    stage Hessians alone took 103 s of gcc, too long for CI; docs/ocp.md): the library's solve
+    stage Hessians alone took 103 s of gcc, too long for CI;
+    docs/notes/ocp-measurements.md, "Stage-wise derivatives"): the library's solve
     equals the interpreted solve of the same stage-wise derivatives, iteration for iteration, and a
     second template loads the library from the cache."""
     p = load_problem(PROBLEMS / "ur5_pair.py")

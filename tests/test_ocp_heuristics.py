@@ -26,7 +26,7 @@ def test_refinement_shrinks(spinning):
     Each refined grid starts from the coarser optimum. With a fixed tip margin at every node
     before T, N = 100 started 7 mm inside it at T − h and ended Infeasible_Problem_Detected; the
     tip margin now shrinks over the last seconds (``OcpFunctions.tip_margins``), independently of
-    N (docs/ocp.md, "Open after issue 9")."""
+    N (docs/notes/ocp-measurements.md, "Open after issue 9")."""
     costs, finals, plan = [], [], None
     for N in (50, 100, 200):
         # each grid starts from the coarser solution (continuation), so all follow one local optimum
@@ -71,7 +71,8 @@ def test_fast_spin_ocp_succeeds_where_task_level_fails_sooner(spinning):
     """problems/fast_spin.py (0.04 rad/s): task-level meets the singularity sooner than at
     0.02 rad/s; both OCPs capture reactionlessly in simulation, ``ocp-reduced`` with its defaults
     and ``ocp`` with the problem's settings (6 pieces per interval: with the default 4 the
-    simulated max |ω_b| was 1.05e-5 rad/s, above the bound; docs/ocp.md)."""
+    simulated max |ω_b| was 1.05e-5 rad/s, above the bound;
+    docs/notes/ocp-measurements.md, "Open after issue 9")."""
     from rlocp.planners import TaskLevelPlanner
     fast = load_problem(PROBLEMS / "fast_spin.py")
     t_fail = [TaskLevelPlanner(p.settings_for("task-level")).run(p).failure_time for p in (fast, spinning)]

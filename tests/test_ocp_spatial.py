@@ -1,7 +1,7 @@
 """The OCPs on spatial URDF robots (issue 9): the shipped dual UR5 (at its N = 25) and dual xArm7 (at
 N = 10) problems solved by both transcriptions and checked in the independent forward simulation; momentum
 along a spatial ``ocp`` plan; the clearance with a capsule radius; scale-free bounds and bad
-start poses. bench/ and docs/ocp.md have the full-N runs.
+start poses. bench/ and docs/notes/ocp-measurements.md have the full-N runs.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from ocp_checks import accept_at_nodes, simulated
 
 #: Grids for CI: both problems' defaults, N = 25 × 4. With the grasping tip's radius relaxed near
 #: its grapple point (rlocp.ocp.clearance) the xArm7 pair's ``ocp-reduced`` took 55 iterations and
-#: 42 s there, against 138 iterations at N = 10 (a worse local optimum; docs/ocp.md).
+#: 42 s there, against 138 iterations at N = 10 (a worse local optimum;
+#: docs/notes/ocp-measurements.md, "The grasping tip's radius").
 N_CI = {"ur5_pair": 25, "xarm7_pair": 25}
 
 
@@ -63,11 +64,13 @@ def test_spatial_full_ocp_captures(spatial):
 
 def test_spatial_iterations_stay_close_to_planar(spatial):
     """Iteration counts near the planar problems': ``ocp-reduced`` from the interpolation at
-    N = 25 × 4 took 56–98 iterations on the paper's problems (docs/ocp.md), so at most 100 here;
+    N = 25 × 4 took 56–98 iterations on the paper's problems (docs/notes/ocp-measurements.md,
+    "The grasping tip's radius"), so at most 100 here;
     ``ocp`` from the reduced plan took 14–23 there. The bound on ``ocp`` was 40 until 18 December
     2026 and is 60 since: on the xArm7 pair its count swings with the round-off of the plan it
     starts from (27 from the plan of the code before that day, 43 from today's plan with that
-    same old code, 42–49 with today's code; docs/ocp.md, "Derivatives that scale, continued")."""
+    same old code, 42–49 with today's code; docs/notes/ocp-measurements.md,
+    "Derivatives that scale, continued")."""
     _, red, full, _ = spatial
     assert full.stats["iterations"] <= 60, full.message
     assert red.stats["iterations"] <= 100, red.message
@@ -83,7 +86,8 @@ def test_the_barrier_starts_by_the_kind_of_guess(spatial):
 
 def test_joints_riding_their_rate_bounds_are_named(spatial):
     """Every joint at a rate bound for over RATE_BOUND_SHARE of the plan is named in the message
-    with its share, and no other (on the xArm7 pair the wrist rolls ride them: docs/ocp.md)."""
+    with its share, and no other (on the xArm7 pair the wrist rolls ride them:
+    docs/notes/ocp-measurements.md, "The grasping tip's radius")."""
     from rlocp.ocp.base import RATE_BOUND_SHARE
     _, red, full, _ = spatial
     for plan in (red, full):

@@ -1,6 +1,7 @@
 """The grasping tip's clearance bound before T (rlocp.ocp.clearance): its capsule radius relaxes as
 the EE nears its grapple point, where the simulator's metric exempts the tip, and it is the full
-capsule clearance from ``tip_length`` on. docs/ocp.md ("The grasping tip's radius") has the solves.
+capsule clearance from ``tip_length`` on. docs/notes/ocp-measurements.md
+("The grasping tip's radius") has the solves.
 """
 
 from __future__ import annotations
@@ -74,7 +75,7 @@ def test_tip_keeps_its_full_radius_away_from_its_grapple_point(name):
 def test_spatial_energy_converges_under_refinement():
     """The dual UR5's ``ocp-reduced`` optimum changes by under 2 % from N = 25 to 50 (× 4 pieces).
     With the tip's full radius kept up to T − h, it grew 6-fold (7.9e-4 → 4.8e-3 N²·m²·s), since
-    the tip had to cover its 5 cm radius within h (docs/ocp.md)."""
+    the tip had to cover its 5 cm radius within h (docs/notes/ocp-measurements.md, "The grasping tip's radius")."""
     from dataclasses import replace
 
     from rlocp.ocp import ReducedOcp

@@ -4,7 +4,8 @@ Pinocchio's ``integrate`` and ``difference`` for the planar and free-flyer joint
 Functions of the same names) switch to a Taylor expansion when the rotation angle is small. An
 OCP that holds the base attitude sits exactly at that switch, and there the second derivatives of
 the expansion are wrong: at a zero angle the bridge's Hessian of ``integrate`` differs from a
-finite difference of its gradient by about 90 % of its size (``docs/ocp.md``). Ipopt then gets a
+finite difference of its gradient by about 90 % of its size (docs/notes/ocp-measurements.md, "Why the full
+transcription did not converge before"). Ipopt then gets a
 wrong Hessian of the Lagrangian at every iterate.
 
 The maps here have the same conventions (the base twist is expressed in the root joint's frame,

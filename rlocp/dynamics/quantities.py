@@ -186,7 +186,7 @@ def singularity_measure(A, ops):
 @dataclass(frozen=True)
 class CentroidalInputs:
     """What :func:`floating_base_terms` needs to take the momentum maps from the centroidal map
-    instead of from M (the symbolic layer's choice: docs/ocp.md, "Derivatives that scale,
+    instead of from M (the symbolic layer's choice: docs/notes/ocp-measurements.md, "Derivatives that scale,
     continued").
 
     Attributes

@@ -43,7 +43,7 @@ from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 #: A joint whose rate sits at a bound for more than this share of the plan's samples is named in
 #: the result's message: the bound, not the objective, shapes its motion. On the dual xArm7 the
 #: light wrist rolls can act as reaction wheels at the ±0.2 rad/s bounds (7–25 % of its default
-#: plans; docs/ocp.md).
+#: plans; docs/notes/ocp-measurements.md, "The grasping tip's radius").
 RATE_BOUND_SHARE = 0.25
 
 

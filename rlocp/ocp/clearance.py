@@ -13,7 +13,8 @@ bound differs:
 Both shrinking terms make the bound consistent under refinement. An EE that arrives with its
 grapple point's velocity approaches the surface with zero relative velocity, so its distance falls
 as (T − t)². A fixed requirement at the node one interval h before T asked the tip to cover it in
-h, with an acceleration that grows as N² (docs/ocp.md, "The grasping tip's radius").
+h, with an acceleration that grows as N² (docs/notes/ocp-measurements.md,
+"The grasping tip's radius").
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 #: Time before T over which the grasping tips' margin shrinks from half the clearance margin to
 #: zero, s (:func:`tip_margins`): 0.01 m at T − 5 s asks for a relative approach acceleration of
-#: at least 8e-4 m/s² (docs/ocp.md, "Open after issue 9").
+#: at least 8e-4 m/s² (docs/notes/ocp-measurements.md, "Open after issue 9").
 TIP_APPROACH_TIME = 5.0
 
 
@@ -34,7 +35,7 @@ def tip_margins(T: float, t, clearance_margin: float) -> np.ndarray:
     Without a margin the tip dipped 3e-5 m into the disc between the nodes on fast_spin. A fixed
     margin asked for it one interval h before T, so the approach stiffened as N grew: an N = 100
     grid started from the N = 50 optimum began 7 mm inside the margin at T − h and ended
-    Infeasible_Problem_Detected (docs/ocp.md).
+    Infeasible_Problem_Detected (docs/notes/ocp-measurements.md, "Open after issue 9").
     """
     go = np.maximum(float(T) - np.asarray(t, dtype=float), 0.0)
     return 0.5 * float(clearance_margin) * np.minimum(1.0, (go / TIP_APPROACH_TIME) ** 2)

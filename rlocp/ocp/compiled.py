@@ -88,7 +88,8 @@ def resolve_flags(flags: str | None, tpl) -> str:
     """The compiler flags for ``tpl``: ``flags`` if given, else ``$RLOCP_COMPILER_FLAGS`` if set,
     else :data:`SMALL_FLAGS` when :func:`stage_instructions` is at most :data:`OPTIMIZE_UP_TO`
     and :data:`LARGE_FLAGS` otherwise (the compile time grows much faster with the stage size
-    than the gain per evaluation; docs/ocp.md, "Compiler flags by size")."""
+    than the gain per evaluation; docs/notes/ocp-measurements.md,
+    "Compiler flags by size")."""
     if flags is not None:
         return flags
     env = os.environ.get("RLOCP_COMPILER_FLAGS")

@@ -11,7 +11,8 @@ exactly in the tangent space
 each piece's midpoint: its base rows equal zero (the base is unactuated, no gravity) and its
 joint rows are the joint torques. No forward dynamics (ABA) and no mass-matrix inverse is
 differentiated: on the dual UR5 the Hessian of one ABA/RK4 interval took 288 s to build and 113
-ms to evaluate (docs/ocp.md), which made the spatial OCP unusable.
+ms to evaluate (docs/notes/ocp-measurements.md, "The transcriptions since issue 9"), which made the
+spatial OCP unusable.
 
 Constraints: the initial state; H̃bm(q)·φ̇ = 0 (3b) at every node and piece boundary; terminal
 EE positions and velocities equal to the moving grapple points' at T; torque, joint-rate and
@@ -105,7 +106,8 @@ class FullOcp(OcpMethod):
         Sampled at the nodes only, the guess interpolated φ and φ̇ linearly in between, which are
         not one motion: from the dual xArm7's reduced plan (N = 10) the guess then broke the
         configuration continuity by 0.45 and the base rows by 2.5 (scaled), and ``ocp`` took 56
-        iterations; sampled at the pieces, 36, to a 1.2 % lower objective (docs/ocp.md)."""
+        iterations; sampled at the pieces, 36, to a 1.2 % lower objective
+        (docs/notes/ocp-measurements.md, "Warm start and guesses")."""
         return np.linspace(0.0, T, st.N * st.substeps + 1)
 
     @staticmethod

@@ -8,8 +8,9 @@ A_g,ω,φ(q)·φ̇`` (equal to (3b)'s Schur complement: at zero linear momentum 
 does not depend on the reference point, and a base translation does not change it). The joint
 torques come from RNEA with the base acceleration ``a_b`` as an unknown and the base rows of RNEA
 equal to zero (the base is unactuated), so no mass-matrix inverse and no projector is ever
-differentiated. docs/ocp.md measures why: on the UR5 pair the Hessian of one interval of the
-projector/ABA form had 4.9 M instructions, this one far fewer.
+differentiated. docs/notes/ocp-measurements.md ("The transcriptions since issue 9") measures why: on the
+UR5 pair the Hessian of one interval of the projector/ABA form had 4.9 M instructions, this one
+far fewer.
 
 Conventions as in :mod:`rlocp.ocp.stages`.
 """
@@ -106,12 +107,13 @@ class KinematicReduced:
         row block per piece (at its end, imposed by the transcription) matches the continuous
         problem's n − na free joint rates per instant; (3b) at more points per piece
         over-constrained the quadratic and raised the optimal energy 3× on problems/spinning.py
-        (docs/ocp.md).
+        (docs/notes/ocp-measurements.md, "The transcriptions since issue 9").
 
         Both the midpoint inputs and the base velocity as a decision keep the Hessian small: the
         configuration depends on one input instead of three, the accelerations enter RNEA
         linearly, and RNEA no longer differentiates through the centroidal map: on the dual
-        xArm7 the piece's Hessian has 213 k instructions against 519 k before (docs/ocp.md).
+        xArm7 the piece's Hessian has 213 k instructions against 519 k before
+        (docs/notes/ocp-measurements.md, "Derivatives that scale, continued").
         """
         n, nb = self.n, self.nb
         phi, dphi, base = self._syms()

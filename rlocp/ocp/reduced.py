@@ -10,7 +10,8 @@ equality at every node and every piece boundary. The torques come from RNEA at e
 midpoint, with the base acceleration as a decision variable and the base rows of RNEA equal to
 zero (the base is unactuated); the energy ∫‖τ‖² dt is their midpoint rule. No inverse of the
 mass matrix and no null-space projector is differentiated: on the spatial dual arms the Hessian
-of one interval of the earlier projector form had 4.9 M instructions (docs/ocp.md). The
+of one interval of the earlier projector form had 4.9 M instructions (docs/notes/ocp-measurements.md,
+"The transcriptions since issue 9"). The
 singularity and clearance bounds hold at the nodes.
 
 Decision vector: ``[vec(Φ), vec(Φ̇)/s_v, vec(U)/s_u, vec(A_b)/s_u, vec(V_b)/s_v, vec(Z)]`` with

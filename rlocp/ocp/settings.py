@@ -35,20 +35,23 @@ OBJECTIVE_TERMS = ("energy", "acceleration", "jerk", "rate")
 #: MUMPS's workspace beyond its estimate (Ipopt's default 1000 %; Ipopt doubles it and factorizes
 #: again if MUMPS runs short). It changes no iterate; the tenfold workspace cost system time in every
 #: factorization: warm, the dual xArm7's ``ocp-reduced`` took 9.46 s against 10.17 s and the planar
-#: N = 400 grid 7.85 s against 9.63 s (docs/ocp.md, "The first grid's slow start").
+#: N = 400 grid 7.85 s against 9.63 s (docs/notes/ocp-measurements.md,
+#: "The first grid's slow start").
 DEFAULT_IPOPT_OPTIONS = (("print_level", 0), ("max_iter", 1000), ("tol", 1e-8),
                          ("constr_viol_tol", 1e-9), ("acceptable_tol", 1e-6),
                          ("max_cpu_time", 600.0), ("mumps_mem_percent", 100))
 
 #: Ipopt options added when the guess is a plan (a warm start), unless the settings set them. With
 #: Ipopt's default μ₀ = 0.1 the barrier first pushed the full transcription far from the reduced
-#: optimum (262 iterations at N = 100); with 1e-4, 14 iterations to the same optimum (docs/ocp.md).
+#: optimum (262 iterations at N = 100); with 1e-4, 14 iterations to the same optimum
+#: (docs/notes/ocp-measurements.md, "ocp: full dynamics").
 WARM_START_IPOPT_OPTIONS = (("mu_init", 1e-4),)
 
 #: Ipopt options that replace those when the guess is the same method's optimum on another grid
 #: (the grid continuation, a refinement study), unless the settings set them. From the N = 25
 #: optimum, the N = 50 solves of the five planar problems took 16, 13, 14, 14 and 11 iterations
-#: instead of 19, 22, 23, 23 and 11, to the same optima (docs/ocp.md, "Compiler flags by size").
+#: instead of 19, 22, 23, 23 and 11, to the same optima
+#: (docs/notes/ocp-measurements.md, "Compiler flags by size").
 REFINE_IPOPT_OPTIONS = (("mu_init", 1e-5),)
 
 
@@ -91,7 +94,8 @@ class OcpSettings:
     """Number of shooting intervals (nodes carry the singularity and clearance bounds) on [0, T].
     For ``ocp`` 50 with 4 pieces, as ``ocp-reduced``: (3b) every 0.6 s at T = 120 s. With 100
     intervals of 2 pieces (the same spacing) the re-simulated max |ω_base| on problems/spinning.py
-    was 2.1e-5 rad/s against 1e-5 aimed at (docs/ocp.md)."""
+    was 2.1e-5 rad/s against 1e-5 aimed at (docs/notes/ocp-measurements.md,
+    "The transcriptions since issue 9")."""
     substeps: int = 4
     """Pieces per interval, each its own shooting interval with a constant acceleration; (3b)
     holds at every piece boundary and RNEA (torques, unactuated base) at every piece midpoint."""
@@ -119,7 +123,7 @@ class OcpSettings:
     symbolic inverse of Jg, whose poles make S a rational function of q. From the interpolation
     at N = 25 × 4, ``ocp-reduced`` on the paper's problems took 83 against 122 iterations
     (spinning), 91 against 175 (intermediate), 56 against 76 (stationary) and 98 against 100
-    (fast_spin); docs/ocp.md ("The lifted singularity bound")."""
+    (fast_spin); docs/notes/ocp-measurements.md ("The lifted singularity bound")."""
     gjm_bound: bool = True
     """Impose sqrt(det(Jg_i Jg_iᵀ)) ≥ ``gjm_threshold`` for each arm's GJM at every node."""
     gjm_threshold: float | None = None
@@ -127,7 +131,7 @@ class OcpSettings:
     None (the default): ``bound_fraction`` × that arm's index at the start pose."""
     bound_fraction: float = 0.01
     """Scale-free default of both singularity bounds: this fraction of the start pose's index
-    (on the paper's problems S ≥ 0.59 and GJM ≥ 0.0065; docs/ocp.md)."""
+    (on the paper's problems S ≥ 0.59 and GJM ≥ 0.0065; docs/ocp.md, "The problem")."""
     clearance: bool = True
     """Impose a minimum distance between every arm link segment and the target disc at every node."""
     clearance_margin: float = 0.02
@@ -154,7 +158,8 @@ class OcpSettings:
     """Full transcription: also hold the base attitude at its start value at every node (bounds).
     Off by default: with (3b) at the nodes it is a nearly repeated constraint (each interval's
     torques move the base's angle and rate through one scalar to first order), the constraint
-    Jacobian's smallest singular values fall to 1e-6 and Ipopt stalls (docs/ocp.md)."""
+    Jacobian's smallest singular values fall to 1e-6 and Ipopt stalls
+    (docs/notes/ocp-measurements.md, "Why the full transcription did not converge before")."""
     ipopt_options: tuple = ()
     """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
     warm_start: str | None = "ocp-reduced"
@@ -171,7 +176,7 @@ class OcpSettings:
     ``coarse_N``, then at twice that and so on below N, each grid starting from the previous
     solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
     it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
-    did not converge in 150 s (docs/ocp.md)."""
+    did not converge in 150 s (docs/notes/ocp-measurements.md, "Warm start and guesses")."""
     derivatives: str | None = None
     """How the constraint Jacobian and the Hessian of the Lagrangian are built: ``"stagewise"``,
     one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
@@ -179,13 +184,13 @@ class OcpSettings:
     to one SX graph with ``expand``). Both are exact, to round-off. None (the default): stage-wise
     for every robot. On the dual UR5 ``ocp-reduced`` took 17 s and 0.34 GB from scratch against
     93 s and 5.1 GB; on the compiled planar spinning problem at N = 100 an iteration cost 65
-    against 91 ms (docs/ocp.md, "Stage-wise derivatives"). Until the lifted S bound, planar robots
-    kept the graph, because the stationary problem's ``ocp`` at N = 50 stalled with stage-wise
-    derivatives; with the lifted bound it converges at N = 40, 50 and 60."""
+    against 91 ms (docs/notes/ocp-measurements.md, "Stage-wise derivatives"). Until the lifted S bound,
+    planar robots kept the graph, because the stationary problem's ``ocp`` at N = 50 stalled with
+    stage-wise derivatives; with the lifted bound it converges at N = 40, 50 and 60."""
     expand: bool = True
     """Interpreted solver with ``derivatives="graph"``: expand the MX NLP into one SX graph before solving.
     Slower to build, faster per iteration; both reach the same optimum by different round-off
-    paths (docs/ocp.md)."""
+    paths (docs/notes/ocp-measurements.md, "The MX graph and the SX expansion")."""
 
     compiled: bool | None = None
     """Generate C for the NLP and its derivatives, compile it and cache the library on disk
@@ -194,7 +199,7 @@ class OcpSettings:
     ``RLOCP_COMPILE`` narrows that: ``0`` never compiles, ``planar`` only planar robots. A
     spatial robot's first solve then takes the compile (the dual xArm7's ``ocp-reduced``: 2 min
     on this 2-core machine), and every later one a third of the interpreted time per iteration
-    (docs/ocp.md, "Derivatives that scale, continued"). Without a working compiler the
+    (docs/notes/ocp-measurements.md, "Derivatives that scale, continued"). Without a working compiler the
     interpreted solver is used after one warning."""
     compiler_flags: str | None = None
     """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). None (the default):
@@ -202,14 +207,15 @@ class OcpSettings:
     and -O0 for large ones (the spatial dual arms), by
     :func:`rlocp.ocp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
     evaluations about 4× faster (N = 50 × 4: 0.39 → 0.10 s in 19 iterations) for 13 s more of gcc;
-    on a spatial arm pair it would add minutes to the first solve (docs/ocp.md, "Compiler flags
-    by size")."""
+    on a spatial arm pair it would add minutes to the first solve (docs/notes/ocp-measurements.md,
+    "Compiler flags by size")."""
     threads: int | None = None
     """Threads that evaluate the mapped stage-wise Jacobians and Hessians of an interpreted solver
     (CasADi's ``map(K, "thread", threads)``); the compiled path evaluates them in one thread. None
     (the default): ``$RLOCP_THREADS``, else the CPUs this process may use, at most
     :data:`MAX_THREADS`. On the dual xArm7 at N = 25 × 4, two threads took Ipopt from 40.8 to 25.3 s
-    (the Hessian 27.6 → 14.6 s) on the idle 2-core machine, to the same iterates (docs/ocp.md).
+    (the Hessian 27.6 → 14.6 s) on the idle 2-core machine, to the same iterates
+    (docs/notes/ocp-measurements.md, "The grasping tip's radius").
     A sweep's workers run with one thread each."""
 
     def __post_init__(self):

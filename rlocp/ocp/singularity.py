@@ -4,7 +4,8 @@ The S bound (14) is on ``H̃bh^d = H̃bm·Jg⁺·E_d`` (E_d selects the dependen
 partition). Written directly, it holds the symbolic inverse of Jg, so S is a rational function of
 q with poles where Jg is singular. The lifted form takes a decision ``Z`` for ``Jg⁺·E_d`` through the
 bilinear equality ``G(q)·Z = B(q)``, and the bound is then a polynomial in ``(q, Z)``
-(docs/ocp.md, "The lifted singularity bound").
+(docs/ocp.md, "The problem"; measured in
+docs/notes/ocp-measurements.md, "The lifted singularity bound").
 """
 
 from __future__ import annotations

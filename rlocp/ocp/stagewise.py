@@ -14,7 +14,8 @@ is exact without second-order terms of the inputs:
 So the derivative code is one stage Jacobian and one stage Hessian per stage Function, mapped
 over its instances, instead of CasADi's expansion of the whole NLP into one SX graph and its
 Hessian (N copies of every stage's Hessian). On the dual xArm7 at N = 25 × 4 that expansion
-took 127 s and 20 GB of memory for ``ocp`` (docs/ocp.md, "Stage-wise derivatives").
+took 127 s and 20 GB of memory for ``ocp`` (docs/notes/ocp-measurements.md,
+"Stage-wise derivatives").
 :func:`stagewise_derivatives` checks both premises (affine inputs, linear placeholders) and raises
 :class:`ValueError` where a transcription breaks them.
 """
