@@ -10,6 +10,7 @@ pin/casadi match the versions the bridge was compiled against, and deserializes 
 from __future__ import annotations
 
 import importlib.metadata
+from pathlib import Path
 from typing import Mapping, Sequence
 
 import casadi as ca
@@ -44,13 +45,38 @@ def check_versions(built: Mapping[str, str], runtime: Mapping[str, str]) -> None
             "or rebuild rlocp (`pip install --force-reinstall --no-deps .`).")
 
 
+def load_failure_message(exc: Exception, package_dir: str | Path) -> str:
+    """The one-line message when ``rlocp._core`` does not import.
+
+    Parameters
+    ----------
+    exc : Exception
+        The ImportError.
+    package_dir : str or Path
+        The folder rlocp was imported from (``rlocp.__path__[0]``).
+
+    If that folder is a source checkout (``rlocp/_bridge/`` and a ``pyproject.toml`` beside the
+    package) without a compiled ``_core``, the checkout shadows the installed package: Python
+    puts the current directory (``python -c``, ``python -m``) first on ``sys.path``. The message
+    says so and what to do, as numpy's does, instead of asking for a reinstall that changes
+    nothing.
+    """
+    pkg = Path(package_dir)
+    checkout = (pkg / "_bridge").is_dir() and (pkg.parent / "pyproject.toml").is_file()
+    if checkout and not any(pkg.glob("_core*")):
+        return (f"rlocp was imported from its source checkout ({pkg}), which has no compiled bridge "
+                "(rlocp/_core): the checkout shadows the installed rlocp. Run Python from another "
+                "directory, and the tests with `.venv/bin/pytest` (not `python -m pytest`); "
+                "`pip install .` installs the bridge into the environment, not into the checkout")
+    return f"rlocp's compiled bridge cannot be loaded ({exc}); reinstall rlocp with `pip install .`"
+
+
 def _load_core():
     try:
         from rlocp import _core  # noqa: PLC0415  (compiled extension)
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise BridgeVersionError(
-            f"rlocp's compiled bridge cannot be loaded ({exc}); reinstall rlocp with `pip install .`"
-        ) from exc
+    except ImportError as exc:  # depends on the install; tests/test_bridge_import.py
+        import rlocp  # noqa: PLC0415
+        raise BridgeVersionError(load_failure_message(exc, rlocp.__path__[0])) from exc
     return _core
 
 
