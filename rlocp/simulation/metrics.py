@@ -64,15 +64,20 @@ def attitude_drift(robot, base_pose: np.ndarray) -> np.ndarray:
     """Rotation angle of the base relative to its first sample, rad, shape (K,).
 
     Planar: ``|θ(t) − θ(0)|`` (unwrapped). Spatial: the angle of ``R(0)ᵀ R(t)`` from the unit
-    quaternions in ``base_pose[:, 3:7]`` (x, y, z, w).
+    quaternions in ``base_pose[:, 3:7]`` (x, y, z, w), as ``2·atan2(|vec|, |w|)`` of the relative
+    quaternion q(0)⁻¹ ⊗ q(t), which resolves angles down to round-off (``2·arccos(|q·q(0)|)``
+    returns 0 below about 3e-8 rad, where cos(angle/2) rounds to 1).
     """
     if len(base_pose) == 0:
         return np.zeros(0)
     if robot.planar:
         return np.abs(base_pose[:, 2] - base_pose[0, 2])
     qs = base_pose[:, 3:7] / np.linalg.norm(base_pose[:, 3:7], axis=1, keepdims=True)
-    dots = np.abs(qs @ qs[0])  # |cos(angle/2)| of the relative rotation
-    return 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
+    v0, w0 = qs[0, :3], qs[0, 3]
+    v, w = qs[:, :3], qs[:, 3]
+    w_rel = w0 * w + v @ v0                                 # conj(q0) ⊗ q, scalar part
+    v_rel = w0 * v - np.outer(w, v0) - np.cross(v0, v)      # and vector part
+    return 2.0 * np.arctan2(np.linalg.norm(v_rel, axis=1), np.abs(w_rel))
 
 
 def terminal_errors(problem, sim) -> tuple[np.ndarray, np.ndarray]:
