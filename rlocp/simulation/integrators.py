@@ -186,6 +186,8 @@ class IntegrationRun:
     n_steps: int = 0
     n_rejected: int = 0
     wall_time: float = 0.0
+    method: str = ""
+    """The compiled plant's multistep method (``"bdf"`` or ``"adams"``), else empty."""
 
 
 def _rk_step(f, tab: Tableau, rows: list, t: float, y: np.ndarray, h: float, k0: np.ndarray | None):

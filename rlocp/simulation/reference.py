@@ -80,6 +80,16 @@ class JointReference:
         s2 = s * s
         return np.array((1.0, s, s2, s2 * s, s2 * s2, s2 * s2 * s)) @ self._CD[k]
 
+    def pieces(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The polynomial pieces in force at times ``t`` (M,), s: their start times (M,) in s, the
+        inverse lengths (M,) in 1/s and coefficients (M, 6, 2n), with ``[φ_d; φ̇_d](t) =
+        Σ_i s^i CD[i]`` and ``s = (t − t_k)/h_k`` (clamped to [0, 1] by :meth:`stacked` only)."""
+        t = np.asarray(t, dtype=float)
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self._h) - 1)
+        h = np.asarray(self._h)[k]
+        t_k = self.t[k] if self.t.size > 1 else np.zeros_like(t)
+        return t_k, 1.0 / h, self._CD[k]
+
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """φ_d (rad) and φ̇_d (rad/s) at time ``t`` (s), each shape (n,)."""
         r = self.stacked(t)

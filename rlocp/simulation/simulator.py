@@ -24,10 +24,14 @@ import pinocchio as pin
 
 from rlocp.errors import InputError
 from rlocp.results import STATUS_SUCCESS, PlanResult
+from rlocp.simulation.compiled import integrate_compiled
 from rlocp.simulation.integrators import TABLEAUX, chart_for, integrate
 from rlocp.simulation.feedforward import PLAN_FEEDFORWARDS, inverse_dynamics_feedforward
 from rlocp.simulation.outputs import sample_outputs
 from rlocp.simulation.reference import JointReference
+
+#: The values of ``SimulationSettings.integrator``: the Python reference's tableaux, then the compiled plant.
+INTEGRATORS = (*sorted(TABLEAUX), "cvodes")
 
 #: Status of a simulation whose state became non-finite or whose step size underflowed.
 STATUS_SIM_FAILED = "simulation-failed"
@@ -43,7 +47,8 @@ class SimulationSettings:
     kd: float = 16.0
     """Derivative gain of the PD law (13) on every joint, N·m·s/rad (the paper: 16)."""
     integrator: str = "dopri5"
-    """``"dopri5"``: adaptive Dormand–Prince 5(4) with dense output; ``"rk4"``: fixed-step RK4."""
+    """``"dopri5"``: adaptive Dormand–Prince 5(4) with dense output; ``"rk4"``: fixed-step RK4 (both the
+    Python reference); ``"cvodes"``: the compiled plant, BDF in C (:mod:`rlocp.simulation.compiled`)."""
     rtol: float = 1e-6
     """Relative tolerance of ``dopri5`` on each component of the chart state (dimensionless)."""
     atol: float = 1e-8
@@ -82,8 +87,8 @@ class SimulationSettings:
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
                 raise InputError(f"simulation.{name} must be a positive number, got {val!r}")
-        if self.integrator not in TABLEAUX:
-            raise InputError(f"simulation.integrator must be one of {', '.join(sorted(TABLEAUX))}, "
+        if self.integrator not in INTEGRATORS:
+            raise InputError(f"simulation.integrator must be one of {', '.join(INTEGRATORS)}, "
                              f"not {self.integrator!r}")
         if self.interpolation not in ("quintic", "hermite", "linear"):
             raise InputError("simulation.interpolation must be 'quintic', 'hermite' or 'linear', "
@@ -368,15 +373,18 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
     t_break = t_p[1:-1] if (ff is not None and settings.feedforward == "zoh") else np.zeros(0)
     y0 = plant.initial_state(q_p[0], v_p[0])
     budget = settings.max_steps if plan.success else min(settings.max_steps, settings.failed_plan_max_steps)
-    run = integrate(plant, y0, t_out, t_break, replace(settings, max_steps=budget))
-    if not run.success and not plan.success and run.n_steps + run.n_rejected >= budget:
+    if settings.integrator == "cvodes":
+        run = integrate_compiled(robot, settings, ref, ff, t_p if ff is not None else None, q_p[0], v_p[0], t_out)
+    else:
+        run = integrate(plant, y0, t_out, t_break, replace(settings, max_steps=budget))
+    if not run.success and not plan.success and settings.integrator != "cvodes" and run.n_steps + run.n_rejected >= budget:
         at = f" at t = {plan.failure_time:.6g} s" if plan.failure_time is not None else ""
         run.message += f" (failed_plan_max_steps, the step budget of a plan that failed{at}: {plan.status})"
     K = len(run.t)
     T_sim, Q, V = np.asarray(run.t), np.asarray(run.q).reshape(K, robot.nq), np.asarray(run.v).reshape(K, robot.nv)
     out = dict(sample_outputs(problem, T_sim, Q, V), **plant.applied_torques(T_sim, Q, V))
     wall = time.perf_counter() - wall0
-    stats = dict(integrator=settings.integrator, n_steps=run.n_steps, n_rejected=run.n_rejected,
+    stats = dict(integrator=settings.integrator + (f" ({run.method})" if run.method else ""), n_steps=run.n_steps, n_rejected=run.n_rejected,
                  n_rhs=plant.n_rhs, wall_time=wall, integration_wall_time=run.wall_time,
                  real_time_ratio=(float(T_sim[-1]) / wall if wall > 0 else float("inf")))
     if run.success:
