@@ -133,11 +133,9 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
 
 
 def write_method_figures(folder: Path, problem, run: MethodRun) -> None:
-    """Write one method's figures and animation into its existing results ``folder``."""
-    from rlocp.report.animation import write_animation  # noqa: PLC0415
+    """Write one method's figures into its existing results ``folder`` (its motion is in the 3-D view)."""
     from rlocp.report.figures import write_figures  # noqa: PLC0415
     write_figures(folder, problem, run.plan, run.sim)
-    write_animation(folder / store.ANIMATION_FILE, problem, run.sim, label=run.name)
 
 
 def file_hash(path: Path) -> str:
@@ -230,12 +228,17 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
             log("writing the comparison figures ...")
             drawing.submit("the comparison figures", functools.partial(
                 write_comparison_figures, tmp / store.COMPARISON_FOLDER, [(r.name, problem, r.plan, r.sim) for r in runs]))
+            from rlocp.report.view3d import write_view  # noqa: PLC0415
+            drawing.submit("the 3-D view", functools.partial(
+                write_view, tmp / store.COMPARISON_FOLDER / store.VIEW_FILE, problem, [(r.name, r.sim) for r in runs]))
+    from rlocp.report.verdict import judge_runs  # noqa: PLC0415
     with _writing(tmp):
         store.write_json(tmp / store.RUN_FILE, {
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),
             "started": started, "finished": datetime.now(timezone.utc).isoformat(),
-            "environment": environment(), "problem_parameters": problem_parameters(problem)})
+            "environment": environment(), "problem_parameters": problem_parameters(problem),
+            "verdict": judge_runs(runs)})
         from rlocp.report.html import write_report  # noqa: PLC0415
         log("writing report.html and report.md ...")
         write_report(tmp)

@@ -7,8 +7,9 @@ Layout of a results folder ``DIR``::
     DIR/<method>/sim.npz         the forward simulation (``SimResult.arrays()``)
     DIR/<method>/metrics.json    the scores (docs/metrics.md)
     DIR/<method>/solver.json     the solver statistics (``PlanResult.stats``, when there are any)
-    DIR/<method>/*.png           figures; DIR/<method>/capture.gif the animation
+    DIR/<method>/*.png           figures (DIR/<method>/capture.gif the animation of older runs)
     DIR/comparison/*.png         the methods overlaid
+    DIR/comparison/view3d.json   the 3-D view of every plan (:mod:`rlocp.report.view3d`)
     DIR/report.html, report.md   the report (:mod:`rlocp.report.html`)
 
 A run writes everything into :func:`temp_folder` beside ``DIR`` and :func:`publish` renames it into
@@ -38,6 +39,7 @@ METRICS_FILE = "metrics.json"
 SOLVER_FILE = "solver.json"
 ANIMATION_FILE = "capture.gif"
 COMPARISON_FOLDER = "comparison"
+VIEW_FILE = "view3d.json"
 
 
 # --- names -------------------------------------------------------------------------------------

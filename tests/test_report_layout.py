@@ -1,4 +1,4 @@
-"""The report reads well (issue 13, item 3): self-contained (figures and animations as data URIs),
+"""The report reads well: self-contained (figures as data URIs, the 3-D view's script inline),
 figures in rows by aspect and shown near their drawn size, a readable |ω_base| envelope, overlaid
 runs that stay apart, animation axes that hold the whole motion, 3-D views of spatial robots, and a
 screenshot of the whole page."""
@@ -21,6 +21,7 @@ from rlocp.report import figures
 from rlocp.report.animation import animation_limits, write_animation
 from rlocp.report.geometry import arm_points, base_outline, target_outline
 from rlocp.report.html import CONTENT_WIDTH, GAP, MAX_ZOOM, write_report
+from rlocp.report.view3d import write_view
 from rlocp.simulation import compute_metrics, simulate
 from rlocp.simulation.joint_plans import null_space_joint_plan
 
@@ -36,7 +37,7 @@ def stationary_run():
 
 @pytest.fixture(scope="module")
 def report(stationary_run, tmp_path_factory):
-    """A results folder of two runs with every figure, animation and the report."""
+    """A results folder of two runs with every figure, the 3-D view and the report."""
     problem, plan, sim = stationary_run
     folder = tmp_path_factory.mktemp("results")
     names = ("first", "second")
@@ -46,8 +47,8 @@ def report(stationary_run, tmp_path_factory):
         sub.mkdir()
         (sub / "metrics.json").write_text(json.dumps(m, default=float))
         figures.write_figures(sub, problem, plan, sim, label=name)
-        write_animation(sub / "capture.gif", problem, sim, label=name, frames=8)
     figures.write_comparison_figures(folder / "comparison", [(n, problem, plan, sim) for n in names])
+    write_view(folder / "comparison" / "view3d.json", problem, [(n, sim) for n in names], frames=20)
     (folder / "run.json").write_text(json.dumps({"problem": problem.name, "methods": list(names)}))
     html, _ = write_report(folder)
     return folder, html.read_text(encoding="utf-8")
@@ -76,7 +77,9 @@ def test_report_is_self_contained(report):
     assert not re.search(r'<a\s[^>]*href="(?!#|https?:)', text), "the report links a local file"
     assert not re.search(r'src="(?!data:)', text)
     mimes = [mime for mime, _, _ in _images(text)]
-    assert mimes.count("image/gif") == 2, "each method's animation is embedded"
+    assert set(mimes) == {"image/png"}, "no GIF animation: the 3-D view shows the motion"
+    assert not re.search(r"<script\b[^>]*\bsrc=", text), "a script is loaded from elsewhere"
+    assert "new MeshCat.Viewer" in text and 'id="view3d-data"' in text
 
 
 def test_figures_are_shown_near_their_drawn_size(report):
@@ -103,8 +106,8 @@ def test_square_figures_share_a_row_and_rows_fill_the_width(report):
         zoom = [w / _pixel_size(d)[0] for _, w, d in imgs]
         full = sum(widths) + GAP * (len(widths) - 1) >= 0.8 * CONTENT_WIDTH
         assert full or max(zoom) >= MAX_ZOOM - 0.01, "a row leaves a blank beside it though it could grow"
-        paired += len(imgs) == 2 and {m for m, _, _ in imgs} == {"image/png", "image/gif"}
-    assert paired == 2, "the X-Y motion and the animation (both square) share a row per method"
+        paired += len(imgs) == 2 and all(abs(_pixel_size(d)[0] - _pixel_size(d)[1]) < 5 for _, _, d in imgs)
+    assert paired == 1, "the two methods' X-Y motions (both square) share a row"
 
 
 def test_rate_envelope_is_the_window_maximum():
@@ -214,7 +217,7 @@ def test_only_an_ocp_bound_is_drawn_on_S(stationary_run, monkeypatch):
         figures.plot_singularity(runs, "unused.png", **figures._ocp_bounds(runs))
     labels = [[ln.get_label() for ln in fig.axes[0].get_lines()] for fig in drawn]
     assert not any(lb.startswith("OCP bound") for lb in labels[0])
-    assert "OCP bound 0.5" in labels[1]
+    assert "OCP bound 0.5 (held at the nodes)" in labels[1]
 
 
 @pytest.mark.parametrize("which", ["planar", "spatial"])

@@ -84,6 +84,9 @@ class Robot:
     base_half_extents : tuple of float, shape (3,), or None
         Half edge lengths in m of the base's box, centred on and aligned with the base frame
         ``rlocp_base``; None when the base's shape is unknown (then no clearance check uses it).
+    urdf : str or None
+        The arm URDF the robot was built from (:func:`rlocp.models.urdf.dual_arm_from_urdf`), whose
+        meshes the report's 3-D view draws; None for a robot built otherwise.
     """
 
     model: pin.Model
@@ -91,6 +94,7 @@ class Robot:
     planar: bool
     name: str = "robot"
     base_half_extents: tuple[float, float, float] | None = None
+    urdf: str | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):

@@ -351,7 +351,7 @@ def dual_arm_from_urdf(urdf: str | Path, ee_frame: str, mounts: Sequence[pin.SE3
     if planar:
         check_planar_arms(model, arms)
     return Robot(model=model, arms=tuple(arms), planar=planar, name=label,
-                 base_half_extents=tuple(s / 2 for s in size))
+                 base_half_extents=tuple(s / 2 for s in size), urdf=str(Path(urdf).resolve()))
 
 
 def example_robot_urdf(relative: str) -> Path:

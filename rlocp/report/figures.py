@@ -25,6 +25,8 @@ from typing import Sequence
 import numpy as np
 
 from rlocp.report.geometry import arm_points, base_outline, equal_limits, scene_bounds, target_outline
+from rlocp.report.styles import (_JOINT_STYLES, _LINESTYLES, _clip, _colors, _failed, clip_limits,  # noqa: F401
+                                 run_styles)
 
 #: File names written by :func:`write_figures`, in order.
 FIGURE_FILES = ("xy_motion.png", "ee_velocities.png", "base_angular_velocity.png", "singularity.png",
@@ -38,8 +40,6 @@ PANEL = (4.0, 3.0)
 #: Number of windows of the |ω_base| envelope over [0, T].
 ENVELOPE_WINDOWS = 150
 
-_LINESTYLES = ("-", "--", "-.", ":")
-_MARKERS = ("o", "s", "^", "D", "v", "P")
 
 
 def _figure(nrows: int = 1, ncols: int = 1, width: float = PANEL[0], height: float = PANEL[1], **kw):
@@ -54,30 +54,6 @@ def _save(fig, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
     return path
-
-
-def _colors(n: int) -> list:
-    from matplotlib import colormaps  # noqa: PLC0415
-    cmap = colormaps["tab10"]
-    return [cmap(i % 10) for i in range(n)]
-
-
-def run_styles(n: int) -> list[dict]:
-    """Line properties of ``n`` overlaid runs: a colour, a line style and (for n > 1) a marker each,
-    the markers staggered along the line so that one run's never hide another's.
-
-    Returns
-    -------
-    list of dict
-        Keyword arguments for ``Axes.plot``.
-    """
-    styles = []
-    for i, c in enumerate(_colors(n)):
-        s = {"color": c, "ls": _LINESTYLES[i % len(_LINESTYLES)]}
-        if n > 1:
-            s.update(marker=_MARKERS[i % len(_MARKERS)], ms=4, markevery=(0.1 * i / n, 0.1))
-        styles.append(s)
-    return styles
 
 
 def _mark_failure(ax, plan) -> None:
@@ -198,6 +174,7 @@ def plot_ee_velocities(runs: Sequence[tuple], path) -> Path:
     def panel(k, j):
         return axes[k * rows_per_arm + j // ncols, j % ncols]
 
+    drawn = {}
     for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         T = float(problem.T)
         gv = problem.target.grapple_velocities(T, T)
@@ -206,9 +183,12 @@ def plot_ee_velocities(runs: Sequence[tuple], path) -> Path:
                 ax = panel(k, j)
                 if not _empty(sim):
                     ax.plot(sim.t, sim.ee_velocities[:, k, j], lw=1.2, label=label, **style)
+                    drawn.setdefault((k, j), []).append((label, style, _failed(plan, sim), sim.ee_velocities[:, k, j]))
                 if j < gv.shape[1]:
                     ax.plot(T, gv[k, j], marker="*", ms=10, color=style["color"], mec="k", ls="none")
                 _mark_failure(ax, plan)
+    for (k, j), series in drawn.items():
+        _clip(panel(k, j), [v for _, _, f, v in series if not f], [(lb, st, v) for lb, st, f, v in series if f])
     for k in range(robot.n_arms):
         for j in range(d):
             unit = "m/s" if j < n_lin else "rad/s"
@@ -277,12 +257,17 @@ def plot_base_angular_velocity(runs: Sequence[tuple], path) -> Path:
 
 def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
                      gjm_bound: float | None = None) -> Path:
-    """S (14) of H̃bh^d (log axis) and the GJM index of each arm against time (paper Figs 6, 16, 17, 22).
+    """The raw S (14) of H̃bh^d (log axis) and the GJM index of each arm against time (paper Figs 6,
+    16, 17, 22).
 
     The simulated indices are drawn with each run's style, the plan's S thin and dotted in the
     run's colour; ``s_bound`` and ``gjm_bound`` are drawn as horizontal lines when given (the OCP's
-    bounds when an OCP is among the runs).
+    bounds when an OCP is among the runs), and where a run's simulated index is below its bound the
+    band under the bound is shaded in the run's colour: the OCP imposes the bound at its grid
+    nodes only, so its plan may dip below it between them. The heuristics' singularity threshold is
+    on the normalized index, not on this raw S, and is not drawn.
     """
+    from rlocp.report.verdict import BOUND_RTOL  # noqa: PLC0415
     robot = runs[0][1].robot
     fig, axes = _figure(1, 1 + robot.n_arms, sharex=True)
     for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
@@ -294,14 +279,23 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
             ax.plot(sim.t, sim.singularity_index, lw=1.2, label=label, **style)
             for k in range(robot.n_arms):
                 axes[0, 1 + k].plot(sim.t, sim.gjm_index[:, k], lw=1.2, label=label, **style)
+            for a, values, bound in ((axes[0, 0], sim.singularity_index, s_bound),
+                                     *((axes[0, 1 + k], sim.gjm_index[:, k], gjm_bound) for k in range(robot.n_arms))):
+                below = np.asarray(values, dtype=float) < (bound or 0.0) * (1 - BOUND_RTOL)
+                if bound is not None and below.any():
+                    a.fill_between(sim.t, 1e-3 if a is axes[0, 0] else 0.0, bound, where=below, color=style["color"],
+                                   alpha=0.25, lw=0, label=f"{label} below the bound")
         for ax in axes[0]:
             _mark_failure(ax, plan)
     if s_bound is not None:
-        axes[0, 0].axhline(s_bound, color="r", lw=1, ls="-.", label=f"OCP bound {s_bound:g}")
+        axes[0, 0].axhline(s_bound, color="r", lw=1, ls="-.", label=f"OCP bound {s_bound:.3g} (held at the nodes)")
     if gjm_bound is not None:
         for k in range(robot.n_arms):
-            axes[0, 1 + k].axhline(gjm_bound, color="r", lw=1, ls="-.", label=f"OCP bound {gjm_bound:g}")
-    axes[0, 0].set_title(r"$S(\tilde{H}_{bh}^{d})$ (dotted: plan)", fontsize=10)
+            axes[0, 1 + k].axhline(gjm_bound, color="r", lw=1, ls="-.", label=f"OCP bound {gjm_bound:.3g} (at the nodes)")
+    axes[0, 0].set_title(r"raw $S(\tilde{H}_{bh}^{d})$ (dotted: plan)", fontsize=10)
+    if s_bound is not None:
+        axes[0, 0].text(0.01, 0.01, "shaded: simulated S below the bound,\nwhich the OCP imposes at its nodes only",
+                        transform=axes[0, 0].transAxes, fontsize=6.5, va="bottom", color="0.25")
     for k in range(robot.n_arms):
         axes[0, 1 + k].set_title(rf"$S(J_{{g{k + 1}}})$, GJM of arm {k + 1}", fontsize=10)
     for ax in axes[0]:
@@ -318,24 +312,29 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
 
 
 def plot_joint_torques(runs: Sequence[tuple], path) -> Path:
-    """Applied joint torques against time, one panel per arm (paper Figs 7, 18): a colour per
-    joint, and per run a line style (and markers when several runs are overlaid)."""
+    """Applied joint torques against time, one panel per arm (paper Figs 7, 18): the colour is the
+    run's (as in every figure), the dash pattern the joint's. A failed run that would squash the
+    others is clipped and labelled with its peak (:func:`clip_limits`)."""
     robot = runs[0][1].robot
     fig, axes = _figure(1, robot.n_arms, width=5.0, sharex=True)
-    for r, (style, (label, problem, plan, sim)) in enumerate(zip(run_styles(len(runs)), runs)):
+    drawn = {k: [] for k in range(robot.n_arms)}
+    for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         if _empty(sim):
             continue
         for k, sl in enumerate(robot.arm_phi_slices):
-            for j, c in zip(range(sl.start, sl.stop), _colors(sl.stop - sl.start)):
-                axes[0, k].plot(sim.t, sim.tau[:, j], lw=1.1, label=f"τ{j + 1}" + (f" {label}" if len(runs) > 1 else ""),
-                                **{**style, "color": c})
+            for i, j in enumerate(range(sl.start, sl.stop)):
+                axes[0, k].plot(sim.t, sim.tau[:, j], lw=1.1, color=style["color"],
+                                ls=_JOINT_STYLES[i % len(_JOINT_STYLES)],
+                                label=f"τ{j + 1}" + (f" {label}" if len(runs) > 1 else ""))
+            drawn[k].append((label, style, _failed(plan, sim), sim.tau[:, sl]))
             _mark_failure(axes[0, k], plan)
     for k in range(robot.n_arms):
-        axes[0, k].set_title(f"Joint torques of arm {k + 1}", fontsize=10)
+        _clip(axes[0, k], [v for _, _, f, v in drawn[k] if not f], [(lb, st, v) for lb, st, f, v in drawn[k] if f])
+        axes[0, k].set_title(f"Joint torques of arm {k + 1} (colour: method, dashes: joint)", fontsize=9)
         axes[0, k].set_xlabel("t (s)")
         axes[0, k].set_ylabel("τ (N·m)")
         axes[0, k].grid(True, lw=0.3)
-        axes[0, k].legend(fontsize=7, ncol=2)
+        axes[0, k].legend(fontsize=6, ncol=len(runs) if len(runs) > 1 else 2)
     return _save(fig, path)
 
 
@@ -344,10 +343,13 @@ def plot_momenta(runs: Sequence[tuple], path) -> Path:
     line style per component, and per run a colour (and markers when several runs are overlaid)."""
     fig, axes = _figure(1, 2, width=5.0, sharex=True)
     comps = ("x", "y", "z")
+    drawn = ([], [])
     for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         if _empty(sim):
             continue
         dh = sim.momentum - sim.momentum[0]
+        for side, cols in zip(drawn, ((0, 1, 2), (3, 4, 5))):
+            side.append((label, style, _failed(plan, sim), dh[:, list(cols)]))
         planar = problem.robot.planar
         lin = (0, 1) if planar else (0, 1, 2)
         ang = (5,) if planar else (3, 4, 5)
@@ -355,6 +357,8 @@ def plot_momenta(runs: Sequence[tuple], path) -> Path:
             axes[0, 0].plot(sim.t, dh[:, i], lw=1.1, label=f"Δp{comps[i]} {label}", **{**style, "ls": s})
         for s, i in zip(_LINESTYLES, ang):
             axes[0, 1].plot(sim.t, dh[:, i], lw=1.1, label=f"ΔL{comps[i - 3]} {label}", **{**style, "ls": s})
+    for ax, side in zip(axes[0], drawn):
+        _clip(ax, [v for _, _, f, v in side if not f], [(lb, st, v) for lb, st, f, v in side if f])
     axes[0, 0].set_title("Linear momentum change (N·s)", fontsize=10)
     axes[0, 1].set_title("Angular momentum change about the CoM (N·m·s)", fontsize=10)
     for ax in axes[0]:

@@ -20,6 +20,8 @@ import struct
 from pathlib import Path
 
 from rlocp.report.figures import FIGURE_FILES
+from rlocp.report.tables import (COLUMNS, ROW_MARKS, SOLVER_COLUMNS, TIME_HEADERS, flat_rows, format_value,  # noqa: F401
+                                 md_table, row_class, table_cells, time_cells)
 
 #: Width of the report's content, px (a 1400 px window less the page margins).
 CONTENT_WIDTH = 1320
@@ -30,24 +32,15 @@ MAX_ZOOM = 1.3
 #: Space between the images of a row, px.
 GAP = 8
 
-#: Table columns: (metrics key, header, format).
-COLUMNS = (
-    ("success", "success", None),
-    ("status", "status", None),
-    ("failure_time", "failure t (s)", "{:.2f}"),
-    ("terminal_position_error", "pos. error (m)", "{:.2e}"),
-    ("terminal_velocity_error", "vel. error (m/s)", "{:.2e}"),
-    ("max_base_angular_velocity", "max |ω_b| (rad/s)", "{:.2e}"),
-    ("base_attitude_drift", "attitude drift (rad)", "{:.2e}"),
-    ("max_linear_momentum_change", "Δ lin. momentum", "{:.1e}"),
-    ("max_angular_momentum_change", "Δ ang. momentum", "{:.1e}"),
-    ("min_singularity_index", "min S", "{:.4g}"),
-    ("max_joint_torque", "max |τ| (N·m)", "{:.3g}"),
-    ("min_target_clearance", "min clearance (m)", "{:+.4f}"),
-    ("max_joint_limit_violation", "beyond joint limits (rad)", "{:.2e}"),
-    ("energy", "energy ∫‖τ‖² dt", "{:.4g}"),
-    ("wall_time", "time (s)", "{:.2f}"),
-)
+#: Largest size of an embedded PNG before it is reduced to a 256-colour palette, bytes.
+PALETTE_ABOVE = 20_000
+
+#: What the report says about the two singularity indices (the table's S is the raw one).
+INDEX_NOTE = ("S is the raw index S(H̃bh^d) of eq. (14): the OCPs bound it (at their grid nodes) and the "
+              "table's min S is it. The heuristics (task-level, strategies A–C) stop on the normalized "
+              "index s = (S(H^d)/S(H))^(1/na) in [0, 1] below its threshold (0.01 by default), so a heuristic "
+              "can be called singular at a raw S above the one an OCP plan runs at: the two are on "
+              "different scales.")
 
 
 def load_results(folder: str | Path) -> dict:
@@ -64,55 +57,23 @@ def load_results(folder: str | Path) -> dict:
     return load(folder, figure_key=_figure_order)
 
 
-def _share(st: dict) -> str:
-    t = st.get("t_solve") or 0.0
-    return f"{100 * st.get('t_wall_nlp_hess_l', 0.0) / t:.0f} %" if t > 0 else "—"
-
-
-#: Columns of the OCP solver table: header and a formatter of ``solver.json``.
-SOLVER_COLUMNS = (
-    ("Ipopt status", lambda st: str(st.get("return_status"))),
-    ("N", lambda st: str(st.get("N", "—"))),
-    ("iterations", lambda st: str(st.get("iterations"))),
-    ("solve (s)", lambda st: f"{st.get('t_solve', 0.0):.2f}"),
-    ("s / iteration", lambda st: f"{st.get('t_solve', 0.0) / max(st.get('iterations') or 1, 1):.3f}"),
-    ("Hessian share", _share),
-    ("guess (s)", lambda st: f"{st.get('t_guess', 0.0):.2f}"),
-    ("max constraint violation", lambda st: f"{st.get('constraint_violation', float('nan')):.1e}"),
-    ("objective", lambda st: f"{st.get('objective', float('nan')):.6g}"),
-    ("started from", lambda st: str(st.get("warm_start")) + (f" ({st['warm_start_note']})" if st.get("warm_start_note") else "")),
-)
-
-
-def format_value(key: str, value, fmt: str | None) -> str:
-    """Format one metrics value for the table (``FAILED`` / ``ok`` for success, ``—`` for None)."""
-    if key == "success":
-        return "ok" if value else "FAILED"
-    if value is None:
-        return "—"
-    if fmt is None or isinstance(value, (str, bool)):
-        return str(value)
-    return fmt.format(value)
-
-
-def table_cells(metrics: dict) -> list[str]:
-    """The metrics table's cells of one method, in :data:`COLUMNS` order; the success column says
-    ``ok``, ``COLLISION`` (captured, but a link entered the target) or ``FAILED``, as the summary
-    line does."""
-    outcome = {"ok": "ok", "collision": "COLLISION", "fail": "FAILED"}[row_class(metrics)]
-    return [outcome if k == "success" else format_value(k, metrics.get(k), f) for k, _, f in COLUMNS]
-
-
-#: Mark of each row class in report.md, which has no colours (the HTML colours the rows).
-ROW_MARKS = {"ok": "✅", "collision": "⚠️", "fail": "❌"}
-
-
-def row_class(metrics: dict) -> str:
-    """Row class of a method: ``ok`` (captured, collision-free), ``collision`` (captured but a link
-    entered the target, status ``collision``) or ``fail``."""
-    if metrics.get("success"):
-        return "ok"
-    return "collision" if metrics.get("status") == "collision" else "fail"
+def verdict_of(results: dict) -> dict:
+    """The run's verdict: the one ``run.json`` recorded, else :func:`rlocp.report.verdict.judge` of
+    the stored files (a folder written before the verdict existed; without a folder, of the
+    metrics alone)."""
+    if results["run"].get("verdict"):
+        return results["run"]["verdict"]
+    from rlocp import store  # noqa: PLC0415
+    from rlocp.report.verdict import PLAN_KEYS, evidence, judge  # noqa: PLC0415
+    folder = results.get("folder")
+    entries = []
+    for m in results["methods"]:
+        sim = plan = None
+        if folder is not None and (Path(folder) / m["name"] / store.SIM_FILE).is_file():
+            sim = evidence(store.read_arrays(folder, m["name"], "sim"))
+            plan = evidence(store.read_arrays(folder, m["name"], "plan"), PLAN_KEYS)
+        entries.append({"name": m["name"], "metrics": m["metrics"], "solver": m["solver"], "sim": sim, "plan": plan})
+    return judge(entries)
 
 
 def _figure_order(path: Path) -> tuple:
@@ -174,8 +135,23 @@ def layout_rows(paths, width: int = CONTENT_WIDTH, row_aspect: float = ROW_ASPEC
     return out
 
 
+def png_bytes(path: Path) -> bytes:
+    """A figure's bytes for the page: a PNG above :data:`PALETTE_ABOVE` bytes reduced to a
+    256-colour palette (line plots on white lose nothing visible; the files keep full colour)."""
+    raw = Path(path).read_bytes()
+    if path.suffix.lower() != ".png" or len(raw) <= PALETTE_ABOVE:
+        return raw
+    import io  # noqa: PLC0415
+
+    from PIL import Image  # noqa: PLC0415  (a dependency of matplotlib)
+    with Image.open(io.BytesIO(raw)) as im:
+        out = io.BytesIO()
+        im.convert("RGB").quantize(256, method=Image.Quantize.MEDIANCUT).save(out, format="PNG", optimize=True)
+    return out.getvalue() if out.tell() < len(raw) else raw
+
+
 def _img(path: Path, width: int | None = None) -> str:
-    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    data = base64.b64encode(png_bytes(path)).decode("ascii")
     mime = "image/gif" if path.suffix.lower() == ".gif" else "image/png"
     style = f' style="width: {width}px"' if width else ""
     return f'<img alt="{html.escape(path.stem)}"{style} src="data:{mime};base64,{data}">'
@@ -187,8 +163,35 @@ def _gallery(paths) -> str:
                    for row in layout_rows(paths))
 
 
+def _verdict_html(v: dict) -> str:
+    e = html.escape
+    rows = "".join(f'<tr class="c{v["classes"][n]}"><td>{i + 1}</td><th>{e(n)}</th><td>{v["classes"][n]}</td>'
+                   f'<td class="why">{e(v["reasons"][n])}</td></tr>' for i, n in enumerate(v["ranking"]))
+    runner = (f"<p>Runner-up: <b>{e(v['runner_up'])}</b>; margin: {e(v['margin'])}.</p>"
+              if v.get("runner_up") else "")
+    return (f'<section id="verdict"><h2>Verdict</h2><p class="headline">{e(v["headline"])}</p>{runner}'
+            f'<table id="ranking"><tr><th>rank</th><th>method</th><th>class</th><th>why</th></tr>{rows}</table>'
+            f'<p class="rule"><b>Rule.</b> {e(v["rule"])}</p></section>')
+
+
+def _table(headers, rows, id_: str = "") -> str:
+    e = html.escape
+    head = "".join(f"<th>{e(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f'<table{f" id={chr(34)}{id_}{chr(34)}" if id_ else ""} class="kv"><tr>{head}</tr>{body}</table>'
+
+
+def _params(run: dict) -> tuple[list, list]:
+    params = flat_rows(run.get("problem_parameters", {}), depth=2)
+    env = flat_rows({k: run.get(k) for k in ("environment", "command", "started", "finished", "problem_file",
+                                              "problem_sha256") if k in run}, depth=1)
+    return params, env
+
+
 def render_html(results: dict) -> str:
     """The report as one self-contained HTML string (no external resources)."""
+    from rlocp import store  # noqa: PLC0415
+    from rlocp.report.view3d import view_html  # noqa: PLC0415
     run, methods = results["run"], results["methods"]
     e = html.escape
     rows = []
@@ -201,62 +204,76 @@ def render_html(results: dict) -> str:
             flag += " ⚠ joint limit"
         rows.append(f'<tr class="{cls}"><th>{e(m["name"])}{flag}</th>{cells}</tr>')
     head = "".join(f"<th>{e(h)}</th>" for _, h, _ in COLUMNS)
+    times = _table(("method", *TIME_HEADERS), [[m["name"], *time_cells(m["metrics"], m["solver"])] for m in methods],
+                   "times")
     reasons = "".join(f"<li><b>{e(m['name'])}</b>: {e(m['metrics']['message'])}</li>" for m in methods)
-    figs = []
-    for m in methods:
-        # the animation beside the motion figure, both about square
-        shown = m["figures"][:1] + ([m["animation"]] if m["animation"] else []) + m["figures"][1:]
-        figs.append(f'<section><h3>{e(m["name"])}</h3><div class="figs">{_gallery(shown)}</div></section>')
-    comparison = (sorted((results["folder"] / "comparison").glob("*.png"), key=_figure_order)
-                  if results.get("folder") else [])
-    overlay = (f'<h3>All methods overlaid</h3><div class="figs">{_gallery(comparison)}</div>'
-               if comparison else "")
+    folder = results.get("folder")
+    comparison = sorted((Path(folder) / store.COMPARISON_FOLDER).glob("*.png"), key=_figure_order) if folder else []
+    overlay = f'<h3>All methods overlaid</h3><div class="figs">{_gallery(comparison)}</div>' if comparison else ""
+    motions = [p for m in methods for p in m["figures"] if p.name == FIGURE_FILES[0]]
+    motion = (f'<h3>Motion of each method</h3><div class="figs">{_gallery(motions)}</div>'
+              '<p class="note">Each method\'s own time-series figures are PNG files in its folder '
+              '(DIR/&lt;method&gt;/*.png); the overlays above hold the same curves.</p>') if motions else ""
+    view = view_html(Path(folder) / store.COMPARISON_FOLDER / store.VIEW_FILE if folder else None)
     ocps = [m for m in methods if m["solver"] and "return_status" in m["solver"]]
-    solver_table = ""
-    if ocps:
-        shead = "".join(f"<th>{e(h)}</th>" for h, _ in SOLVER_COLUMNS)
-        srows = "".join("<tr><th>" + e(m["name"]) + "</th>" + "".join(f"<td>{e(f(m['solver']))}</td>" for _, f in SOLVER_COLUMNS)
-                        + "</tr>" for m in ocps)
-        solver_table = f'<table id="solvers"><tr><th>method</th>{shead}</tr>{srows}</table>'
-    solvers = solver_table + "".join(
+    solvers = _table(("method", *(h for h, _ in SOLVER_COLUMNS)),
+                     [[m["name"], *(f(m["solver"]) for _, f in SOLVER_COLUMNS)] for m in ocps], "solvers") if ocps else ""
+    solvers += "".join(
         f"<details><summary>{e(m['name'])}: all statistics</summary><pre>{e(json.dumps(m['solver'], indent=2))}</pre></details>"
         for m in methods if m["solver"])
-    params = e(json.dumps(run.get("problem_parameters", {}), indent=2))
-    env = e(json.dumps({k: run.get(k) for k in ("environment", "command", "started", "finished",
-                                                 "problem_file", "problem_sha256")}, indent=2))
+    params, env = _params(run)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>rlocp report: {e(run.get('problem', ''))}</title>
 <style>
-body {{ font-family: sans-serif; margin: 2em; color: #222; }}
-table {{ border-collapse: collapse; font-size: 0.9em; }}
+body {{ font-family: sans-serif; margin: 2em; color: #222; max-width: {CONTENT_WIDTH + 40}px; }}
+table {{ border-collapse: collapse; font-size: 0.9em; margin: 0.5em 0; }}
 td, th {{ border: 1px solid #bbb; padding: 0.3em 0.5em; text-align: right; }}
-tr.fail {{ background: #fde8e8; }} tr.ok {{ background: #e8f6e8; }} tr.collision {{ background: #fff0c2; }}
+td.why, table.kv td:first-child {{ text-align: left; }}
+tr.fail, tr.c3 {{ background: #fde8e8; }} tr.ok, tr.c0 {{ background: #e8f6e8; }}
+tr.collision, tr.c2 {{ background: #fff0c2; }} tr.c1 {{ background: #eef3d6; }}
+.headline {{ font-size: 1.2em; font-weight: bold; }}
+.note, .rule {{ color: #444; font-size: 0.9em; }}
 .figs .row {{ display: flex; gap: {GAP}px; margin: {GAP}px 0; align-items: flex-start; }}
 .figs img {{ max-width: 100%; height: auto; min-width: 0; border: 1px solid #ddd; box-sizing: border-box; }}
+#view3d-controls button {{ margin-right: 0.3em; }}
 pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
 </style></head><body>
 <h1>rlocp report: {e(run.get('problem', ''))}</h1>
+{_verdict_html(verdict_of(results))}
 <h2>Comparison</h2>
 <table id="metrics"><tr><th>method</th>{head}</tr>{''.join(rows)}</table>
+<p class="note">{e(INDEX_NOTE)}</p>
+<h3>Time of each method</h3>{times}
+<p class="note">Build and compile: the NLP's template and its C compile (once per robot, grid and settings;
+cached, so a second run skips it). A grid continuation's coarser solves count as the guess.</p>
 <h2>Outcome of each method</h2><ul>{reasons}</ul>
-<h2>Figures</h2>{overlay}{''.join(figs)}
+<h2>3-D view</h2>{view}
+<h2>Figures</h2>{overlay}{motion}
 <h2>Solver statistics</h2>{solvers or '<p>No solver statistics (no OCP in this run).</p>'}
-<h2>Problem parameters</h2><pre>{params}</pre>
-<h2>Environment</h2><pre>{env}</pre>
+<h2>Problem parameters</h2>{_table(("parameter", "value"), params, "parameters")}
+<h2>Environment</h2>{_table(("item", "value"), env, "environment")}
 </body></html>
 """
 
 
 def render_markdown(results: dict) -> str:
-    """A Markdown summary: the comparison table and each method's outcome."""
+    """A Markdown summary: the verdict, the comparison and time tables and each method's outcome."""
     run, methods = results["run"], results["methods"]
-    lines = [f"# rlocp report: {run.get('problem', '')}", "",
-             "| method | " + " | ".join(h for _, h, _ in COLUMNS) + " |",
-             "|---" * (len(COLUMNS) + 1) + "|"]
+    v = verdict_of(results)
+    lines = [f"# rlocp report: {run.get('problem', '')}", "", "## Verdict", "", f"**{v['headline']}**", ""]
+    if v.get("runner_up"):
+        lines += [f"Runner-up: **{v['runner_up']}**; margin: {v['margin']}.", ""]
+    lines += md_table(("rank", "method", "class", "why"),
+                      [(str(i + 1), n, str(v["classes"][n]), v["reasons"][n]) for i, n in enumerate(v["ranking"])])
+    lines += ["", f"Rule: {v['rule']}", "", "## Comparison", ""]
+    cells = []
     for m in methods:
         met = m["metrics"]
         flag = " ⚠ collision" if (met.get("min_target_clearance") or 0) < 0 else ""
-        lines.append(f"| {ROW_MARKS[row_class(met)]} {m['name']}{flag} | " + " | ".join(table_cells(met)) + " |")
+        cells.append([f"{ROW_MARKS[row_class(met)]} {m['name']}{flag}", *table_cells(met)])
+    lines += md_table(("method", *(h for _, h, _ in COLUMNS)), cells)
+    lines += ["", INDEX_NOTE, "", "## Time of each method", ""]
+    lines += md_table(("method", *TIME_HEADERS), [[m["name"], *time_cells(m["metrics"], m["solver"])] for m in methods])
     lines += ["", "## Outcome of each method", ""]
     lines += [f"- **{m['name']}**: {m['metrics']['message']}" for m in methods]
     return "\n".join(lines) + "\n"
