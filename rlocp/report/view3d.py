@@ -165,7 +165,6 @@ def _poses(problem, q: np.ndarray, t: float, meshes) -> list[np.ndarray]:
     import pinocchio as pin  # noqa: PLC0415
 
     from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
-    from rlocp.report.geometry import arm_points  # noqa: PLC0415
     robot, target, T = problem.robot, problem.target, float(problem.T)
     model = robot.model
     data = model.createData()
@@ -187,7 +186,8 @@ def _poses(problem, q: np.ndarray, t: float, meshes) -> list[np.ndarray]:
             M = data.oMf[model.getFrameId(name)]
             out.append(pose(M.translation, M.rotation))
     else:
-        for pts in arm_points(problem, q):
+        for arm in robot.arms:
+            pts = [data.oMf[model.getFrameId(f)].translation for f in arm.link_frames]
             for j in range(len(pts) - 1):
                 d = pts[j + 1] - pts[j]
                 n = float(np.linalg.norm(d))
