@@ -229,8 +229,9 @@ body {{ font-family: sans-serif; margin: 2em; color: #222; max-width: {CONTENT_W
 table {{ border-collapse: collapse; font-size: 0.9em; margin: 0.5em 0; }}
 td, th {{ border: 1px solid #bbb; padding: 0.3em 0.5em; text-align: right; }}
 td.why, table.kv td:first-child {{ text-align: left; }}
-tr.fail, tr.c3 {{ background: #fde8e8; }} tr.ok, tr.c0 {{ background: #e8f6e8; }}
-tr.collision, tr.c2 {{ background: #fff0c2; }} tr.c1 {{ background: #eef3d6; }}
+tr.fail {{ background: #fde8e8; }} tr.ok {{ background: #e8f6e8; }} tr.collision {{ background: #fff0c2; }}
+tr.c3 {{ background: #fde8e8; }} tr.c0 {{ background: #e8f6e8; }} tr.c2 {{ background: #fff0c2; }}
+tr.c1 {{ background: #eef3d6; }}
 .headline {{ font-size: 1.2em; font-weight: bold; }}
 .note, .rule {{ color: #444; font-size: 0.9em; }}
 .figs .row {{ display: flex; gap: {GAP}px; margin: {GAP}px 0; align-items: flex-start; }}
