@@ -84,6 +84,8 @@ class CompiledPlant:
         CVODES's step budget per integrator call.
     method : {"bdf", "adams"}
         CVODES's multistep method (:func:`multistep_method` chooses).
+    torque_limit : float, optional
+        Saturation of every joint torque, N·m (the closed loop's true plant).
 
     Notes
     -----
@@ -94,7 +96,7 @@ class CompiledPlant:
     """
 
     def __init__(self, robot, kp: float, kd: float, rtol: float, atol: float, max_steps: int = 100000,
-                 method: str = "bdf"):
+                 method: str = "bdf", torque_limit: float | None = None):
         self.robot = robot
         self.n, self.nb, self.nqb, self.nv = robot.n_phi, robot.nb, robot.nqb, robot.nv
         self.planar = robot.planar
@@ -105,6 +107,7 @@ class CompiledPlant:
         model.gravity = pin.Motion.Zero()
         from rlocp import bridge  # noqa: PLC0415  (the compiled bridge, loaded on first use)
         self.aba = bridge.build_functions(model, [])["aba"]
+        self.torque_limit = torque_limit
         self._dae_expr = self._dae(float(kp), float(kd))
         self._opts = {"abstol": float(atol) * TOLERANCE_FACTOR, "reltol": float(rtol) * TOLERANCE_FACTOR,
                       "max_num_steps": int(max_steps), "linear_multistep_method": method}
@@ -131,6 +134,9 @@ class CompiledPlant:
         ref = (ca.vertcat(1, s, s ** 2, s ** 3, s ** 4, s ** 5).T @ CD).T
         ff = u[4 + 12 * n:4 + 13 * n] + u[4 + 13 * n:4 + 14 * n] * t
         torque = kp * (ref[:n] - phi) + kd * (ref[n:] - v[nb:]) + ff
+        if self.torque_limit is not None:
+            lim = float(self.torque_limit)
+            torque = ca.fmin(ca.fmax(torque, -lim), lim)
         if self.planar:
             c, sn = ca.cos(sb[2]), ca.sin(sb[2])
             rate_b = ca.vertcat(c * v[0] - sn * v[1], sn * v[0] + c * v[1], v[2])
@@ -253,14 +259,14 @@ def multistep_method(robot, q: np.ndarray, kd: float, dt: float) -> str:
 
 
 def compiled_plant(robot, kp: float, kd: float, rtol: float, atol: float, max_steps: int = 100000,
-                   method: str = "bdf") -> CompiledPlant:
-    """A :class:`CompiledPlant`, built once per process for each model, gains, tolerances and method."""
+                   method: str = "bdf", torque_limit: float | None = None) -> CompiledPlant:
+    """A :class:`CompiledPlant`, built once per process for each model, gains, tolerances, method and limit."""
     key = (_fingerprint(robot.model), robot.planar, float(kp), float(kd), float(rtol), float(atol), int(max_steps),
-           method)
+           method, torque_limit)
     if key not in _CACHE:
         if len(_CACHE) > 16:
             _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = CompiledPlant(robot, kp, kd, rtol, atol, max_steps, method)
+        _CACHE[key] = CompiledPlant(robot, kp, kd, rtol, atol, max_steps, method, torque_limit)
     return _CACHE[key]
 
 
