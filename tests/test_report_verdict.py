@@ -208,3 +208,58 @@ def test_the_3d_view_loads_in_headless_chromium(spinning, tmp_path):
     assert ready, "the 3-D view did not load"
     view = json.loads((spinning / "comparison" / "view3d.json").read_text())
     assert int(ready.group(1)) == len(view["nodes"]) and int(ready.group(2)) == 4
+
+
+@pytest.fixture(scope="module")
+def spatial_view(tmp_path_factory):
+    """A results folder of the dual UR5 (problems/tumbling.py) holding only a made-up motion's
+    3-D view and its metrics: what the view needs, without a solve."""
+    from rlocp.dynamics.numeric import NumericModel
+    from rlocp.report.html import write_report
+    from rlocp.report.view3d import write_view
+    problem = load_problem(PROBLEMS / "tumbling.py")
+    nm = NumericModel(problem.robot)
+    t = np.linspace(0.0, float(problem.T), 6)
+    q = np.tile(problem.q0, (len(t), 1))
+    q[:, problem.robot.nqb:] += np.outer(np.linspace(0.0, 0.3, len(t)), np.ones(problem.robot.n_phi))
+    sim = SimpleNamespace(t=t, q=q, ee_positions=np.array([nm.ee_poses(qk)[0] for qk in q]))
+    folder = tmp_path_factory.mktemp("spatial")
+    (folder / "moved").mkdir()
+    (folder / "moved" / "metrics.json").write_text(json.dumps(
+        {"success": True, "captured": True, "collision_free": True, "status": "success", "message": "made up",
+         "min_target_clearance": 0.1, "energy": 1.0}))
+    (folder / "run.json").write_text(json.dumps({"problem": problem.name, "methods": ["moved"]}))
+    write_view(folder / "comparison" / "view3d.json", problem, [("moved", sim)])
+    write_report(folder)
+    return problem, sim, folder
+
+
+def test_the_spatial_view_draws_the_urdf_meshes_at_their_frames(spatial_view):
+    """The UR5's meshes (its collision STL files: the visual COLLADA ones are 6.5 MB) are posed at
+    their links' frames in every stored frame, and the target at target.pose."""
+    import pinocchio as pin
+    from rlocp.report.view3d import urdf_meshes
+    problem, sim, folder = spatial_view
+    meshes = urdf_meshes(problem.robot)
+    assert len(meshes) == 2 * 7 and all(p.suffix == ".stl" and p.is_file() for *_, p in meshes)
+    view = json.loads((folder / "comparison" / "view3d.json").read_text())
+    assert view["meshes"] == "urdf" and len(view["nodes"]) == 1 + 2 + 1 + 14 + 2
+    import base64
+    poses = np.frombuffer(base64.b64decode(view["plans"][0]["data"]), dtype=np.float32).reshape(len(sim.t), -1, 7)
+    model, data = problem.robot.model, problem.robot.model.createData()
+    for i in (0, len(sim.t) - 1):
+        pin.framesForwardKinematics(model, data, sim.q[i])
+        for j, (_, frame, _, _) in enumerate(meshes):
+            np.testing.assert_allclose(poses[i, 4 + j, :3], data.oMf[model.getFrameId(frame)].translation, atol=1e-5)
+        c, _ = problem.target.pose(sim.t[i], problem.T)
+        np.testing.assert_allclose(poses[i, 0, :3], c, atol=1e-5)
+
+
+@pytest.mark.skipif(BROWSER is None, reason="no chromium on PATH")
+def test_the_spatial_view_loads_its_meshes_in_headless_chromium(spatial_view):
+    _, _, folder = spatial_view
+    cmd = [BROWSER, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+           "--window-size=1200,900", "--host-resolver-rules=MAP * ~NOTFOUND", "--virtual-time-budget=3000",
+           "--dump-dom", (folder / "report.html").as_uri()]
+    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=180, check=False).stdout
+    assert re.search(r'data-view3d="ready 20 nodes 1 plans"', dom), "the 3-D view did not load"

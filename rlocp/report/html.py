@@ -214,7 +214,9 @@ def render_html(results: dict) -> str:
     motion = (f'<h3>Motion of each method</h3><div class="figs">{_gallery(motions)}</div>'
               '<p class="note">Each method\'s own time-series figures are PNG files in its folder '
               '(DIR/&lt;method&gt;/*.png); the overlays above hold the same curves.</p>') if motions else ""
-    view = view_html(Path(folder) / store.COMPARISON_FOLDER / store.VIEW_FILE if folder else None)
+    verdict = verdict_of(results)
+    view = view_html(Path(folder) / store.COMPARISON_FOLDER / store.VIEW_FILE if folder else None,
+                     verdict.get("recommended"))
     ocps = [m for m in methods if m["solver"] and "return_status" in m["solver"]]
     solvers = _table(("method", *(h for h, _ in SOLVER_COLUMNS)),
                      [[m["name"], *(f(m["solver"]) for _, f in SOLVER_COLUMNS)] for m in ocps], "solvers") if ocps else ""
@@ -240,7 +242,7 @@ tr.c1 {{ background: #eef3d6; }}
 pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
 </style></head><body>
 <h1>rlocp report: {e(run.get('problem', ''))}</h1>
-{_verdict_html(verdict_of(results))}
+{_verdict_html(verdict)}
 <h2>Comparison</h2>
 <table id="metrics"><tr><th>method</th>{head}</tr>{''.join(rows)}</table>
 <p class="note">{e(INDEX_NOTE)}</p>

@@ -20,7 +20,7 @@
   var find = function (name) { return viewer.scene_tree.find(["rlocp"].concat(name.split("/"))).object; };
   var nodes = view.nodes.map(find);
   // the camera orbits the scene's centre: from above for a planar robot, obliquely for a spatial one
-  var c = view.center, d = 1.6 * view.size;
+  var c = view.center, d = 1.0 * view.size;
   viewer.set_transform(["Cameras", "default"], [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, c[0], c[1], c[2], 1]);
   viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position",
                       view.planar ? [0.001, d, 0.001] : [0.8 * d, 0.5 * d, 0.8 * d]);
@@ -99,7 +99,8 @@
   var clock = document.createElement("span");
   clock.style.margin = "0 1em";
   [document.createTextNode(" | "), play, slider, speed, clock].forEach(function (e) { bar.appendChild(e); });
-  if (plans.length) select(0);
+  var first = plans.findIndex(function (p) { return p.name === RLOCP_FIRST; });
+  if (plans.length) select(Math.max(first, 0));
   requestAnimationFrame(step);
   // for the report's test: the scene is built and drawn
   document.body.setAttribute("data-view3d", "ready " + n + " nodes " + plans.length + " plans");

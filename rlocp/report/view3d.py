@@ -77,6 +77,23 @@ def _shape_object(shape):
     raise TypeError(f"no 3-D shape for a target of type {type(shape).__name__}")
 
 
+def stl_with_normals(raw: bytes) -> bytes:
+    """A binary STL file with each facet's normal recomputed from its vertices (some files ship
+    zero normals, which the viewer shades black); other files (ASCII STL) unchanged."""
+    import struct  # noqa: PLC0415
+    if len(raw) < 84:
+        return raw
+    n = struct.unpack("<I", raw[80:84])[0]
+    if len(raw) != 84 + 50 * n:
+        return raw
+    facets = np.frombuffer(raw[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])).copy()
+    v = facets["v"].astype(float)
+    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    length = np.linalg.norm(nrm, axis=1, keepdims=True)
+    facets["n"] = np.where(length > 0, nrm / np.where(length > 0, length, 1.0), 0.0)
+    return raw[:84] + facets.tobytes()
+
+
 def urdf_meshes(robot) -> list[tuple[int, str, np.ndarray, Path]]:
     """The URDF's meshes on each arm: (arm index, frame name in the robot, frame-to-mesh 4×4 in m
     with the mesh scale, STL/DAE file), from :attr:`Robot.urdf`; empty without a URDF or meshes.
@@ -139,7 +156,12 @@ def _scene(problem, meshes) -> tuple[list[str], list[str]]:
     nodes.append("base")
     if meshes:
         for i, (k, _, fix, file) in enumerate(meshes):
-            geom = (g.StlMeshGeometry if file.suffix.lower() == ".stl" else g.DaeMeshGeometry).from_file(str(file))
+            if file.suffix.lower() == ".stl":  # as StlMeshGeometry.from_file does, with the normals fixed
+                import umsgpack  # noqa: PLC0415
+                _, code = g.threejs_type(np.uint8)
+                geom = g.MeshGeometry(umsgpack.Ext(code, stl_with_normals(file.read_bytes())), "stl")
+            else:
+                geom = g.DaeMeshGeometry.from_file(str(file))
             mat = g.MeshLambertMaterial(color=_COLORS[k % len(_COLORS)])
             cmds += [_pack(SetObject(geom, mat, path(f"arm{k + 1}/mesh{i}/shape"))),
                      _pack(SetTransform(fix, path(f"arm{k + 1}/mesh{i}/shape")))]
@@ -259,9 +281,10 @@ def viewer_bundle() -> str | None:
     return bundle.read_text(encoding="utf-8") if bundle.is_file() else None
 
 
-def view_html(view_file: str | Path | None) -> str:
-    """The 3-D view's HTML section: MeshCat's bundle, the view's data and the player; a one-line
-    note instead when there is no view file (a folder written before it) or no meshcat."""
+def view_html(view_file: str | Path | None, first: str | None = None) -> str:
+    """The 3-D view's HTML section: MeshCat's bundle, the view's data and the player, showing plan
+    ``first`` (the recommended one) at load; a one-line note instead when there is no view file
+    (a folder written before it) or no meshcat."""
     if view_file is None or not Path(view_file).is_file():
         return "<p>No 3-D view in this results folder (run <code>rlocp solve</code> again to get one).</p>"
     bundle = viewer_bundle()
@@ -279,4 +302,4 @@ def view_html(view_file: str | Path | None) -> str:
             + ", the target as its shape posed at each time, the grapple points in gold.</p>"
             f"<script>{bundle}</script>"
             f'<script id="view3d-data" type="application/json">{data}</script>'
-            f"<script>var RLOCP_PLAY_SECONDS = {PLAY_SECONDS};\n{player}</script>")
+            f"<script>var RLOCP_PLAY_SECONDS = {PLAY_SECONDS}, RLOCP_FIRST = {json.dumps(first)};\n{player}</script>")
