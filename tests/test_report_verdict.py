@@ -245,14 +245,17 @@ def test_the_spatial_view_draws_the_urdf_meshes_at_their_frames(spatial_view):
     view = json.loads((folder / "comparison" / "view3d.json").read_text())
     assert view["meshes"] == "urdf" and len(view["nodes"]) == 1 + 2 + 1 + 14 + 2
     import base64
-    poses = np.frombuffer(base64.b64decode(view["plans"][0]["data"]), dtype=np.float32).reshape(len(sim.t), -1, 7)
+    raw = np.frombuffer(base64.b64decode(view["plans"][0]["data"]), dtype="<i2").reshape(len(sim.t), -1, 7) / 32767
+    poses = np.concatenate([np.asarray(view["center"]) + view["half"] * raw[:, :, :3], raw[:, :, 3:]], axis=2)
+    atol = 1e-4 * view["half"]
+    assert len(view["clones"]) == 7, "the second arm's meshes are copies of the first's"
     model, data = problem.robot.model, problem.robot.model.createData()
     for i in (0, len(sim.t) - 1):
         pin.framesForwardKinematics(model, data, sim.q[i])
         for j, (_, frame, _, _) in enumerate(meshes):
-            np.testing.assert_allclose(poses[i, 4 + j, :3], data.oMf[model.getFrameId(frame)].translation, atol=1e-5)
+            np.testing.assert_allclose(poses[i, 4 + j, :3], data.oMf[model.getFrameId(frame)].translation, atol=atol)
         c, _ = problem.target.pose(sim.t[i], problem.T)
-        np.testing.assert_allclose(poses[i, 0, :3], c, atol=1e-5)
+        np.testing.assert_allclose(poses[i, 0, :3], c, atol=atol)
 
 
 @pytest.mark.skipif(BROWSER is None, reason="no chromium on PATH")

@@ -307,7 +307,7 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
     # the singularity): a log axis shows the bound and the approach to zero alike
     axes[0, 0].set_yscale("log")
     axes[0, 0].set_ylim(bottom=1e-3)
-    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].legend(fontsize=6.5, loc="upper right", framealpha=0.8)
     return _save(fig, path)
 
 

@@ -41,7 +41,7 @@ def run_styles(n: int) -> list[dict]:
 
 
 #: A failed run whose curve reaches beyond this many times the other runs' extent is clipped.
-CLIP_FACTOR = 3.0
+CLIP_FACTOR = 1.0
 #: Dash patterns of the joints of an arm in the torque figure (colour is the method's).
 _JOINT_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)), (0, (8, 2)))
 

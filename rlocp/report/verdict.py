@@ -140,6 +140,11 @@ def plan_class(metrics: Mapping, broken: Sequence[str]) -> int:
     return 1 if broken else 0
 
 
+def _pct(x: float) -> str:
+    """A percentage for a sentence: two significant digits below 10 %, whole numbers above."""
+    return f"{x:.2g} %" if abs(x) < 10 else f"{x:.0f} %"
+
+
 def _energy(metrics: Mapping) -> float:
     e = metrics.get("energy")
     return float(e) if e is not None and math.isfinite(e) else math.inf
@@ -214,7 +219,7 @@ def judge(entries: Sequence[Mapping]) -> dict:
             text = f"ranked first but not recommended: {why}"
         elif r["cls"] == best["cls"] and r["cls"] <= 2 and math.isfinite(best["energy"]):
             more = 100.0 * (r["energy"] - best["energy"]) / best["energy"] if best["energy"] > 0 else math.inf
-            text = f"lost to {best['name']} on energy: higher by {more:.2g} % ({r['energy']:.4g} against {best['energy']:.4g})"
+            text = f"lost to {best['name']} on energy: higher by {_pct(more)} ({r['energy']:.4g} against {best['energy']:.4g})"
             if why:
                 text += f"; and like it, {why}" if r["cls"] == 1 else f"; {why}"
         else:
@@ -223,7 +228,7 @@ def judge(entries: Sequence[Mapping]) -> dict:
     if best is not None and runner is not None:
         if runner["cls"] == best["cls"] and math.isfinite(best["energy"]) and best["energy"] > 0:
             percent = 100.0 * (runner["energy"] - best["energy"]) / best["energy"]
-            margin = f"{runner['name']} has {percent:.2g} % more energy ({runner['energy']:.4g} against {best['energy']:.4g})"
+            margin = f"{runner['name']} has {_pct(percent)} more energy ({runner['energy']:.4g} against {best['energy']:.4g})"
         else:
             margin = f"{runner['name']} is of a worse class ({CLASS_NAMES[runner['cls']]})"
     if recommended is None:

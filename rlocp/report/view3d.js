@@ -17,6 +17,14 @@
   viewer.set_3d_pane_size();
   var THREE = MeshCat.THREE;
   view.commands.forEach(function (c) { viewer.handle_command_bytearray(bytes(c)); });
+  // a mesh drawn before (the other arm's) is copied, in its arm's colour
+  var at = function (name) { return ["rlocp"].concat(name.split("/")).concat(["<object>"]); };
+  view.clones.forEach(function (c) {
+    var copy = viewer.scene_tree.find(at(c[1])).object.clone();
+    copy.material = copy.material.clone();
+    copy.material.color.setHex(c[2]);
+    viewer.set_object(at(c[0]).slice(0, -1), copy);
+  });
   var find = function (name) { return viewer.scene_tree.find(["rlocp"].concat(name.split("/"))).object; };
   var nodes = view.nodes.map(find);
   // the camera orbits the scene's centre: from above for a planar robot, obliquely for a spatial one
@@ -34,7 +42,12 @@
     group.visible = false;
     find("paths").add(group);
     var raw = p.data ? bytes(p.data) : new Uint8Array(0);
-    return { name: p.name, t: p.t, poses: new Float32Array(raw.buffer), lines: group };
+    var q = new Int16Array(raw.buffer), poses = new Float32Array(q.length);
+    for (var i = 0; i < q.length; i++) {
+      var j = i % 7;
+      poses[i] = j < 3 ? view.center[j] + view.half * q[i] / 32767 : q[i] / 32767;
+    }
+    return { name: p.name, t: p.t, poses: poses, lines: group };
   });
   var current = null, playing = false, k = 0, last = null;
   var n = nodes.length;

@@ -133,8 +133,10 @@ def urdf_meshes(robot) -> list[tuple[int, str, np.ndarray, Path]]:
     return out
 
 
-def _scene(problem, meshes) -> tuple[list[str], list[str]]:
-    """The static MeshCat commands and the names of the animated nodes (in data order)."""
+def _scene(problem, meshes) -> tuple[list[str], list[str], list[list]]:
+    """The static MeshCat commands, the names of the animated nodes (in data order) and the
+    clones: ``[node, node it copies, colour]`` for a mesh file drawn before (the second arm's
+    meshes are sent once and copied in the page)."""
     import meshcat.geometry as g  # noqa: PLC0415
     from meshcat.commands import SetObject, SetTransform  # noqa: PLC0415
     from meshcat.path import Path as MPath  # noqa: PLC0415
@@ -143,7 +145,7 @@ def _scene(problem, meshes) -> tuple[list[str], list[str]]:
         return MPath(("rlocp",) + tuple(name.split("/")))
 
     robot, target = problem.robot, problem.target
-    cmds, nodes = [], []
+    cmds, nodes, clones, sent = [], [], [], {}
     grey = g.MeshLambertMaterial(color=0xb0b0b0, opacity=0.55, transparent=True)
     obj, fix = _shape_object(target.shape)
     cmds += [_pack(SetObject(obj, grey, path("target/shape"))), _pack(SetTransform(fix, path("target/shape")))]
@@ -156,16 +158,20 @@ def _scene(problem, meshes) -> tuple[list[str], list[str]]:
     nodes.append("base")
     if meshes:
         for i, (k, _, fix, file) in enumerate(meshes):
+            node = f"arm{k + 1}/mesh{i}"
+            cmds.append(_pack(SetTransform(fix, path(node + "/shape"))))
+            nodes.append(node)
+            if file in sent:
+                clones.append([node + "/shape", sent[file] + "/shape", _COLORS[k % len(_COLORS)]])
+                continue
+            sent[file] = node
             if file.suffix.lower() == ".stl":  # as StlMeshGeometry.from_file does, with the normals fixed
                 import umsgpack  # noqa: PLC0415
                 _, code = g.threejs_type(np.uint8)
                 geom = g.MeshGeometry(umsgpack.Ext(code, stl_with_normals(file.read_bytes())), "stl")
             else:
                 geom = g.DaeMeshGeometry.from_file(str(file))
-            mat = g.MeshLambertMaterial(color=_COLORS[k % len(_COLORS)])
-            cmds += [_pack(SetObject(geom, mat, path(f"arm{k + 1}/mesh{i}/shape"))),
-                     _pack(SetTransform(fix, path(f"arm{k + 1}/mesh{i}/shape")))]
-            nodes.append(f"arm{k + 1}/mesh{i}")
+            cmds.append(_pack(SetObject(geom, g.MeshLambertMaterial(color=_COLORS[k % len(_COLORS)]), path(node + "/shape"))))
     else:
         from rlocp.report.geometry import arm_points  # noqa: PLC0415
         first = arm_points(problem, problem.q0)
@@ -179,7 +185,7 @@ def _scene(problem, meshes) -> tuple[list[str], list[str]]:
     for k in range(robot.n_arms):
         cmds.append(_pack(SetObject(g.Sphere(0.04), g.MeshLambertMaterial(color=0x222222), path(f"ee{k + 1}"))))
         nodes.append(f"ee{k + 1}")
-    return cmds, nodes
+    return cmds, nodes, clones
 
 
 def _poses(problem, q: np.ndarray, t: float, meshes) -> list[np.ndarray]:
@@ -242,8 +248,8 @@ def write_view(path: str | Path, problem, runs: Sequence[tuple], frames: int = F
     """
     path = Path(path)
     meshes = urdf_meshes(problem.robot)
-    cmds, nodes = _scene(problem, meshes)
-    plans = []
+    cmds, nodes, clones = _scene(problem, meshes)
+    plans, poses = [], []
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for name, sim in runs:
         t = np.asarray(sim.t, dtype=float)
@@ -251,18 +257,24 @@ def write_view(path: str | Path, problem, runs: Sequence[tuple], frames: int = F
             plans.append({"name": name, "t": [], "data": "", "paths": []})
             continue
         idx = np.unique(np.linspace(0, t.size - 1, min(frames, t.size)).round().astype(int))
-        data = np.array([_poses(problem, sim.q[i], t[i], meshes) for i in idx], dtype=np.float32)
-        lo, hi = np.minimum(lo, data[:, :, :3].min(axis=(0, 1))), np.maximum(hi, data[:, :, :3].max(axis=(0, 1)))
+        poses.append(np.array([_poses(problem, sim.q[i], t[i], meshes) for i in idx]))
+        lo, hi = np.minimum(lo, poses[-1][:, :, :3].min(axis=(0, 1))), np.maximum(hi, poses[-1][:, :, :3].max(axis=(0, 1)))
         ee = np.asarray(sim.ee_positions, dtype=float)[idx]
         ee3 = np.zeros(ee.shape[:2] + (3,))
         ee3[..., : min(3, ee.shape[2])] = ee[..., :3]
         plans.append({"name": name, "t": [round(float(x), 4) for x in t[idx]],
-                      "data": base64.b64encode(data.tobytes()).decode("ascii"),
                       "paths": [[round(float(x), 4) for x in ee3[:, k].ravel()] for k in range(ee3.shape[1])]})
     if not np.isfinite(lo).all():
         lo, hi = np.full(3, -1.0), np.full(3, 1.0)
-    view = {"commands": cmds, "nodes": nodes, "plans": plans, "planar": bool(problem.robot.planar),
-            "center": ((lo + hi) / 2).tolist(), "size": float(max(np.max(hi - lo), 1.0)),
+    center, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-6) * 1.001
+    stored = iter(poses)
+    for p in plans:  # int16: positions over the scene's half size (2e-5 of it), quaternions to 3e-5
+        if p["t"]:
+            x = next(stored)
+            q = np.concatenate([(x[:, :, :3] - center) / half, x[:, :, 3:]], axis=2)
+            p["data"] = base64.b64encode(np.round(q * 32767).astype("<i2").tobytes()).decode("ascii")
+    view = {"commands": cmds, "nodes": nodes, "clones": clones, "plans": plans, "planar": bool(problem.robot.planar),
+            "center": center.tolist(), "half": half, "size": float(max(np.max(hi - lo), 1.0)),
             "meshes": "urdf" if meshes else "cylinders", "T": float(problem.T)}
     tmp = path.with_name(f".{path.name}.tmp")
     path.parent.mkdir(parents=True, exist_ok=True)
