@@ -28,7 +28,7 @@
   var find = function (name) { return viewer.scene_tree.find(["rlocp"].concat(name.split("/"))).object; };
   var nodes = view.nodes.map(find);
   // the camera orbits the scene's centre: from above for a planar robot, obliquely for a spatial one
-  var c = view.center, d = 1.0 * view.size;
+  var c = view.center, d = 1.3 * view.size;
   viewer.set_transform(["Cameras", "default"], [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, c[0], c[1], c[2], 1]);
   viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position",
                       view.planar ? [0.001, d, 0.001] : [0.8 * d, 0.5 * d, 0.8 * d]);
