@@ -1,8 +1,9 @@
 """Command-line interface: ``rlocp info``, ``rlocp solve`` and ``rlocp report``.
 
 Bad input raises :class:`rlocp.errors.RlocpError`; :func:`main` prints it as one line on stderr
-and returns exit code 2. A failed OCP exits 3, an interrupt 130, and a closed stdout (``| head``)
-141 without a traceback. Nothing else is caught, so a bug still shows its traceback.
+and returns exit code 2. A failed OCP exits 3, an interrupt 130 (Ctrl-C) or 143 (SIGTERM, as sent
+by ``timeout``, Slurm at a time limit or systemd; handled as Ctrl-C), and a closed stdout
+(``| head``) 141 without a traceback. Nothing else is caught, so a bug still shows its traceback.
 """
 
 from __future__ import annotations
@@ -22,6 +23,22 @@ from rlocp.model_info import model_info
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+#: Exit code after SIGTERM, as for a process killed by it.
+EXIT_TERMINATED = 128 + signal.SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread by SIGTERM (:func:`_on_sigterm`): a ``KeyboardInterrupt``, so every
+    path that cleans up after Ctrl-C cleans up after SIGTERM too."""
+
+
+#: Whether SIGTERM arrived during this :func:`main` (a sweep catches the interrupt itself).
+_SIGTERM_SEEN = {"seen": False}
+
+
+def _on_sigterm(signum, frame):  # noqa: ARG001 - signal handler API
+    _SIGTERM_SEEN["seen"] = True
+    raise Terminated()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -135,6 +152,7 @@ def _kill_group(child) -> None:
 def _solve_worker(args, problem, methods, out) -> None:
     """Child process body: solve and exit with the CLI's code."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a SIGTERM sent to the child alone ends it at once
     _own_process_group(0)
     try:
         code = _solve_in_this_process(args, problem, methods, out)
@@ -168,18 +186,28 @@ def _cmd_solve(args) -> int:
     sys.stdout.flush()
     created = store.missing_parents(out)  # the child creates these; removed again if it is killed
     child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
+
+    def clean_up() -> None:  # what the killed child could not remove itself
+        from rlocp.ocp.compiled import remove_temp_entries  # noqa: PLC0415
+        shutil.rmtree(store.temp_folder(out, child.pid), ignore_errors=True)
+        remove_temp_entries(child.pid)
+        store.remove_empty(created)
+
     child.start()
     _own_process_group(child.pid)  # also set in the child: whichever runs first
     try:
         while child.is_alive():
             child.join(0.2)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (Terminated)
         _kill_group(child)
         child.join()
-        shutil.rmtree(store.temp_folder(out, child.pid), ignore_errors=True)
-        store.remove_empty(created)
+        clean_up()
         raise
-    return child.exitcode if child.exitcode is not None and child.exitcode >= 0 else EXIT_INTERRUPTED
+    if child.exitcode is not None and child.exitcode >= 0:
+        return child.exitcode
+    _kill_group(child)  # the child was killed by a signal: its figure writers go too
+    clean_up()
+    return 128 - child.exitcode if child.exitcode is not None else EXIT_INTERRUPTED
 
 
 def _cmd_report(args) -> int:
@@ -208,24 +236,46 @@ EXIT_BROKEN_PIPE = 128 + 13
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 2 bad input, 3 a failed OCP, 130 interrupted,
-    141 stdout closed early)."""
+    143 terminated by SIGTERM, 141 stdout closed early)."""
+    previous = _handle_sigterm()
+    _SIGTERM_SEEN["seen"] = False
+    args = None
     try:
         args = _build_parser().parse_args(argv)
         import rlocp.bridge  # noqa: F401, PLC0415  (checks the bridge against pin/casadi)
         code = _COMMANDS[args.command](args)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        if code == EXIT_INTERRUPTED and _SIGTERM_SEEN["seen"]:  # a sweep, which kept its finished cells
+            print("rlocp: terminated (SIGTERM); finished cells are kept", file=sys.stderr)
+            return EXIT_TERMINATED
         return code
     except RlocpError as exc:
         print(f"rlocp: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("rlocp: interrupted; no results were written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, Terminated)
+        what = "terminated (SIGTERM)" if terminated else "interrupted"
+        kept = ("finished cells are kept" if getattr(args, "command", None) == "sweep"
+                else "no results were written")
+        print(f"rlocp: {what}; {kept}", file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except BrokenPipeError:
         # the reader went away (``| head``): silence the rest, as the Python docs advise
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _handle_sigterm():
+    """Make SIGTERM raise :class:`Terminated` in the main thread; return the previous handler
+    (None when this is not the main thread, where signals cannot be handled)."""
+    import threading  # noqa: PLC0415
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -158,16 +158,37 @@ def environment() -> dict:
     return out
 
 
-def problem_parameters(problem) -> dict:
-    """The problem's parameters for ``run.json`` and the report: model summary, target, T, methods."""
+def resolved_settings(problem, methods: Sequence[str] = ()) -> dict:
+    """Every method's settings as the run used them, for ``run.json``: those of ``methods``, of
+    the warm starts they run, and of every method the problem configures. A method the problem
+    does not configure runs with its defaults (:meth:`rlocp.method.Method.resolve_settings`), and
+    these are written too, so that the run can be reproduced from the record alone."""
     from dataclasses import asdict, is_dataclass  # noqa: PLC0415
+    names = list(methods) + [m.method for m in problem.methods if m.method not in methods]
+    out = {}
+    for name in names:
+        settings = get_method(name)(None).resolve_settings(problem)
+        out[name] = asdict(settings) if is_dataclass(settings) else repr(settings)
+        warm = getattr(settings, "warm_start", None)
+        if warm is not None and warm not in names:
+            names.append(warm)
+    return out
+
+
+def problem_parameters(problem, methods: Sequence[str] = ()) -> dict:
+    """The problem's parameters for ``run.json`` and the report: model summary, target, T, the
+    settings of every method run (:func:`resolved_settings`) and of the simulator."""
+    from dataclasses import asdict  # noqa: PLC0415
 
     from rlocp.model_info import model_info  # noqa: PLC0415
+    from rlocp.simulation import SimulationSettings  # noqa: PLC0415
     t = problem.target
-    return {"model": model_info(problem), "phi0": [float(x) for x in problem.phi0],
+    return {"model": model_info(problem), "phi0": [float(x) for x in problem.phi0], "T": float(problem.T),
             "target": t.parameters(),
             "tolerances": asdict(problem.tolerances),
-            "methods": {m.method: (asdict(m) if is_dataclass(m) else repr(m)) for m in problem.methods}}
+            "methods": resolved_settings(problem, methods),
+            "configured_methods": [m.method for m in problem.methods],
+            "simulation": asdict(problem.simulation or SimulationSettings())}
 
 
 def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Path, force: bool = False,
@@ -237,7 +258,7 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),
             "started": started, "finished": datetime.now(timezone.utc).isoformat(),
-            "environment": environment(), "problem_parameters": problem_parameters(problem),
+            "environment": environment(), "problem_parameters": problem_parameters(problem, methods),
             "verdict": judge_runs(runs)})
         from rlocp.report.html import write_report  # noqa: PLC0415
         log("writing report.html and report.md ...")

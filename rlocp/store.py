@@ -173,9 +173,13 @@ def read_run(folder: str | Path) -> dict:
     Raises
     ------
     InputError
-        If ``folder`` is not a results folder.
+        If ``folder`` does not exist, or is not a results folder.
     """
     folder = Path(folder)
+    if not folder.exists():
+        raise InputError(f"{folder} does not exist")
+    if not folder.is_dir():
+        raise InputError(f"{folder} is a file, not a results folder")
     if not is_results_folder(folder):
         raise InputError(f"{folder} is not an rlocp results folder (no {RUN_FILE})")
     return json.loads((folder / RUN_FILE).read_text())

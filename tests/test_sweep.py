@@ -245,9 +245,10 @@ def test_ctrl_c_keeps_finished_cells_and_resume_runs_the_rest(tmp_path):
         with Client(cluster) as client:
             res = run_cells(client, source, [Cell({"spin": 0.01}, "no-such-method")], tmp_path / "t2", progress=False)
         (err,) = read_rows(tmp_path / "t2")
-        assert res.written == 1 and res.failed == 1
+        assert res.written == 1 and res.failed == 1 and res.outcomes == {"error": 1}
         assert err["outcome"] == "error" and "InputError: unknown method 'no-such-method'" in err["message"]
     assert not s2.interrupted and s2.skipped == 1 and s2.written == 3
+    assert s2.outcomes.get(STATUS_UNREACHABLE) == 2 and sum(s2.outcomes.values()) == 3, s2.outcomes
     assert any("resuming: 1 of 4 cells are already done" in ln for ln in lines), lines
     rows = read_rows(out / "table")
     assert len(rows) == 4

@@ -12,8 +12,9 @@ compiler's identity and the flags, so a second run with the same robot and setti
 library instead of compiling it. The folder is ``$RLOCP_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/rlocp`` or ``~/.cache/rlocp``. ``meta.json`` holds the library's SHA-256: an
 entry whose library is missing, differs or fails to load is rebuilt, never used. Entries are
-written to a temporary folder and renamed into place, so a crash leaves no half entry, and a lock
-file per entry makes concurrent processes (a sweep's workers) compile it once.
+written to a temporary folder (``<key>.tmp-<pid>-*``) and renamed into place, so a crash leaves no
+half entry; the folder of a killed process is removed by ``rlocp solve`` after Ctrl-C, or by the
+next compile. A lock file per entry makes concurrent processes (a sweep's workers) compile it once.
 
 The flags are the settings' ``compiler_flags``, else ``$RLOCP_COMPILER_FLAGS``, else chosen by the
 size of the stage Functions (:func:`resolve_flags`: -O2 for small ones, -O0 for large ones).
@@ -136,11 +137,38 @@ def _valid_entry(folder: Path) -> bool:
         return False
 
 
+def _temp_prefix(pid: int) -> str:
+    """The name part after an entry's key of the temporary folders that process ``pid`` builds in."""
+    return f".tmp-{pid}-"
+
+
+def remove_temp_entries(pid: int, cache: Path | None = None) -> None:
+    """Remove the temporary build folders of process ``pid`` (one killed during a compile, whose
+    own cleanup never ran) from the cache (default :func:`cache_dir`)."""
+    for d in (cache or cache_dir()).glob(f"*{_temp_prefix(pid)}*"):
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def _remove_stale_temp_entries(cache: Path) -> None:
+    """Remove the temporary build folders of processes that no longer run (killed while compiling)."""
+    for d in cache.glob("*.tmp-*-*"):
+        pid = d.name.split(".tmp-", 1)[1].split("-", 1)[0]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+        except OSError:  # it runs, under another user
+            pass
+
+
 def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives=None) -> dict:
     """Generate, compile and install the entry ``folder``; return its timings. ``derivatives``:
     a callable that returns nlpsol options with derivative Functions for the generated code."""
     folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=folder.name + ".tmp-", dir=folder.parent))
+    _remove_stale_temp_entries(folder.parent)
+    tmp = Path(tempfile.mkdtemp(prefix=folder.name + _temp_prefix(os.getpid()), dir=folder.parent))
     try:
         nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
         plain = {k: v for k, v in opts.items() if k != "iteration_callback"}

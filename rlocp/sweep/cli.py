@@ -30,6 +30,23 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     return p
 
 
+def outcome_counts(outcomes) -> str:
+    """`` (4 success, 6 collision, 2 singular)``: the cells of a run by outcome, success first, the
+    others by count (a collision is a capture that touched the target, not a missed capture);
+    empty for no cells."""
+    items = sorted(outcomes.items(), key=lambda kv: (kv[0] != "success", -kv[1], kv[0]))
+    return " (" + ", ".join(f"{n} {o}" for o, n in items) + ")" if items else ""
+
+
+def table_note(out) -> str:
+    """Where the sweep's table is, or that there is none yet (no cell ever finished)."""
+    from pathlib import Path  # noqa: PLC0415
+
+    from rlocp.sweep.driver import TABLE_DIR  # noqa: PLC0415
+    table = Path(out) / TABLE_DIR
+    return f"table in {table}/" if table.is_dir() else f"no table yet in {out}/ (no cell finished)"
+
+
 def cmd_sweep(args) -> int:
     """Run ``rlocp sweep``; return 0, or 130 after Ctrl-C (finished cells kept)."""
     from rlocp.sweep.driver import run_sweep  # noqa: PLC0415
@@ -41,6 +58,6 @@ def cmd_sweep(args) -> int:
     summary = run_sweep(args.problem, args.vary, methods=args.methods, out=args.out, workers=args.workers,
                         scheduler=args.scheduler, progress=not args.no_progress, report=not args.no_report,
                         argv=sys.argv, log=lambda s: print(s, flush=True))
-    print(f"{summary.written} cells run ({summary.failed} not captured), {summary.skipped} skipped as done, "
-          f"of {summary.total}; {summary.wall_time:.1f} s; table in {summary.out}/table/")
+    print(f"{summary.written} cells run{outcome_counts(summary.outcomes)}, {summary.skipped} skipped as done, "
+          f"of {summary.total}; {summary.wall_time:.1f} s; " + table_note(summary.out))
     return EXIT_INTERRUPTED if summary.interrupted else 0

@@ -14,10 +14,10 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from rlocp.errors import InputError, RlocpError
 from rlocp.sweep.engine import Cell, ProblemSource, open_client, run_cells
@@ -58,7 +58,9 @@ class SweepPlan:
 @dataclass(frozen=True)
 class SweepSummary:
     """The result of :func:`run_sweep`: cell counts, whether Ctrl-C stopped it, wall time in s
-    (cluster start included) and the report written (None when skipped)."""
+    (cluster start included), the report written (None when skipped), and the cells written in
+    this run counted by outcome (``{"success": 4, "collision": 6, ...}``; ``failed`` counts every
+    outcome but ``success``)."""
 
     out: Path
     total: int
@@ -68,6 +70,7 @@ class SweepSummary:
     interrupted: bool
     wall_time: float
     report: Path | None
+    outcomes: Mapping[str, int] = field(default_factory=dict)
 
 
 def plan_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None = None) -> SweepPlan:
@@ -206,6 +209,7 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
     record["runs"].append(run_info)
     _write_json_atomic(out / SWEEP_FILE, record)
     written = failed = 0
+    outcomes: dict[str, int] = {}
     interrupted = False
     if todo:
         try:
@@ -213,7 +217,7 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
                 run_info["workers"] = len(client.scheduler_info().get("workers", {}))
                 log(f"running {len(todo)} cells on {run_info['workers']} Dask workers ({client.scheduler.address})")
                 res = run_cells(client, plan.source, todo, table_dir, progress=progress, on_row=on_row)
-                written, failed, interrupted = res.written, res.failed, res.interrupted
+                written, failed, interrupted, outcomes = res.written, res.failed, res.interrupted, res.outcomes
                 run_info["engine_wall_time"] = res.wall_time
         except KeyboardInterrupt:  # during the cluster's start or shutdown
             interrupted = True
@@ -222,16 +226,19 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
             _write_json_atomic(out / SWEEP_FILE, record)
             raise
     run_info.update(finished=datetime.now(timezone.utc).isoformat(), written=written, failed=failed,
-                    interrupted=interrupted, wall_time=time.perf_counter() - t0)
+                    outcomes=dict(outcomes), interrupted=interrupted, wall_time=time.perf_counter() - t0)
     _write_json_atomic(out / SWEEP_FILE, record)
     if interrupted:
-        log(f"interrupted: {written} cells finished in this run and are kept in {table_dir}/; "
-            "rerun the same command to resume")
+        if table_dir.is_dir():
+            log(f"interrupted: {written} cells finished in this run and are kept in {table_dir}/; "
+                "rerun the same command to resume")
+        else:
+            log("interrupted before any cell finished (no table yet); rerun the same command to start again")
     report_path = None
     if report:
         from rlocp.sweep.report import write_sweep_report  # noqa: PLC0415
         report_path = write_sweep_report(out)
         log(f"wrote {report_path}")
     return SweepSummary(out=out, total=len(plan.cells), skipped=skipped, written=written, failed=failed,
-                        interrupted=interrupted, wall_time=time.perf_counter() - t0, report=report_path)
+                        outcomes=dict(outcomes), interrupted=interrupted, wall_time=time.perf_counter() - t0, report=report_path)
 

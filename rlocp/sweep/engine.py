@@ -25,8 +25,9 @@ import os
 import signal
 import threading
 import time
+from collections import Counter
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
@@ -204,13 +205,15 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 
 @dataclass(frozen=True)
 class EngineResult:
-    """What :func:`run_cells` did: cells written, failures among them, whether it was interrupted,
-    and its wall time in s."""
+    """What :func:`run_cells` did: cells written, failures among them (every outcome but
+    ``success``), whether it was interrupted, its wall time in s, and the written cells counted by
+    outcome (``{"success": 4, "collision": 6, ...}``)."""
 
     written: int
     failed: int
     interrupted: bool
     wall_time: float
+    outcomes: Mapping[str, int] = field(default_factory=dict)
 
 
 def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, progress: bool = True,
@@ -246,6 +249,7 @@ def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, p
                             retries=1, pure=False)
         futures[fut] = cell
     written = failed = 0
+    outcomes: Counter = Counter()
     interrupted = False
     bar = tqdm(total=len(cells), unit="cell", desc="sweep", disable=not progress, dynamic_ncols=True)
     try:
@@ -263,6 +267,7 @@ def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, p
             write_row(table_dir, row)
             written += 1
             failed += not row["success"]
+            outcomes[str(row.get("outcome"))] += 1
             bar.update(1)
             bar.set_postfix(failed=failed, refresh=False)
             if on_row is not None:
@@ -272,7 +277,8 @@ def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, p
         client.cancel([f for f in futures if not f.done()], force=True)
     finally:
         bar.close()
-    return EngineResult(written=written, failed=failed, interrupted=interrupted, wall_time=time.perf_counter() - t0)
+    return EngineResult(written=written, failed=failed, interrupted=interrupted, wall_time=time.perf_counter() - t0,
+                        outcomes=dict(outcomes))
 
 
 def _T(cell: Cell, source: ProblemSource) -> float | None:
