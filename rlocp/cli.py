@@ -1,4 +1,4 @@
-"""Command-line interface: ``rlocp info``, ``rlocp solve`` and ``rlocp report``.
+"""Command-line interface: ``rlocp info``, ``solve``, ``report``, ``sweep`` and ``export``.
 
 Bad input raises :class:`rlocp.errors.RlocpError`; :func:`main` prints it as one line on stderr
 and returns exit code 2. A failed OCP exits 3, an interrupt 130 (Ctrl-C) or 143 (SIGTERM, as sent
@@ -92,6 +92,8 @@ def _build_parser() -> argparse.ArgumentParser:
     report.add_argument("folder", help="results folder written by `rlocp solve` or `rlocp sweep`")
     from rlocp.sweep.cli import add_sweep_parser  # noqa: PLC0415
     add_sweep_parser(sub)
+    from rlocp.export.folder import add_export_parser  # noqa: PLC0415
+    add_export_parser(sub)
     return parser
 
 
@@ -227,7 +229,13 @@ def _cmd_sweep(args) -> int:
     return cmd_sweep(args)
 
 
-_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report, "sweep": _cmd_sweep}
+def _cmd_export(args) -> int:
+    from rlocp.export.folder import cmd_export  # noqa: PLC0415
+    return cmd_export(args)
+
+
+_COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report, "sweep": _cmd_sweep,
+             "export": _cmd_export}
 
 
 #: Exit code when stdout is closed early (``rlocp info … | head``), as for a process killed by SIGPIPE.
