@@ -21,6 +21,15 @@ from conftest import PROBLEMS, ROOT, assert_one_line_error, run_cli
 
 DOCS = ROOT / "docs"
 
+#: The paper's problem with a small ocp-reduced grid (its compile starts after a few seconds).
+SMALL_OCP = f"""
+from dataclasses import replace
+from rlocp.ocp.settings import OcpReducedSettings
+from rlocp.problem import load_problem
+problem = replace(load_problem({str(PROBLEMS / 'spinning.py')!r}), name="small",
+                  methods=(OcpReducedSettings(N=8, substeps=1, coarse_N=None),))
+"""
+
 
 # --- processes -------------------------------------------------------------------------------
 def _children() -> dict[int, int]:
@@ -90,13 +99,15 @@ def test_signal_during_the_compile_leaves_no_process_results_or_cache_folder(tmp
     compile's temporary folder in the cache."""
     cache = tmp_path / "cache"  # empty: the OCP is compiled
     out = tmp_path / "res"
-    proc = _start(["solve", str(PROBLEMS / "spinning.py"), "--methods", "ocp-reduced", "--out", str(out)],
+    problem = tmp_path / "small.py"  # a small grid: a few seconds of code generation
+    problem.write_text(SMALL_OCP)
+    proc = _start(["solve", str(problem), "--methods", "ocp-reduced", "--out", str(out)],
                   tmp_path, {"RLOCP_CACHE_DIR": str(cache), "RLOCP_COMPILE": "planar"})
     try:
         seen, pids = _wait_for(proc, "compiling the NLP to C")
-        deadline = time.time() + 60  # until the compiler runs in its temporary folder
-        while not list(cache.glob("*.tmp-*")) and time.time() < deadline:
-            time.sleep(0.1)
+        more, more_pids = _wait_for(proc, "MB of C")  # the code is generated: the C compiler runs now
+        seen, pids = seen + more, pids | more_pids
+        assert re.search(r"generated [\d.]+ MB of C in \d+ s; \S+ -O\d needs about \d+ s for it", more), more
         assert list(cache.glob("*.tmp-*")), "the compile never started"
         time.sleep(0.5)
         pids |= _descendants(proc.pid)
@@ -258,3 +269,38 @@ def test_getting_started_states_the_measured_build_memory():
     text = (DOCS / "getting-started.md").read_text()
     assert not re.search(r"(?<![\d.])5 GB", text) and "2.8 GB" not in text
     assert "1.2 GB each" in text
+
+
+# --- progress while compiling ------------------------------------------------------------------
+def test_compile_ticks_name_the_elapsed_and_the_expected_time():
+    from rlocp.ocp.progress import report_progress, ticking
+    lines = []
+    with report_progress(lines.append):
+        with ticking("[ocp] compiling", every=0.05, expected=42.0):
+            time.sleep(0.33)
+    assert len(lines) >= 3, lines
+    assert all(re.fullmatch(r"\[ocp\] compiling: \d+ s \(about 42 s expected\)", ln) for ln in lines), lines
+    n = len(lines)
+    time.sleep(0.15)
+    assert len(lines) == n  # the ticks stop with the compile
+    with ticking("[ocp] compiling", every=0.01):  # no sink: no thread, no lines
+        time.sleep(0.05)
+
+
+def test_compile_estimate_uses_the_caches_measured_rate(tmp_path, monkeypatch):
+    """The estimate is the size times the median rate of the cache's earlier compiles of the same
+    kind (scaled by the load they ran at), else the built-in rate; times the load now."""
+    from rlocp.ocp import compiled
+    monkeypatch.setattr(compiled.os, "getloadavg", lambda: (0.5, 0.5, 0.5))  # idle: no load factor
+    assert compiled.expected_compile_time(2_000_000, "-O0", tmp_path) == pytest.approx(
+        2 * compiled.COMPILE_SECONDS_PER_MB["-O0"])
+    for k, (flags, t, mb, load) in enumerate([("-O2", 30.0, 3.0, 0.2), ("-O2", 60.0, 3.0, 0.3),
+                                               ("-O2 -march=native", 90.0, 3.0, 0.1), ("-O0", 9.0, 3.0, 0.1)]):
+        (tmp_path / str(k)).mkdir()
+        (tmp_path / str(k) / "meta.json").write_text(json.dumps(
+            {"flags": flags, "t_compile": t, "c_bytes": mb * 1e6, "load": load}))
+    assert compiled.expected_compile_time(1_000_000, "-O2", tmp_path) == pytest.approx(20.0)  # median of 10, 20, 30
+    assert compiled.expected_compile_time(1_000_000, "-O0", tmp_path) == pytest.approx(3.0)
+    ncpu = compiled.os.cpu_count()
+    monkeypatch.setattr(compiled.os, "getloadavg", lambda: (4.0 * ncpu, 0, 0))  # 4 runnable per core: 4x
+    assert compiled.expected_compile_time(1_000_000, "-O0", tmp_path) == pytest.approx(12.0)

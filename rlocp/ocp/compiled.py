@@ -51,6 +51,59 @@ OPTIMIZE_UP_TO = 5000
 #: Optimization flags of :func:`resolve_flags` for small and for large libraries.
 SMALL_FLAGS, LARGE_FLAGS = "-O2", "-O0"
 
+#: The C compiler's seconds per MB of generated C on a machine with no other load, unoptimized
+#: (-O0) and optimized: the compile estimate's rates (:func:`expected_compile_time`) until the
+#: cache holds measured ones. gcc 12 on 2 cores, planar ocp-reduced (bench/compile_rate.py).
+COMPILE_SECONDS_PER_MB = {"-O0": 2.8, "optimized": 8.0}
+
+
+def _load_factor(load: float | None = None) -> float:
+    """How much slower a single-threaded compile runs now than on an idle machine: the 1-minute
+    load per core, at least 1."""
+    try:
+        load = os.getloadavg()[0] if load is None else load
+    except OSError:  # no load average on this platform
+        return 1.0
+    return max(1.0, load / max(os.cpu_count() or 1, 1))
+
+
+def _measured_rates(cache: Path, optimized: bool) -> list[float]:
+    """The idle seconds per MB of the cache's earlier compiles with flags of the same kind."""
+    rates = []
+    for meta in cache.glob("*/meta.json"):
+        try:
+            m = json.loads(meta.read_text())
+            if _optimized(m["flags"]) == optimized and m.get("c_bytes"):
+                rates.append(m["t_compile"] / (m["c_bytes"] / 1e6) / _load_factor(m.get("load")))
+        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
+            continue
+    return rates
+
+
+def _load_now() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
+
+
+def _optimized(flags: str) -> bool:
+    return any(f.startswith("-O") and f not in ("-O0", "-Og") for f in str(flags).split())
+
+
+def expected_compile_time(c_bytes: int, flags: str, cache: Path | None = None) -> float:
+    """The C compiler's expected time for ``c_bytes`` of generated C with ``flags``, s.
+
+    The rate is the median of the cache's own earlier compiles of the same kind (unoptimized or
+    optimized, each scaled to an idle machine by the load it ran at), else
+    :data:`COMPILE_SECONDS_PER_MB`; times the size and the load now (:func:`_load_factor`). The
+    time grows faster than the size for large optimized Functions, so it is an estimate.
+    """
+    optimized = _optimized(flags)
+    rates = sorted(_measured_rates(cache or cache_dir(), optimized))
+    rate = rates[len(rates) // 2] if rates else COMPILE_SECONDS_PER_MB["optimized" if optimized else "-O0"]
+    return c_bytes / 1e6 * rate * _load_factor()
+
 
 class CompileWarning(UserWarning):
     """The NLP could not be compiled; the interpreted solver is used."""
@@ -163,9 +216,10 @@ def _remove_stale_temp_entries(cache: Path) -> None:
             pass
 
 
-def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives=None) -> dict:
+def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives=None, label: str = "ocp") -> dict:
     """Generate, compile and install the entry ``folder``; return its timings. ``derivatives``:
-    a callable that returns nlpsol options with derivative Functions for the generated code."""
+    a callable that returns nlpsol options with derivative Functions for the generated code;
+    ``label`` names the solve in the progress lines."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_temp_entries(folder.parent)
     tmp = Path(tempfile.mkdtemp(prefix=folder.name + _temp_prefix(os.getpid()), dir=folder.parent))
@@ -191,9 +245,16 @@ def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives
         finally:
             os.chdir(cwd)
         t_gen = time.perf_counter() - t0
+        c_bytes = (tmp / "nlp.c").stat().st_size
+        expected, load = expected_compile_time(c_bytes, flags, folder.parent), _load_now()
+        from rlocp.ocp.progress import note, ticking  # noqa: PLC0415
+        note(f"[{label}] generated {c_bytes / 1e6:.1f} MB of C in {t_gen:.0f} s; {Path(cc).name} {flags} needs "
+             f"about {expected:.0f} s for it at this load"
+             + (f" ({load:.1f} on {os.cpu_count()} cores)" if load is not None else ""))
         t0 = time.perf_counter()
         cmd = [cc, "-shared", "-fPIC", *flags.split(), str(tmp / "nlp.c"), "-o", str(tmp / "nlp.so"), "-lm"]
-        out = subprocess.run(cmd, capture_output=True, text=True)
+        with ticking(f"[{label}] compiling", expected=expected):
+            out = subprocess.run(cmd, capture_output=True, text=True)
         if out.returncode != 0:
             first = (out.stderr.strip().splitlines() or ["no output"])[0]
             raise RuntimeError(f"{Path(cc).name} exited with {out.returncode}: {first}")
@@ -201,6 +262,7 @@ def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives
         (tmp / "nlp.c").unlink()
         meta = {"sha256": _sha256(tmp / "nlp.so"), "casadi": ca.__version__, "compiler": _compiler_id(cc),
                 "flags": flags, "fingerprint": tpl.fingerprint(), "t_codegen": t_gen, "t_compile": t_cc,
+                "c_bytes": c_bytes, "t_compile_expected": expected, "load": load,
                 "nx": int(tpl.x.numel()), "np": int(tpl.p.numel()), "ng": int(tpl.g.numel())}
         (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
         if folder.exists():  # a corrupt entry being replaced
@@ -283,7 +345,7 @@ def compiled_solver(tpl, opts: dict, flags: str | None = None, variant: str = "g
             from rlocp.ocp.progress import note  # noqa: PLC0415
             note(f"[{label}] compiling the NLP to C, once for this robot, grid and settings "
                  f"({int(tpl.x.numel())} variables; cached in {folder.parent}; RLOCP_COMPILE=0 skips it)")
-            info.update(_build_entry(tpl, opts, cc, flags, folder, derivatives))
+            info.update(_build_entry(tpl, opts, cc, flags, folder, derivatives, label))
         return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache=state)
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -53,6 +53,33 @@ def note(line: str) -> None:
         cur[0](line)
 
 
+@contextlib.contextmanager
+def ticking(prefix: str, every: float = 10.0, expected: float | None = None) -> Iterator[None]:
+    """While the body runs (a C compile), write ``<prefix>: 20 s (about 60 s expected)`` to the
+    sink of :func:`report_progress` every ``every`` seconds, one line per tick (so a log file reads
+    as a terminal does); nothing without a sink. The lines come from a thread, which runs while
+    the body waits on a subprocess."""
+    import threading  # noqa: PLC0415
+    cur = _SINK.get()
+    if cur is None:
+        yield
+        return
+    sink, stop, t0 = cur[0], threading.Event(), time.perf_counter()
+
+    def tick():
+        while not stop.wait(every):
+            left = "" if expected is None else f" (about {expected:.0f} s expected)"
+            sink(f"{prefix}: {time.perf_counter() - t0:.0f} s{left}")
+
+    thread = threading.Thread(target=tick, name="rlocp-compile-ticks", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
 class IterationReporter(ca.Callback):
     """Ipopt ``iteration_callback`` that writes throttled progress lines (module docstring).
 
