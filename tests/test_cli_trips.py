@@ -266,7 +266,7 @@ def test_docs_state_the_relative_default_bounds():
 
 def test_getting_started_states_the_measured_build_memory():
     """One figure for the bridge build's memory: about 1.2 GB per compiler process, 2 at once."""
-    text = (DOCS / "getting-started.md").read_text()
+    text = " ".join((DOCS / "getting-started.md").read_text().split())
     assert not re.search(r"(?<![\d.])5 GB", text) and "2.8 GB" not in text
     assert "1.2 GB each" in text
 

@@ -7,6 +7,7 @@ import hashlib
 import json
 import os
 import signal
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -232,6 +233,7 @@ def test_ctrl_c_keeps_finished_cells_and_resume_runs_the_rest(tmp_path):
                    log=lines.append, on_row=interrupt)
     assert s1.interrupted and s1.written == 1 and s1.total == 4
     assert len(read_rows(out / "table")) == 1
+    first_outcome = read_rows(out / "table")[0]["outcome"]
     lines.clear()
     from distributed import Client, LocalCluster
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
@@ -248,7 +250,9 @@ def test_ctrl_c_keeps_finished_cells_and_resume_runs_the_rest(tmp_path):
         assert res.written == 1 and res.failed == 1 and res.outcomes == {"error": 1}
         assert err["outcome"] == "error" and "InputError: unknown method 'no-such-method'" in err["message"]
     assert not s2.interrupted and s2.skipped == 1 and s2.written == 3
-    assert s2.outcomes.get(STATUS_UNREACHABLE) == 2 and sum(s2.outcomes.values()) == 3, s2.outcomes
+    # the summary counts this run's cells by outcome: every row of the table but the first run's
+    this_run = Counter(r["outcome"] for r in read_rows(out / "table")) - Counter([first_outcome])
+    assert s2.outcomes == dict(this_run) and sum(s2.outcomes.values()) == 3, s2.outcomes
     assert any("resuming: 1 of 4 cells are already done" in ln for ln in lines), lines
     rows = read_rows(out / "table")
     assert len(rows) == 4

@@ -53,8 +53,9 @@ SMALL_FLAGS, LARGE_FLAGS = "-O2", "-O0"
 
 #: The C compiler's seconds per MB of generated C on a machine with no other load, unoptimized
 #: (-O0) and optimized: the compile estimate's rates (:func:`expected_compile_time`) until the
-#: cache holds measured ones. gcc 12 on 2 cores, planar ocp-reduced (bench/compile_rate.py).
-COMPILE_SECONDS_PER_MB = {"-O0": 2.8, "optimized": 8.0}
+#: cache holds measured ones: gcc 12, planar ocp-reduced, each run scaled by its load per core
+#: (docs/notes/ocp-measurements.md, "Compile time against the generated C's size").
+COMPILE_SECONDS_PER_MB = {"-O0": 2.8, "optimized": 10.0}
 
 
 def _load_factor(load: float | None = None) -> float:
