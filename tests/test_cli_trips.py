@@ -66,9 +66,15 @@ def _alive(pids: set[int]) -> set[int]:
 def _start(args: list[str], cwd: Path, env_extra: dict | None = None) -> subprocess.Popen:
     env = dict(os.environ, MPLBACKEND="Agg", **(env_extra or {}))
     return subprocess.Popen([sys.executable, "-m", "rlocp", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
                             # a foreground command: a background CI job inherits SIGINT ignored
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    """Send ``sig`` to the command's process group, as ``timeout`` does and as a terminal does
+    for Ctrl-C (the forked solve is in a group of its own and does not get it)."""
+    os.killpg(proc.pid, sig)
 
 
 def _wait_for(proc: subprocess.Popen, needle: str, timeout: float = 300) -> tuple[str, set[int]]:
@@ -111,7 +117,7 @@ def test_signal_during_the_compile_leaves_no_process_results_or_cache_folder(tmp
         assert list(cache.glob("*.tmp-*")), "the compile never started"
         time.sleep(0.5)
         pids |= _descendants(proc.pid)
-        proc.send_signal(sig)
+        _signal_group(proc, sig)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -137,7 +143,7 @@ def test_sigterm_ends_a_sweep_as_ctrl_c_does(tmp_path):
         seen, pids = _wait_for(proc, "Dask workers")
         time.sleep(1.0)
         pids |= _descendants(proc.pid)
-        proc.send_signal(signal.SIGTERM)
+        _signal_group(proc, signal.SIGTERM)
         rest, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -152,27 +158,32 @@ def test_sigterm_ends_a_sweep_as_ctrl_c_does(tmp_path):
 
 
 # --- the sweep's words ---------------------------------------------------------------------------
+class _Client:
+    """Stands in for a Dask client where the cells themselves are faked."""
+
+    scheduler = type("Scheduler", (), {"address": "inproc://test"})()
+
+    def scheduler_info(self):
+        return {"workers": {"w": {}}}
+
+
+@contextmanager
+def _no_cluster(workers, scheduler):
+    yield _Client()
+
+
 def test_sweep_summary_names_collisions_as_captures(monkeypatch, tmp_path, capsys):
     """Cells that captured with a collision are counted as collisions, not as "not captured"."""
     from rlocp.cli import main
     from rlocp.sweep import driver
     from rlocp.sweep.engine import EngineResult
 
-    @contextmanager
-    def fake_client(workers, scheduler):
-        class Client:
-            scheduler = type("S", (), {"address": "inproc://test"})()
-
-            def scheduler_info(self):
-                return {"workers": {"w": {}}}
-        yield Client()
-
     def fake_cells(client, source, cells, table_dir, progress=True, on_row=None):
         table_dir.mkdir()
         return EngineResult(written=len(cells), failed=len(cells) - 1, interrupted=False, wall_time=0.1,
                             outcomes={"collision": len(cells) - 1, "success": 1})
 
-    monkeypatch.setattr(driver, "open_client", fake_client)
+    monkeypatch.setattr(driver, "open_client", _no_cluster)
     monkeypatch.setattr(driver, "run_cells", fake_cells)
     code = main(["sweep", str(PROBLEMS / "stationary.py"), "--vary", "T=100,110,120", "--methods", "task-level",
                  "--no-report", "--out", str(tmp_path / "s")])
@@ -188,16 +199,7 @@ def test_interrupted_sweep_without_rows_points_at_no_table(monkeypatch, tmp_path
     from rlocp.sweep import driver
     from rlocp.sweep.engine import EngineResult
 
-    @contextmanager
-    def fake_client(workers, scheduler):
-        class Client:
-            scheduler = type("S", (), {"address": "inproc://test"})()
-
-            def scheduler_info(self):
-                return {"workers": {}}
-        yield Client()
-
-    monkeypatch.setattr(driver, "open_client", fake_client)
+    monkeypatch.setattr(driver, "open_client", _no_cluster)
     monkeypatch.setattr(driver, "run_cells", lambda *a, **k: EngineResult(0, 0, True, 0.1, {}))
     code = main(["sweep", str(PROBLEMS / "stationary.py"), "--vary", "T=100,120", "--methods", "task-level",
                  "--no-report", "--out", str(tmp_path / "s")])
