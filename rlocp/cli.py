@@ -209,7 +209,12 @@ def _cmd_solve(args) -> int:
         return child.exitcode
     _kill_group(child)  # the child was killed by a signal: its figure writers go too
     clean_up()
-    return 128 - child.exitcode if child.exitcode is not None else EXIT_INTERRUPTED
+    if child.exitcode is None:
+        return EXIT_INTERRUPTED
+    name = signal.Signals(-child.exitcode).name if -child.exitcode in signal.valid_signals() else str(-child.exitcode)
+    why = " (out of memory?)" if -child.exitcode == signal.SIGKILL else ""
+    print(f"rlocp: the solve process was killed by {name}{why}; no results were written", file=sys.stderr)
+    return 128 - child.exitcode
 
 
 def _cmd_report(args) -> int:

@@ -306,3 +306,25 @@ def test_compile_estimate_uses_the_caches_measured_rate(tmp_path, monkeypatch):
     ncpu = compiled.os.cpu_count()
     monkeypatch.setattr(compiled.os, "getloadavg", lambda: (4.0 * ncpu, 0, 0))  # 4 runnable per core: 4x
     assert compiled.expected_compile_time(1_000_000, "-O0", tmp_path) == pytest.approx(12.0)
+
+
+def test_a_killed_solve_process_is_one_line_and_leaves_nothing(tmp_path):
+    """The forked solve killed from outside (the OOM killer's SIGKILL): one line, 128 + 9, no results."""
+    out = tmp_path / "res"
+    proc = _start(["solve", str(PROBLEMS / "spinning.py"), "--methods", "ocp-reduced", "--out", str(out)],
+                  tmp_path, {"RLOCP_COMPILE": "0"})
+    try:
+        seen, pids = _wait_for(proc, "[ocp-reduced] planning")
+        deadline = time.time() + 60
+        while not _descendants(proc.pid) and time.time() < deadline:
+            time.sleep(0.1)
+        child = min(_descendants(proc.pid))  # the forked solve (its figure writers come later)
+        os.kill(child, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + 9, (proc.returncode, seen, err)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "killed by SIGKILL" in lines[0], err
+    assert not out.exists() and not [p.name for p in tmp_path.iterdir() if p.name.startswith(".res")]
