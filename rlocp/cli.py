@@ -195,15 +195,16 @@ def _cmd_solve(args) -> int:
         remove_temp_entries(child.pid)
         store.remove_empty(created)
 
-    child.start()
-    _own_process_group(child.pid)  # also set in the child: whichever runs first
     try:
+        child.start()
+        _own_process_group(child.pid)  # also set in the child: whichever runs first
         while child.is_alive():
             child.join(0.2)
     except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (Terminated)
-        _kill_group(child)
-        child.join()
-        clean_up()
+        if child.pid is not None:
+            _kill_group(child)
+            child.join()
+            clean_up()
         raise
     if child.exitcode is not None and child.exitcode >= 0:
         return child.exitcode

@@ -328,3 +328,20 @@ def test_a_killed_solve_process_is_one_line_and_leaves_nothing(tmp_path):
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "killed by SIGKILL" in lines[0], err
     assert not out.exists() and not [p.name for p in tmp_path.iterdir() if p.name.startswith(".res")]
+
+
+def test_the_next_compile_removes_build_folders_of_dead_processes(tmp_path):
+    """A sweep worker killed while compiling leaves its build folder; the next compile removes it,
+    and never the folder of a process that still runs."""
+    from rlocp.ocp import compiled
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    gone = tmp_path / f"abc{compiled._temp_prefix(dead.pid)}x1"
+    running = tmp_path / f"abc{compiled._temp_prefix(os.getpid())}x2"
+    for d in (gone, running):
+        d.mkdir()
+        (d / "nlp.c").write_text("/* half */")
+    compiled._remove_stale_temp_entries(tmp_path)
+    assert not gone.exists() and running.exists()
+    compiled.remove_temp_entries(os.getpid(), tmp_path)
+    assert not running.exists()
