@@ -131,11 +131,10 @@ class PostCaptureResult:
         return np.linalg.norm(self.omega_target - self.omega_base, axis=1)
 
     def momentum_drift(self) -> float:
-        """Largest change of the total momentum from t = 0, relative to its size (or 1 if zero)."""
+        """Largest change of the total momentum from t = 0 relative to its size: ``max_k |h_k − h_0|
+        / |h_0|`` over the 6-vector in SI units (N·s and N·m·s, a 1 m lever between them)."""
         h = self.momentum
-        scale = max(float(np.linalg.norm(h[0, :3])), 1e-300)
-        scale_l = max(float(np.linalg.norm(h[0, 3:])), 1e-300)
-        return float(max(np.abs(h[:, :3] - h[0, :3]).max() / scale, np.abs(h[:, 3:] - h[0, 3:]).max() / scale_l))
+        return float(np.abs(h - h[0]).max() / max(float(np.linalg.norm(h[0])), 1e-300))
 
 
 def _output_times(duration: float, dt: float, breaks) -> np.ndarray:
@@ -151,6 +150,17 @@ def zero_control(chain: ClosedChain):
     """The control law with no joint or wheel torque."""
     n = chain.robot.n_phi
     return lambda t, q, v, h: (np.zeros(n), np.zeros(chain.nw))
+
+
+def hold_joints(chain: ClosedChain, phi, kp: float = 49.0, kd: float = 16.0):
+    """The control law that holds the arm joints at ``phi`` (rad) by PD, wheels idle: the simplest
+    detumble (the arms act as spring–dampers between the base and the target)."""
+    phi = np.asarray(phi, dtype=float).copy()
+    nqb, nb, n = chain.robot.nqb, chain.robot.nb, chain.robot.n_phi
+
+    def control(t, q, v, h):
+        return kp * (phi - q[nqb:nqb + n]) - kd * v[nb:nb + n], np.zeros(chain.nw)
+    return control
 
 
 def simulate_post_capture(state: GraspState, control=None, settings: PostCaptureSettings | None = None,

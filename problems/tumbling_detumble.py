@@ -1,0 +1,33 @@
+"""The tumbling box of problems/tumbling.py captured, then detumbled by the arms (docs/detumble.md).
+
+The capture is problems/tumbling.py's; the post-grasp phase needs the bus's mass (80 kg here,
+with its principal moments 100 : 140 : 190 kg·m² from the target) and the detumble settings. Two
+cases, each with and without reaction wheels: the 1.7 deg/s tumble of tumbling.py and a 2.3 deg/s
+one (the same state at T, ω scaled by 4/3). Run with
+``python -m rlocp.postcapture.run problems/tumbling_detumble.py``.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+
+from rlocp.postcapture import GraspSettings, Payload, WheelSettings
+from rlocp.postcapture.detumble import DetumbleSettings
+from rlocp.postcapture.run import DetumbleCase
+from rlocp.problem import load_problem
+
+_BASE = load_problem(__file__.replace("tumbling_detumble.py", "tumbling.py"))
+problem = replace(_BASE, name="tumbling_detumble")
+_FAST = replace(problem, name="tumbling_detumble_fast",
+                target=replace(problem.target, omega=tuple(4.0 / 3.0 * np.asarray(problem.target.omega))))
+
+_PAYLOAD = Payload(mass=80.0)
+_WHEELS = WheelSettings(capacity=10.0, max_torque=0.5)  # N·m·s per axis, ≥ 2|L| of either case
+_PLAN = DetumbleSettings(horizon=40.0, N=8, substeps=2, tau_max=20.0, force_max=50.0, moment_max=50.0)
+
+cases = (
+    DetumbleCase("slow-no-wheels", problem, _PAYLOAD, GraspSettings(), _PLAN),
+    DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
+    DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
+    DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
+)

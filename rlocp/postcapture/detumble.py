@@ -1,0 +1,281 @@
+"""The detumble planner: an OCP over the post-grasp phase on the reduced closed chain.
+
+Multiple shooting on ``x = [q, v, h_w]`` (RK4 substeps, the root's quaternion renormalized at the
+nodes), zero-order-hold controls ``u = [τ, u_w]``, thrusters off. Constraints: the initial state
+is the grasp state after the impact; at T every joint rate is zero, so the target's angular
+velocity relative to the base is zero and the system turns as one rigid body (without wheels, at
+``I_c⁻¹ L``: the momentum cannot go anywhere else); with wheels also the base's angular velocity
+is zero, so the wheels hold L. Bounds: |τ_i| ≤ τ_max, |u_w,i| ≤ wheel torque, |h_w,i| ≤ capacity,
+the grasp forces and moments per component, and the base attitude within its excursion of the
+grasp attitude (wheels only: without them the base must turn). Objective: ∫ |τ|² + |u_w|² dt.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from rlocp.errors import InputError
+from rlocp.postcapture.reduced import ReducedChain
+from rlocp.postcapture.settings import WheelSettings, _positive
+from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS
+
+
+@dataclass(frozen=True)
+class DetumbleSettings:
+    """Settings of the detumble OCP.
+
+    Attributes
+    ----------
+    horizon : float
+        Duration of the detumble manoeuvre, s.
+    N, substeps : int
+        Shooting intervals and RK4 steps per interval.
+    tau_max : float
+        Joint torque bound, N·m.
+    force_max, moment_max : float
+        Bound of every grasp force (N) and moment (N·m) component, world axes.
+    base_excursion_deg : float
+        Bound of the base's rotation from its grasp attitude, deg (applied with wheels).
+    wheels : WheelSettings or None
+        Reaction wheels on the base; None: no wheels.
+    max_iter : int
+        Ipopt iterations.
+    tol : float
+        Ipopt tolerance.
+    print_level : int
+        Ipopt's print level (0: silent).
+    hessian : {"gauss-newton", "limited-memory", "exact"}
+        Ipopt's Hessian of the Lagrangian. ``"gauss-newton"``: the objective's alone (constant,
+        the constraints' curvature left out; the motions after a grasp are small, so the
+        dynamics are nearly affine). The exact one is an SX expression of ~1.8 M instructions
+        per RK4 step for the planar model and far more for the spatial one; L-BFGS converged
+        slowly in the planar tests.
+    acceptable_tol : float
+        Ipopt's ``acceptable_tol`` (the scaled optimality error of an acceptable point); the
+        constraints must still hold to ``acceptable_constr_viol_tol`` = 1e-9.
+    baumgarte : float
+        Baumgarte rate α of the loop closures in the transcription, 1/s; keep α·h/substeps below
+        about 1 (RK4's stability on the −α double eigenvalue of the drift).
+    """
+
+    horizon: float = 40.0
+    N: int = 10
+    substeps: int = 2
+    tau_max: float = 20.0
+    force_max: float = 50.0
+    moment_max: float = 50.0
+    base_excursion_deg: float = 0.5
+    wheels: WheelSettings | None = None
+    max_iter: int = 300
+    tol: float = 1e-9
+    print_level: int = 0
+    hessian: str = "gauss-newton"
+    baumgarte: float = 0.1
+    acceptable_tol: float = 1e-3
+
+    def validate(self) -> None:
+        """Check every field; raise :class:`InputError` naming the bad one."""
+        for name in ("horizon", "tau_max", "force_max", "moment_max", "base_excursion_deg", "tol"):
+            _positive(getattr(self, name), f"detumble {name}")
+        _positive(self.baumgarte, "detumble baumgarte (1/s)", allow_zero=True)
+        _positive(self.acceptable_tol, "detumble acceptable_tol")
+        for name in ("N", "substeps", "max_iter"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InputError(f"detumble {name} must be a positive integer, got {value!r}")
+        if self.hessian not in ("gauss-newton", "exact", "limited-memory"):
+            raise InputError(f"detumble hessian must be 'gauss-newton', 'exact' or 'limited-memory', "
+                             f"not {self.hessian!r}")
+        if self.wheels is not None:
+            if not isinstance(self.wheels, WheelSettings):
+                raise InputError(f"detumble wheels must be WheelSettings or None, got {type(self.wheels).__name__}")
+            self.wheels.validate()
+
+
+@dataclass
+class DetumbleResult:
+    """A planned detumble; node arrays have N + 1 rows, control arrays N.
+
+    Attributes
+    ----------
+    success, status, message : bool, str, str
+    t : ndarray, shape (N + 1,)
+        Node times since the grasp, s.
+    q, v, h_w : ndarray, shape (N + 1, nq), (N + 1, nv), (N + 1, nw)
+        Robot state (the target rides on the first grasping arm) and wheel momentum.
+    tau, u_w : ndarray, shape (N, n), (N, nw)
+        Zero-order-hold joint and wheel torques, N·m.
+    wrench : ndarray, shape (N, n_grasps, len(rows))
+        Wrench on the target from each gripper at the interval starts (N, N·m).
+    stats : dict
+    """
+
+    success: bool
+    status: str
+    message: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    h_w: np.ndarray
+    tau: np.ndarray
+    u_w: np.ndarray
+    wrench: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+
+def _rk4(dyn, normalize, x, u, h, steps, nq):
+    for _ in range(steps):
+        k1 = dyn(x, u)
+        k2 = dyn(x + 0.5 * h * k1, u)
+        k3 = dyn(x + 0.5 * h * k2, u)
+        k4 = dyn(x + h * k3, u)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.vertcat(normalize(x[:nq]), x[nq:])
+
+
+def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> DetumbleResult:
+    """Plan the detumble from a grasp state (:func:`~rlocp.postcapture.simulator.grasp_state`).
+
+    Parameters
+    ----------
+    state : GraspState
+        After the impact; wheels in the plan iff ``state.chain.nw > 0`` and ``settings.wheels``.
+    settings : DetumbleSettings, optional
+    log : callable, optional
+        Sink of one-line progress messages.
+
+    Returns
+    -------
+    DetumbleResult
+        Failed (status ``"solver-failed"``) unless Ipopt converges.
+    """
+    settings = DetumbleSettings() if settings is None else settings
+    if not isinstance(settings, DetumbleSettings):
+        raise InputError(f"detumble settings must be DetumbleSettings, got {type(settings).__name__}")
+    settings.validate()
+    if (settings.wheels is not None) != (state.chain.nw > 0):
+        raise InputError("detumble: settings.wheels and the grasp state's wheels disagree "
+                         "(build the grasp state with wheels=True exactly when settings.wheels is set)")
+    wall0 = time.perf_counter()
+    red = ReducedChain(state, settings.baumgarte)
+    fun = red.functions()
+    robot, nq, nv, nw, n = red.robot, red.nq, red.nv, red.nw, red.n
+    nx, nu, N = nq + nv + nw, n + nw, settings.N
+    h = settings.horizon / N
+    xs, us = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+    step = ca.Function("step", [xs, us], [_rk4(fun["dynamics"], fun["normalize"], xs, us, h / settings.substeps,
+                                               settings.substeps, nq)])
+    X, U = ca.MX.sym("X", nx, N + 1), ca.MX.sym("U", nu, N)
+    x0 = np.concatenate([state.q[:nq], state.v[:nv], np.zeros(nw)])
+    g, lbg, ubg = [X[:, 0] - x0], [np.zeros(nx)], [np.zeros(nx)]
+    Xn = step.map(N)(X[:, :N], U)
+    g.append(ca.vec(X[:, 1:] - Xn))
+    lbg.append(np.zeros(nx * N)), ubg.append(np.zeros(nx * N))
+    _, wrench = fun["outputs"].map(N)(X[:, :N], U)
+    nwr = wrench.shape[0]
+    per = len(red.rows)
+    lim = np.array([settings.force_max if r < 3 else settings.moment_max for r in red.rows] * (nwr // per))
+    g.append(ca.vec(wrench)), lbg.append(np.tile(-lim, N)), ubg.append(np.tile(lim, N))
+    xT = X[:, N]
+    # the carrier arm's joints at rest: with the loops closed, the target and the other arms are too
+    # (all joint rates would be a rank-deficient set and break Ipopt's constraint qualification)
+    carrier = [nq + int(i) for i in robot.arm_v_indices[red.arms[0]]]
+    g.append(xT[carrier]), lbg.append(np.zeros(len(carrier))), ubg.append(np.zeros(len(carrier)))
+    if nw:
+        ang = list(robot.base_angular)
+        g.append(xT[[nq + i for i in ang]]), lbg.append(np.zeros(len(ang))), ubg.append(np.zeros(len(ang)))
+        # base attitude excursion from the grasp attitude, at every node
+        s = np.sin(np.radians(settings.base_excursion_deg) / (1 if robot.planar else 2)) ** 2
+        for k in range(1, N + 1):
+            qb = X[: robot.nqb, k]
+            if robot.planar:
+                c0, s0 = x0[2], x0[3]
+                dev = (c0 * qb[3] - s0 * qb[2]) ** 2
+            else:
+                q0 = x0[3:7]
+                conj = ca.vertcat(-q0[:3], q0[3])
+                av, aw, bv, bw = conj[:3], conj[3], qb[3:6], qb[6]
+                dev = ca.sumsqr(aw * bv + bw * av + ca.cross(av, bv))
+            g.append(dev), lbg.append([-np.inf]), ubg.append([s])
+    lbx = -np.inf * np.ones((nx, N + 1))
+    ubx = np.inf * np.ones((nx, N + 1))
+    lbu = -settings.tau_max * np.ones((nu, N))
+    ubu = settings.tau_max * np.ones((nu, N))
+    if nw:
+        lbx[nq + nv:, :], ubx[nq + nv:, :] = -settings.wheels.capacity, settings.wheels.capacity
+        lbu[n:, :], ubu[n:, :] = -settings.wheels.max_torque, settings.wheels.max_torque
+    tau_scale = 1e-2  # N·m: the objective's unit, so that it is O(1) for the tumbling targets
+    J = h * ca.sumsqr(U) / (settings.horizon * tau_scale ** 2)
+    z = ca.veccat(X, U)
+    nlp = {"x": z, "f": J, "g": ca.vertcat(*g)}
+    opts = {"ipopt.max_iter": settings.max_iter, "ipopt.tol": settings.tol, "ipopt.print_level": settings.print_level,
+            "print_time": False, "ipopt.sb": "yes", "ipopt.acceptable_tol": settings.acceptable_tol,
+            "ipopt.acceptable_constr_viol_tol": 1e-9, "ipopt.acceptable_iter": 5}
+    if settings.hessian == "limited-memory":
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+    elif settings.hessian == "gauss-newton":
+        nz = z.shape[0]
+        zs, lf, lg = ca.MX.sym("x", nz), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp["g"].shape[0])
+        diag = np.concatenate([np.zeros(nx * (N + 1)), np.full(nu * N, 2 * h / (settings.horizon * tau_scale ** 2))])
+        H = ca.MX(ca.Sparsity.diag(nz), 1) * 0 + lf * ca.DM(ca.Sparsity.diag(nz), diag)
+        opts["hess_lag"] = ca.Function("nlp_hess_l", [zs, ca.MX.sym("p", 0), lf, lg], [H],
+                                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    solver = ca.nlpsol("detumble", "ipopt", nlp, opts)
+    # initial guess: the free motion (no torque) rolled out by the transcription itself
+    Xg = [x0]
+    for _ in range(N):
+        Xg.append(np.array(step(Xg[-1], np.zeros(nu))).ravel())
+    guess = np.concatenate([np.concatenate(Xg), np.zeros(nu * N)])
+    if log is not None:
+        log(f"[detumble] NLP: {nx * (N + 1) + nu * N} variables, built in {time.perf_counter() - wall0:.1f} s")
+    t_solve = time.perf_counter()
+    sol = solver(x0=guess, lbx=np.concatenate([lbx.ravel(order="F"), lbu.ravel(order="F")]),
+                 ubx=np.concatenate([ubx.ravel(order="F"), ubu.ravel(order="F")]),
+                 lbg=np.concatenate([np.ravel(a) for a in lbg]), ubg=np.concatenate([np.ravel(a) for a in ubg]))
+    st = solver.stats()
+    z = np.array(sol["x"]).ravel()
+    Xv = z[: nx * (N + 1)].reshape(N + 1, nx)
+    Uv = z[nx * (N + 1):].reshape(N, nu)
+    wr = np.array(fun["outputs"].map(N)(Xv[:N].T, Uv.T)[1]).T.reshape(N, -1, per)
+    ok = bool(st.get("success", False))
+    stats = dict(iterations=int(st.get("iter_count", -1)), return_status=str(st.get("return_status")),
+                 objective=float(sol["f"]), solve_time=time.perf_counter() - t_solve,
+                 wall_time=time.perf_counter() - wall0)
+    msg = (f"detumble planned over {settings.horizon:g} s (Ipopt: {stats['return_status']}, "
+           f"{stats['iterations']} iterations)" if ok else
+           f"Ipopt did not converge: {stats['return_status']}")
+    return DetumbleResult(success=ok, status=STATUS_SUCCESS if ok else STATUS_SOLVER_FAILED, message=msg,
+                          t=np.linspace(0.0, settings.horizon, N + 1), q=Xv[:, :nq], v=Xv[:, nq:nq + nv],
+                          h_w=Xv[:, nq + nv:], tau=Uv[:, :n], u_w=Uv[:, n:], wrench=wr, stats=stats)
+
+
+class TrackDetumble:
+    """Control law of the closed-chain simulator that executes a :class:`DetumbleResult`.
+
+    ``τ = τ_plan(t) + Kp (φ_d(t) − φ) + Kd (φ̇_d(t) − φ̇)`` (zero-order-hold plan torques, φ_d a
+    cubic Hermite through the nodes' angles and rates) and ``u_w = u_w,plan(t)``; after the plan's
+    end the joints are held at their final angles with no feedforward, the wheels idle.
+    """
+
+    def __init__(self, plan: DetumbleResult, robot, kp: float = 49.0, kd: float = 16.0):
+        from scipy.interpolate import CubicHermiteSpline  # noqa: PLC0415
+        self.plan, self.nqb, self.nb, self.kp, self.kd = plan, robot.nqb, robot.nb, kp, kd
+        self.spline = CubicHermiteSpline(plan.t, plan.q[:, robot.nqb:], plan.v[:, robot.nb:], axis=0)
+        self.breaks = plan.t
+
+    def __call__(self, t, q, v, h):
+        p = self.plan
+        if t >= p.t[-1] - 1e-9:
+            phi, dphi = p.q[-1, self.nqb:], np.zeros(p.v.shape[1] - self.nb)
+            ff, uw = np.zeros(p.tau.shape[1]), np.zeros(p.u_w.shape[1])
+        else:
+            k = min(int(np.searchsorted(p.t, t + 1e-9, side="right")) - 1, len(p.tau) - 1)
+            phi, dphi = self.spline(t), self.spline(t, 1)
+            ff, uw = p.tau[k], p.u_w[k]
+        n = len(phi)
+        tau = ff + self.kp * (phi - q[self.nqb:self.nqb + n]) + self.kd * (dphi - v[self.nb:self.nb + n])
+        return tau, uw

@@ -1,0 +1,206 @@
+"""Capture, then detumble: run the cases of a problem file and print and write their figures.
+
+``python -m rlocp.postcapture.run problems/tumbling_detumble.py [--cases a,b] [--out DIR]``
+
+Per case: the capture is planned (``--capture-method``, default strategy A) and simulated by the
+capture simulator; the post-grasp phase starts from the simulated state at T (the impact impulse
+is reported); then (1) the joints are held by PD, the simplest detumble, and (2) the detumble OCP
+is solved and executed by the closed-chain simulator. Each writes its figures to
+``DIR/<case>/metrics.json`` (written to a temporary file and renamed, so never half-written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from rlocp.errors import RlocpError
+from rlocp.postcapture.detumble import DetumbleSettings, TrackDetumble, plan_detumble
+from rlocp.postcapture.settings import GraspSettings, Payload, PostCaptureSettings
+from rlocp.postcapture.simulator import grasp_from_simulation, hold_joints, simulate_post_capture
+
+#: Relative rate under which the target counts as detumbled, rad/s (the issue's target).
+DETUMBLED = 1e-4
+
+
+@dataclass(frozen=True)
+class DetumbleCase:
+    """One capture-then-detumble scenario of a problem file.
+
+    Attributes
+    ----------
+    name : str
+        Label (a folder name).
+    problem : Problem
+        The capture problem (spatial or planar).
+    payload : Payload
+        The target's mass (and inertia, if the target has none).
+    grasp : GraspSettings
+        The grasp constraints.
+    detumble : DetumbleSettings
+        The detumble OCP (its ``wheels`` also equip the simulation).
+    """
+
+    name: str
+    problem: object
+    payload: Payload
+    grasp: GraspSettings
+    detumble: DetumbleSettings
+
+    def validate(self) -> None:
+        """Check everything before anything runs (one-line InputError)."""
+        self.problem.validate()
+        self.payload.validate(self.problem.target)
+        self.grasp.validate(self.problem.robot.planar)
+        self.detumble.validate()
+
+
+def base_excursion_deg(robot, q: np.ndarray) -> np.ndarray:
+    """Rotation of the base from its first sample, deg, shape (K,)."""
+    if robot.planar:
+        th = np.unwrap(np.arctan2(q[:, 3], q[:, 2]))
+        return np.degrees(np.abs(th - th[0]))
+    R0 = pin.Quaternion(q[0, 3:7]).normalized().matrix()
+    return np.array([np.degrees(np.linalg.norm(pin.log3(R0.T @ pin.Quaternion(x[3:7]).normalized().matrix())))
+                     for x in q])
+
+
+def post_metrics(state, res) -> dict:
+    """The figures of one post-grasp simulation (JSON-ready)."""
+    chain, robot = state.chain, state.chain.robot
+    rel = res.relative_rate
+    above = np.flatnonzero(rel >= DETUMBLED)
+    t_det = 0.0 if above.size == 0 else (float(res.t[above[-1] + 1]) if above[-1] + 1 < len(res.t) else None)
+    h = res.momentum[-1].copy()
+    if chain.nw:  # the robot and target's own momentum: the total minus the wheels'
+        h[5 if robot.planar else slice(3, 6)] -= (res.h_w[-1, 0] if robot.planar else
+                                                  pin.Quaternion(res.q[-1, 3:7]).normalized().matrix() @ res.h_w[-1])
+    wc = chain.rigid_rate(res.q[-1], h)
+    wb = res.omega_base[-1]
+    rows = list(chain.rows)
+    f_rows = [i for i, r in enumerate(rows) if r < 3]
+    m_rows = [i for i, r in enumerate(rows) if r >= 3]
+    return dict(success=res.success, message=res.message, duration=float(res.t[-1]),
+                detumble_time=t_det, final_relative_rate=float(rel[-1]),
+                peak_joint_torque=float(np.abs(res.tau).max()),
+                peak_grasp_force=float(np.linalg.norm(res.wrench[:, :, f_rows], axis=2).max()),
+                peak_grasp_moment=float(np.linalg.norm(res.wrench[:, :, m_rows], axis=2).max()) if m_rows else 0.0,
+                base_excursion_deg=float(base_excursion_deg(robot, res.q[:, : robot.nq]).max()),
+                peak_wheel_momentum=float(np.abs(res.h_w).max()) if chain.nw else 0.0,
+                momentum_drift=res.momentum_drift(), grasp_drift=float(res.drift[:, :, 0].max()),
+                final_base_rate=wb.tolist(), rigid_rate=wc.tolist(),
+                rigid_rate_error=float(np.linalg.norm(wb - wc) / max(np.linalg.norm(wc), 1e-300)),
+                total_angular_momentum=res.momentum[0, 3:].tolist(), wall_time=res.stats.get("wall_time"))
+
+
+@dataclass
+class _Capture:
+    """The capture simulation's last sample (what the post-grasp phase needs), as a SimResult has it."""
+
+    success: bool
+    message: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+
+
+def capture(p, capture_method: str, cache: Path | None, log=print) -> tuple[str, _Capture]:
+    """Plan and simulate the capture (or read its last sample from ``cache``, an npz it wrote)."""
+    if cache is not None and cache.is_file():
+        z = np.load(cache)
+        log(f"[{p.name}] capture read from {cache}")
+        return str(z["status"]), _Capture(True, str(z["message"]), z["t"], z["q"], z["v"])
+    from rlocp.registry import get_method  # noqa: PLC0415
+    from rlocp.simulation import simulate  # noqa: PLC0415
+    t0 = time.perf_counter()
+    plan = get_method(capture_method)(p.settings_for(capture_method)).run(p)
+    sim = simulate(p, plan)
+    log(f"[{p.name}] capture by {capture_method}: {plan.status}; {sim.message} ({time.perf_counter() - t0:.0f} s)")
+    last = _Capture(sim.success, sim.message, sim.t[-1:], sim.q[-1:], sim.v[-1:])
+    if cache is not None and sim.success:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cache.with_name(f".{cache.stem}.tmp-{os.getpid()}.npz")
+        np.savez(tmp, status=plan.status, message=sim.message, t=last.t, q=last.q, v=last.v)
+        os.replace(tmp, cache)
+    return plan.status, last
+
+
+def run_case(case: DetumbleCase, capture_method: str = "strategy-a", duration: float = 60.0, log=print,
+             cache: Path | None = None) -> dict:
+    """Capture, grasp, hold-PD detumble and OCP detumble of one case; returns its figures."""
+    case.validate()
+    p = case.problem
+    status, sim = capture(p, capture_method, cache, log)
+    wheels = case.detumble.wheels is not None
+    state = grasp_from_simulation(p, sim, case.payload, case.grasp, wheels=wheels)
+    out = dict(case=case.name, capture=dict(method=capture_method, status=status, sim=sim.message),
+               impulse_force=float(np.abs(state.impulse[:, :3]).max()),
+               impulse_moment=float(np.abs(state.impulse[:, 3:]).max()) if state.impulse.shape[1] > 3 else 0.0,
+               relative_rate_at_grasp=float(np.linalg.norm(np.subtract(*state.chain.angular_velocities(
+                   state.q, state.v)[::-1]))))
+    sim_settings = PostCaptureSettings(duration=duration, dt=1.0)
+    robot = p.robot
+    hold = simulate_post_capture(state, hold_joints(state.chain, state.q[robot.nqb:robot.nq]), sim_settings)
+    out["hold"] = post_metrics(state, hold)
+    log(f"[{case.name}] hold-PD: {json.dumps({k: out['hold'][k] for k in ('detumble_time', 'peak_grasp_force')})}")
+    det = plan_detumble(state, case.detumble, log=log)
+    out["plan"] = dict(success=det.success, message=det.message, stats=det.stats,
+                       peak_joint_torque=float(np.abs(det.tau).max()), peak_wheel_torque=float(
+                           np.abs(det.u_w).max()) if wheels else 0.0)
+    log(f"[{case.name}] detumble OCP: {det.message} ({det.stats['wall_time']:.0f} s)")
+    ctl = TrackDetumble(det, robot)
+    res = simulate_post_capture(state, ctl, sim_settings, breaks=det.t)
+    out["ocp"] = post_metrics(state, res)
+    return out
+
+
+def _write_json(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(json.dumps(obj, indent=1, default=float))
+    os.replace(tmp, path)
+
+
+def main(argv=None) -> int:
+    """The command line; returns the exit code (2 with one line for bad input)."""
+    ap = argparse.ArgumentParser(prog="python -m rlocp.postcapture.run", description=__doc__.splitlines()[0])
+    ap.add_argument("problem_file")
+    ap.add_argument("--cases", default=None, help="comma-separated case names (default: all)")
+    ap.add_argument("--out", default="results/detumble")
+    ap.add_argument("--capture-method", default="strategy-a")
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated time after the grasp, s")
+    args = ap.parse_args(argv)
+    try:
+        import runpy  # noqa: PLC0415
+        cases = runpy.run_path(args.problem_file).get("cases")
+        if not cases:
+            raise RlocpError(f"{args.problem_file} defines no `cases` of DetumbleCase")
+        if args.cases:
+            want = args.cases.split(",")
+            unknown = [w for w in want if w not in {c.name for c in cases}]
+            if unknown:
+                raise RlocpError(f"unknown case {unknown[0]!r}; the file has {', '.join(c.name for c in cases)}")
+            cases = [c for c in cases if c.name in want]
+        for case in cases:
+            case.validate()
+        for case in cases:
+            cache = Path(args.out) / "captures" / f"{case.problem.name}-{args.capture_method}.npz"
+            out = run_case(case, args.capture_method, args.duration, cache=cache)
+            _write_json(Path(args.out) / case.name / "metrics.json", out)
+            print(json.dumps(out, default=float))
+    except RlocpError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
