@@ -294,7 +294,8 @@ def plot_singularity(runs: Sequence[tuple], path, s_bound: float | None = None,
             axes[0, 1 + k].axhline(gjm_bound, color="r", lw=1, ls="-.", label=f"OCP bound {gjm_bound:.3g} (at the nodes)")
     axes[0, 0].set_title(r"raw $S(\tilde{H}_{bh}^{d})$ (dotted: plan)", fontsize=10)
     if s_bound is not None:
-        axes[0, 0].text(0.01, 0.01, "shaded: simulated S below the bound,\nwhich the OCP imposes at its nodes only",
+        axes[0, 0].text(0.01, 0.01, "shaded: simulated S below the bound, which the OCP\nimposes at its nodes only; "
+                        "the heuristics stop on the\nnormalized index (0 to 1), not on this raw S",
                         transform=axes[0, 0].transAxes, fontsize=6.5, va="bottom", color="0.25")
     for k in range(robot.n_arms):
         axes[0, 1 + k].set_title(rf"$S(J_{{g{k + 1}}})$, GJM of arm {k + 1}", fontsize=10)

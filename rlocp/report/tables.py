@@ -102,10 +102,15 @@ SOLVER_COLUMNS = (
 
 
 def _scalar(value) -> str:
+    """One table cell: numbers to 6 significant digits, lists of them in parentheses (nested as
+    needed), strings as they are, anything else as compact JSON."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
     if isinstance(value, float):
         return f"{value:.6g}"
-    if isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-        return "(" + ", ".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in value) + ")"
+    if isinstance(value, (list, tuple)) and all(isinstance(v, (int, float, list, tuple)) and not isinstance(v, bool)
+                                                for v in value):
+        return "(" + ", ".join(_scalar(v) for v in value) + ")"
     if isinstance(value, (dict, list, tuple)):
         return json.dumps(value, separators=(", ", ": "), default=str)
     return str(value)
