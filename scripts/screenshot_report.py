@@ -23,7 +23,8 @@ import tempfile
 from pathlib import Path
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars")
+# --enable-unsafe-swiftshader: software WebGL for the 3-D view, which newer Chromium no longer falls back to
+FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--enable-unsafe-swiftshader")
 #: Appended to a copy of the report: writes the page height into the DOM once everything is laid out.
 MEASURE = ("<script>window.addEventListener('load', function () {"
            "document.body.setAttribute('data-page-height', document.documentElement.scrollHeight);});</script>")
