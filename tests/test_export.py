@@ -232,3 +232,41 @@ def test_the_replay_example_of_the_docs_runs(tmp_path, capsys):
     assert "results/spinning/export" in code
     exec(compile(code.replace("results/spinning/export", str(folder / "export")), "export.md", "exec"), {})
     assert "end-state error" in capsys.readouterr().out
+
+
+def test_mujoco_moves_the_robot_as_pinocchios_forward_dynamics(problem):
+    """From a random moving state under random constant torques, MuJoCo's RK4 on the MJCF and an
+    RK4 of Pinocchio's ABA on the manifold (the same 1 ms steps) stay together: the velocity
+    product terms agree too, not only the mass matrix."""
+    mujoco = pytest.importorskip("mujoco")
+    robot = problem.robot
+    m = mujoco.MjModel.from_xml_string(robot_mjcf(robot_tree(robot)))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(13)
+    q = random_configurations(robot, 1, seed=17)[0]
+    v = rng.normal(scale=0.3, size=robot.nv)
+    tau = rng.normal(scale=2.0, size=robot.n_phi)
+    d.qpos[:], d.qvel[:] = to_export(robot, q, v)
+    d.ctrl[:] = tau
+    model, data, h = robot.model, robot.model.createData(), float(m.opt.timestep)
+    u = np.r_[np.zeros(robot.nb), tau]
+
+    def step(q, v):
+        ks = []
+        qi, vi = q, v
+        for c in (0.5, 0.5, 1.0, None):
+            a = pin.aba(model, data, qi, vi, u)
+            ks.append((vi, a))
+            if c is not None:
+                qi, vi = pin.integrate(model, q, c * h * vi), v + c * h * a
+        dq = sum(w * k[0] for w, k in zip((1, 2, 2, 1), ks)) * h / 6
+        dv = sum(w * k[1] for w, k in zip((1, 2, 2, 1), ks)) * h / 6
+        return pin.integrate(model, q, dq), v + dv
+
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+        q, v = step(q, v)
+    qpos, qvel = to_export(robot, q, v)
+    assert np.abs(qvel).max() > 0.1  # it moved
+    np.testing.assert_allclose(d.qpos, qpos, atol=1e-9)
+    np.testing.assert_allclose(d.qvel, qvel, atol=1e-9)
