@@ -169,9 +169,11 @@ def _cmd_solve(args) -> int:
     """Validate in this process, then solve in a forked child.
 
     Ipopt and CasADi's compiled code do not return to Python while they run, so a SIGINT would
-    wait for the whole solve. The parent stays responsive: on Ctrl-C it kills the child, removes
-    the child's temporary results folder (and the parent folders it created, if empty) and exits
-    with code 130, leaving earlier results intact.
+    wait for the whole solve. The parent stays responsive: on Ctrl-C or SIGTERM it kills the
+    child's process group (the child, its compiler and figure writers), removes the child's
+    temporary results folder, its compile folders in the cache and the parent folders it created
+    (if empty), and exits with code 130 or 143, leaving earlier results intact. A child killed
+    from outside (the OOM killer) is reported in one line, with exit code 128 + its signal.
     """
     import multiprocessing as mp  # noqa: PLC0415
     import shutil  # noqa: PLC0415
