@@ -94,6 +94,8 @@ def _build_parser() -> argparse.ArgumentParser:
     add_sweep_parser(sub)
     from rlocp.export.folder import add_export_parser  # noqa: PLC0415
     add_export_parser(sub)
+    from rlocp.closedloop.cli import add_montecarlo_parser  # noqa: PLC0415
+    add_montecarlo_parser(sub)
     return parser
 
 
@@ -242,8 +244,13 @@ def _cmd_export(args) -> int:
     return cmd_export(args)
 
 
+def _cmd_montecarlo(args) -> int:
+    from rlocp.closedloop.cli import cmd_montecarlo  # noqa: PLC0415
+    return cmd_montecarlo(args)
+
+
 _COMMANDS = {"info": _cmd_info, "solve": _cmd_solve, "report": _cmd_report, "sweep": _cmd_sweep,
-             "export": _cmd_export}
+             "export": _cmd_export, "montecarlo": _cmd_montecarlo}
 
 
 #: Exit code when stdout is closed early (``rlocp info … | head``), as for a process killed by SIGPIPE.
