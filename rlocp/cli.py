@@ -132,6 +132,10 @@ def _solve_in_this_process(args, problem, methods, out) -> int:
     print(f"results in {out}/")
     for run in runs:
         print(runner.summary_line(run.metrics))
+    from rlocp import store  # noqa: PLC0415
+    from rlocp.report.verdict import verdict_lines  # noqa: PLC0415
+    for line in verdict_lines(store.read_run(out)["verdict"]):  # the verdict run.json holds
+        print(line)
     failed_ocp = [r.name for r in runs if r.name in runner.OCP_METHODS and not r.plan.success]
     return EXIT_OCP_FAILED if failed_ocp else 0
 

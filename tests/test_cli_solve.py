@@ -103,6 +103,14 @@ def test_solve_writes_results_and_is_reproducible(tmp_path):
         for k in TIMING_KEYS:
             a.pop(k), b.pop(k)
         assert a == b
+    # the summary ends with run.json's verdict: headline, runner-up and margin, a line per loser
+    from rlocp.report.verdict import verdict_lines  # noqa: PLC0415
+    verdict = json.loads((outs[0] / "run.json").read_text())["verdict"]
+    lines = verdict_lines(verdict)
+    assert proc.stdout.rstrip("\n").splitlines()[-len(lines):] == lines
+    assert lines[0].startswith("verdict: ") and verdict["runner_up"] in lines[1] and verdict["margin"] in lines[1]
+    losers = [n for n in verdict["ranking"] if n != verdict["recommended"]]
+    assert losers and [ln.split(":")[0].strip() for ln in lines[2:]] == losers
     # the task-level plan fails at the singularity: a result, not an error
     assert _metrics(outs[0], "task-level")["success"] is False
     assert _metrics(outs[0], "task-level")["failure_time"] is not None

@@ -263,3 +263,16 @@ def judge_runs(runs: Sequence) -> dict:
     objects: ``name``, ``plan``, ``sim``, ``metrics``), as ``run.json`` records it."""
     return judge([{"name": r.name, "metrics": r.metrics, "solver": r.plan.stats or None,
                    "sim": evidence(r.sim.arrays()), "plan": evidence(r.plan.arrays(), PLAN_KEYS)} for r in runs])
+
+
+def verdict_lines(verdict: Mapping) -> list[str]:
+    """The verdict (:func:`judge`'s result, as ``run.json`` holds it) as lines of the terminal
+    summary: the headline, the runner-up and the margin, then one line per method that was not
+    recommended, with why (best first)."""
+    lines = [f"verdict: {verdict['headline']}"]
+    if verdict.get("runner_up"):
+        lines.append(f"  runner-up: {verdict['runner_up']}; margin: {verdict['margin']}")
+    for name in verdict["ranking"]:
+        if name != verdict.get("recommended"):
+            lines.append(f"  {name}: {verdict['reasons'][name]}")
+    return lines
