@@ -198,6 +198,12 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
     monkeypatch.setattr(guess_module, "terminal_joint_angles", lambda fns: calls.append(fns.settings.N) or real(fns))
     plan = ReducedOcp(st).run(problem)
     assert [r["N"] for r in plan.stats["continuation"]] == [4]
+    # the coarser grid's build is recorded, and the report's build column adds it to the final grid's
+    from rlocp.report.tables import time_cells
+    rec = plan.stats["continuation"][0]
+    assert rec["t_solver_build"] > 0 and rec["t_template"] >= 0
+    build = sum(r["t_solver_build"] + r["t_template"] for r in (plan.stats, rec))
+    assert float(time_cells({"wall_time": 1e3}, plan.stats)[0]) == pytest.approx(build, abs=0.006)
     if first_grid_converges:
         assert plan.success and calls == [4], calls
         assert plan.stats["warm_start"] == "grid-continuation"

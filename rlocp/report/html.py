@@ -1,8 +1,8 @@
 """Self-contained comparison report (``report.html`` and ``report.md``) from stored results.
 
 The report reads only what ``rlocp solve`` wrote: ``run.json``, each ``<method>/metrics.json``,
-``solver.json``, the PNG figures and the GIF animations, all embedded as base64 data URIs (the
-page needs no other file). It never solves anything, so ``rlocp report DIR`` regenerates it at any
+``solver.json``, the PNG figures and the 3-D view, all embedded in the page (images as base64
+data URIs; the page needs no other file). It never solves anything, so ``rlocp report DIR`` regenerates it at any
 time.
 
 Figures are laid out in rows by their aspect (:func:`layout_rows`): images of one row share one
@@ -248,7 +248,7 @@ pre {{ background: #f6f6f6; padding: 0.5em; overflow-x: auto; }}
 <p class="note">{e(INDEX_NOTE)}</p>
 <h3>Time of each method</h3>{times}
 <p class="note">Build and compile: the NLP's template and its C compile (once per robot, grid and settings;
-cached, so a second run skips it). A grid continuation's coarser solves count as the guess.</p>
+cached, so a second run skips it), a grid continuation's coarser grids included; their Ipopt solves count as the guess.</p>
 <h2>Outcome of each method</h2><ul>{reasons}</ul>
 <h2>3-D view</h2>{view}
 <h2>Figures</h2>{overlay}{motion}

@@ -68,13 +68,15 @@ def time_cells(metrics: Mapping, solver: Mapping | None) -> list[str]:
     Ipopt's solve, the rest of its planning (the guess, a warm start or grid continuation run
     for it, the heuristics' planning) and the simulation, s.
 
-    ``t_solver_build`` and ``t_template`` of an OCP's ``solver.json`` are the build of its final
-    grid; a grid continuation's coarser solves (with their own build) count as its guess. A
-    heuristic has no build and no Ipopt solve: its whole planning time is "other".
+    The build is ``t_solver_build`` + ``t_template`` of an OCP's ``solver.json`` (its final grid)
+    and of each coarser solve of its grid continuation (the ``continuation`` records); those
+    solves' Ipopt time counts as "other". A heuristic has no build and no Ipopt solve: its whole
+    planning time is "other".
     """
     wall = metrics.get("wall_time")
     st = solver if solver and "return_status" in solver else {}
-    build = (st.get("t_solver_build") or 0.0) + (st.get("t_template") or 0.0) if st else None
+    build = sum((r.get("t_solver_build") or 0.0) + (r.get("t_template") or 0.0)
+                for r in [st, *(st.get("continuation") or [])]) if st else None
     solve = st.get("t_solve") if st else None
     other = wall - (build or 0.0) - (solve or 0.0) if wall is not None else None
     fmt = lambda x: "—" if x is None else f"{x:.2f}"  # noqa: E731
