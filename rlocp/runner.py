@@ -234,11 +234,11 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
     from rlocp.report.background import BackgroundJobs  # noqa: PLC0415
     started = datetime.now(timezone.utc).isoformat()
     runs = []
-    # A method's figures and animation are drawn in a forked child while the next method plans.
+    # A method's figures are drawn in a forked child while the next method plans.
     with BackgroundJobs(max_running=FIGURE_JOBS if figures else 0) as drawing:
         for name in methods:
             run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
-            log(f"[{name}] writing its results{' (figures and animation in the background)' if figures else ''} ...")
+            log(f"[{name}] writing its results{' (figures in the background)' if figures else ''} ...")
             with _writing(tmp):
                 store.write_method(tmp / name, run.plan, run.sim, run.metrics)
             if figures:

@@ -37,7 +37,6 @@ PLAN_FILE = "plan.npz"
 SIM_FILE = "sim.npz"
 METRICS_FILE = "metrics.json"
 SOLVER_FILE = "solver.json"
-ANIMATION_FILE = "capture.gif"
 COMPARISON_FOLDER = "comparison"
 VIEW_FILE = "view3d.json"
 

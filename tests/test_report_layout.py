@@ -1,7 +1,6 @@
 """The report reads well: self-contained (figures as data URIs, the 3-D view's script inline),
 figures in rows by aspect and shown near their drawn size, a readable |ω_base| envelope, overlaid
-runs that stay apart, animation axes that hold the whole motion, 3-D views of spatial robots, and a
-screenshot of the whole page."""
+runs that stay apart, 3-D views of spatial robots, and a screenshot of the whole page."""
 
 from __future__ import annotations
 
@@ -18,7 +17,6 @@ import pytest
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.problem import load_problem
 from rlocp.report import figures
-from rlocp.report.animation import animation_limits, write_animation
 from rlocp.report.geometry import arm_points, base_outline, target_outline
 from rlocp.report.html import CONTENT_WIDTH, GAP, MAX_ZOOM, write_report
 from rlocp.report.view3d import write_view
@@ -136,17 +134,6 @@ def test_overlaid_runs_get_distinct_line_styles_and_markers(stationary_run, monk
     assert lines["a"].get_marker() != lines["b"].get_marker()
 
 
-def test_animation_axes_hold_the_robot_and_target_in_every_frame(stationary_run):
-    problem, plan, sim = stationary_run
-    limits = animation_limits(problem, sim, frames=len(sim.t))
-    T = float(problem.T)
-    for k in range(len(sim.t)):
-        pts = np.vstack([*arm_points(problem, sim.q[k]), base_outline(problem, sim.q[k]),
-                         *target_outline(problem.target, sim.t[k], T)])
-        for d, (lo, hi) in enumerate(limits):
-            assert lo <= pts[:, d].min() and pts[:, d].max() <= hi, (k, d)
-
-
 @pytest.fixture(scope="module")
 def spatial_run():
     """The tumbling box and the dual UR5: a short made-up motion of the joints (no simulation)."""
@@ -166,13 +153,19 @@ def test_spatial_robots_get_a_3d_view(spatial_run, monkeypatch, tmp_path):
     drawn = []
     monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig) or path)
     figures.plot_xy_motion([("ocp", problem, plan, sim)], "unused.png")
-    assert drawn[0].axes[0].name == "3d"
+    fig, ax = drawn[0], drawn[0].axes[0]
+    assert ax.name == "3d"
+    # legible: a larger panel, one scale on every axis, at most 5 ticks an axis, the target light
+    assert tuple(fig.get_size_inches()) >= (7.0, 6.0)
+    ranges = np.array([np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()), np.ptp(ax.get_zlim())])
+    np.testing.assert_allclose(ax.get_box_aspect() / ax.get_box_aspect().max(), ranges / ranges.max(), rtol=1e-9)
+    for axis, (lo, hi) in zip((ax.xaxis, ax.yaxis, ax.zaxis), (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())):
+        ticks = [t for t in axis.get_ticklocs() if lo <= t <= hi]
+        assert 2 <= len(ticks) <= 5, ticks
+    target = [ln for ln in ax.get_lines() if ln.get_zorder() == 0]
+    assert target and max(ln.get_alpha() for ln in target) <= 0.6
     # the target is its box: 12 edges, posed by target.pose at T
     assert len(target_outline(problem.target, problem.T, problem.T)) == 12
-    gif = write_animation(tmp_path / "capture.gif", problem, sim, label="ocp", frames=3)
-    from PIL import Image
-    with Image.open(gif) as im:
-        assert im.n_frames == 3
 
 
 def test_tumbling_target_gets_its_angular_velocity_figure(spatial_run, stationary_run, tmp_path):
@@ -218,21 +211,3 @@ def test_only_an_ocp_bound_is_drawn_on_S(stationary_run, monkeypatch):
     labels = [[ln.get_label() for ln in fig.axes[0].get_lines()] for fig in drawn]
     assert not any(lb.startswith("OCP bound") for lb in labels[0])
     assert "OCP bound 0.5 (held at the nodes)" in labels[1]
-
-
-@pytest.mark.parametrize("which", ["planar", "spatial"])
-def test_blitted_animation_has_the_pixels_of_a_full_redraw(which, stationary_run, spatial_run, tmp_path):
-    """Drawing the axes once and the moving artists per frame gives every frame's pixels exactly
-    as redrawing the whole figure does, on 2-D and 3-D axes."""
-    from PIL import Image, ImageSequence
-    problem, _, sim = stationary_run if which == "planar" else spatial_run
-    frames = {}
-    for blit in (True, False):
-        gif = write_animation(tmp_path / f"{blit}.gif", problem, sim, label="x", frames=5, blit=blit)
-        with Image.open(gif) as im:
-            frames[blit] = [np.asarray(f.convert("RGB")).copy() for f in ImageSequence.Iterator(im)]
-    assert len(frames[True]) == len(frames[False]) == min(5, len(sim.t))
-    for a, b in zip(frames[True], frames[False]):
-        np.testing.assert_array_equal(a, b)
-    # the frames differ from each other: the arms move
-    assert any(np.any(frames[True][0] != f) for f in frames[True][1:])

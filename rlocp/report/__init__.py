@@ -1,6 +1,7 @@
-"""Reports of stored results: paper-style figures (:mod:`rlocp.report.figures`), the animation
-(:mod:`rlocp.report.animation`), what both draw (:mod:`rlocp.report.geometry`: links, base, the
-target's outline, the scene's bounds) and the HTML/Markdown report (:mod:`rlocp.report.html`).
+"""Reports of stored results: the verdict (:mod:`rlocp.report.verdict`), paper-style figures
+(:mod:`rlocp.report.figures`), what they draw (:mod:`rlocp.report.geometry`: links, base, the
+target's outline, the scene's bounds), the 3-D view (:mod:`rlocp.report.view3d`) and the
+HTML/Markdown report (:mod:`rlocp.report.html`).
 
 Nothing here solves or simulates; everything reads results. matplotlib is imported inside the
 functions that draw.

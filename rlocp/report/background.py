@@ -1,6 +1,6 @@
 """Figure writing in forked background processes, so that it overlaps the next method's planning.
 
-A method's figures and animation take seconds of matplotlib and need nothing but its finished
+A method's figures take seconds of matplotlib and need nothing but its finished
 results, while the next method's planner or Ipopt uses one core. :class:`BackgroundJobs` runs
 each job in a child forked from this process (no pickling: the child has the results already), at
 most ``max_running`` at a time, and :meth:`BackgroundJobs.wait` turns a child's failure into one

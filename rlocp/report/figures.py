@@ -75,9 +75,11 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
     per run (paper Figs 2, 8, 11, 12, 15, 19).
 
     Draws the end-effector paths (dotted), snapshots of the arms (darker with time, the last one
-    thicker), the base at the start and the end, the target's outline at T (its shape posed by
-    ``target.pose``; at t = 0 too, faint, when it moves), the grapple points at T with their path
-    over [0, T], and the start points. The axes hold the robot and the target over the whole motion.
+    thicker), the base at the start and the end, the target's outline at T, light (its shape posed
+    by ``target.pose``; at t = 0 too, fainter, when its centre moves or the robot is planar), the
+    grapple points at T with their path over [0, T], and the start points. The axes hold the robot
+    and the target over the whole motion, at one scale on every axis; a 3-D view is a larger panel
+    with four ticks an axis and the legend below it.
 
     Parameters
     ----------
@@ -93,7 +95,7 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
         Side of the square drawn for the base, m.
     """
     spatial = not runs[0][1].robot.planar
-    fig, axes = _figure(1, len(runs), width=5.0, height=5.0,
+    fig, axes = _figure(1, len(runs), width=7.0 if spatial else 5.0, height=6.0 if spatial else 5.0,
                         subplot_kw={"projection": "3d"} if spatial else {})
     dims = (0, 1, 2) if spatial else (0, 1)
     for ax, (label, problem, plan, sim) in zip(axes[0], runs):
@@ -106,9 +108,10 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
             return ax.plot(*(pts[:, d] for d in dims), *args, **kw)
 
         ts = np.linspace(0.0, T, 200)
-        for t, alpha in ((0.0, 0.3), (T, 1.0)):
-            for j, poly in enumerate(target_outline(target, t, T)):
-                line(poly, color="0.3", lw=1.0 if alpha == 1.0 else 0.7, alpha=alpha, zorder=0,
+        moves = np.linalg.norm(np.subtract(target.pose(0.0, T)[0], target.pose(T, T)[0])) > 1e-6
+        for t, alpha in ((0.0, 0.2), (T, 0.6))[0 if moves or not spatial else 1:]:
+            for j, poly in enumerate(target_outline(target, t, T)):  # light: the arms end on it
+                line(poly, color="0.45", lw=0.8 if alpha > 0.5 else 0.6, alpha=alpha, zorder=0,
                      label="target at T" if (t == T and j == 0) else None)
         if not spatial:
             from matplotlib.patches import Circle  # noqa: PLC0415
@@ -128,9 +131,10 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
             qs = [sim.q[i] for i in idx]
             for j, i in enumerate(idx):
                 pts = arm_points(problem, sim.q[i])
-                shade = 0.25 + 0.75 * j / max(len(idx) - 1, 1)
+                shade = (0.15 if spatial else 0.25) + (0.85 if spatial else 0.75) * j / max(len(idx) - 1, 1)
                 for k in show:
-                    line(pts[k], "-o", color=cols[k], alpha=shade, ms=2.5, lw=2.0 if i == idx[-1] else 1.0)
+                    line(pts[k], "-o", color=cols[k], alpha=shade, ms=2.0 if spatial else 2.5,
+                         lw=2.0 if i == idx[-1] else (0.8 if spatial else 1.0))
             for i, ls in ((0, ":"), (-1, "-")):
                 line(base_outline(problem, sim.q[i], base_size), color="k", ls=ls, lw=1)
             for k in range(robot.n_arms):
@@ -141,21 +145,27 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
             ee = sim.ee_positions.reshape(-1, sim.ee_positions.shape[-1])
             lo[: ee.shape[1]] = np.minimum(lo[: ee.shape[1]], ee.min(axis=0))
             hi[: ee.shape[1]] = np.maximum(hi[: ee.shape[1]], ee.max(axis=0))
+        ax.set_xlabel("X (m)")
+        ax.set_ylabel("Y (m)")
+        if spatial:  # each axis its own range, at one scale (the box's sides in proportion)
+            from matplotlib.ticker import MaxNLocator  # noqa: PLC0415
+            ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]), zlabel="Z (m)")
+            ax.set_box_aspect(tuple(hi - lo), zoom=1.0)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+                axis.set_major_locator(MaxNLocator(nbins=4))
+            ax.tick_params(labelsize=8, pad=1)
+            ax.set_title(f"{label}: motion (3-D view)")
+            if ax is axes[0, 0]:  # one legend below the panels: the same entries in each
+                fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8,
+                           frameon=False)
+            continue
         limits = equal_limits(lo, hi, dims)
         ax.set_xlim(*limits[0])
         ax.set_ylim(*limits[1])
-        ax.set_xlabel("X (m)")
-        ax.set_ylabel("Y (m)")
-        if spatial:
-            ax.set_zlim(*limits[2])
-            ax.set_zlabel("Z (m)")
-            ax.set_box_aspect((1.0, 1.0, 1.0))
-            ax.set_title(f"{label}: motion (3-D view)")
-        else:
-            ax.set_aspect("equal")
-            ax.set_title(f"{label}: motion in the X–Y plane")
-            ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7, loc="upper left" if spatial else "best")  # 3-D: clear of the z axis
+        ax.set_aspect("equal")
+        ax.set_title(f"{label}: motion in the X–Y plane")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7, loc="best")
     return _save(fig, path)
 
 

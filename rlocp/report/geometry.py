@@ -1,9 +1,9 @@
-"""What the figures and the animation draw, as plain point arrays: the robot's links, its base, the
-target's outline at a time (from ``target.shape`` and ``target.pose``), and the box that holds all
-of it over a whole motion.
+"""What the figures draw, as plain point arrays: the robot's links, its base, the target's outline
+at a time (from ``target.shape`` and ``target.pose``), and the box that holds all of it over a
+whole motion.
 
-Nothing here imports matplotlib; :mod:`rlocp.report.figures` and :mod:`rlocp.report.animation`
-draw these arrays either in the X–Y plane (planar robots) or on 3-D axes (spatial robots).
+Nothing here imports matplotlib; :mod:`rlocp.report.figures` draws these arrays either in the X–Y
+plane (planar robots) or on 3-D axes (spatial robots).
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ def scene_bounds(problem, qs: Sequence[np.ndarray], ts: Sequence[float], base_si
     ----------
     problem : Problem
     qs : sequence of ndarray, shape (nq,)
-        Configurations drawn (e.g. every animation frame).
+        Configurations drawn (e.g. the snapshots of a motion).
     ts : sequence of float
         Times at which the target is drawn, s.
     base_size : float
