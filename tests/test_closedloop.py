@@ -193,3 +193,30 @@ def test_torque_limit_and_computed_torque_run(planar):
     cl = execute(problem, plan, st, seed=0)["closed-loop"]
     assert np.abs(cl.sim.tau).max() <= 0.5 + 1e-12
     assert cl.metrics["captured"]
+
+
+def test_a_failed_replan_keeps_the_old_plan_and_is_recorded(planar, monkeypatch):
+    """retarget on a non-finite prediction fails without raising; in an execution, replans that
+    fail are recorded with their status and the run goes on with the old plan."""
+    import importlib
+    ex = importlib.import_module("rlocp.closedloop.execute")  # the module (the package exports the function)
+    from rlocp.closedloop.replan import Reference, ReplanOutcome, retarget
+
+    problem, plan = planar
+    robot = problem.robot
+    ref = Reference(plan.t, plan.q[:, robot.nqb:], plan.v[:, robot.nb:])
+    bad = np.full((robot.n_arms, 2), np.nan)
+    out = retarget(robot, ref, 5.0, problem.T, plan.q[50], bad, np.zeros_like(bad), problem.tolerances)
+    assert not out.success and out.status == "failed" and out.reference is None
+
+    def failing(robot, ref, t_s, *args, **kwargs):
+        if t_s > 0:
+            return ReplanOutcome(False, "failed", "forced failure", None, (1.0, 1.0), (1.0, 1.0), 1)
+        return retarget(robot, ref, t_s, *args, **kwargs)
+
+    monkeypatch.setattr(ex, "retarget", failing)
+    res = execute(problem, plan, ClosedLoopSettings(estimate_errors=EstimateErrors(center=0.005)), seed=1)
+    cl = res["closed-loop"]
+    assert cl.stats["failed"] == cl.stats["estimates"] > 10 and cl.stats["replanned"] == 0
+    assert all(r["status"] == "failed" and r["message"] == "forced failure" for r in cl.replans[1:])
+    assert np.allclose(cl.sim.q, res["open-loop"].sim.q, atol=1e-12)

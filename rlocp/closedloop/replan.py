@@ -106,10 +106,13 @@ def reactionless_projectors(robot, phi: np.ndarray) -> np.ndarray:
     nb, ang = robot.nb, list(robot.base_angular)
     out = np.empty((len(phi), robot.n_phi, robot.n_phi))
     for k, ph in enumerate(phi):
-        M = pin.crba(model, data, robot.configuration(ph))
-        M = np.triu(M) + np.triu(M, 1).T
-        A = np.linalg.solve(M[:nb, :nb], M[:nb, nb:])[ang]
-        out[k] = np.eye(robot.n_phi) - np.linalg.pinv(A) @ A
+        M = pin.crba(model, data, robot.configuration(ph))  # upper triangle; M_bm is in it
+        Mbb = np.triu(M[:nb, :nb])
+        A = np.linalg.solve(Mbb + np.triu(Mbb, 1).T, M[:nb, nb:])[ang]
+        try:
+            out[k] = np.eye(robot.n_phi) - A.T @ np.linalg.solve(A @ A.T, A)
+        except np.linalg.LinAlgError:  # A loses rank (a singular pose)
+            out[k] = np.eye(robot.n_phi) - np.linalg.pinv(A) @ A
     return out
 
 
@@ -168,13 +171,18 @@ def retarget(robot, ref: Reference, t_s: float, T: float, q_meas: np.ndarray, go
 
     r, J = residual(phi_n[-1], dphi_n[-1])
     before = errors(r)
+    if not np.all(np.isfinite(r)):
+        return ReplanOutcome(False, "failed", "the predicted terminal errors are not finite", None, before, before, 0)
     if before[0] < threshold * tolerances.position and before[1] < threshold * tolerances.velocity:
         return ReplanOutcome(True, "skipped", "predicted errors below the threshold", None, before, before, 0)
     c_tot = np.zeros(3 * n)
     it = 0
     for it in range(1, iterations + 1):
         A_mat = np.vstack([J @ D[-1], J @ PW[-1]])
-        c = -np.linalg.lstsq(A_mat, r, rcond=1e-10)[0]
+        try:
+            c = -np.linalg.lstsq(A_mat, r, rcond=1e-10)[0]
+        except np.linalg.LinAlgError as exc:
+            return ReplanOutcome(False, "failed", f"least squares failed: {exc}", None, before, before, it)
         c_tot += c
         r, J = residual(phi_n[-1] + D[-1] @ c_tot, dphi_n[-1] + PW[-1] @ c_tot)
         e = errors(r)

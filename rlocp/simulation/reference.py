@@ -86,9 +86,7 @@ class JointReference:
         Σ_i s^i CD[i]`` and ``s = (t − t_k)/h_k`` (clamped to [0, 1] by :meth:`stacked` only)."""
         t = np.asarray(t, dtype=float)
         k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self._h) - 1)
-        h = np.asarray(self._h)[k]
-        t_k = self.t[k] if self.t.size > 1 else np.zeros_like(t)
-        return t_k, 1.0 / h, self._CD[k]
+        return self.t[k], 1.0 / np.asarray(self._h)[k], self._CD[k]
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """φ_d (rad) and φ̇_d (rad/s) at time ``t`` (s), each shape (n,)."""
@@ -96,8 +94,11 @@ class JointReference:
         return r[: self.n], r[self.n:]
 
     def eval_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """φ_d and φ̇_d at many times, each shape (len(t), n)."""
-        out = np.array([self.stacked(float(ti)) for ti in np.asarray(t, dtype=float)]).reshape(-1, 2 * self.n)
+        """φ_d and φ̇_d at many times, each shape (len(t), n) (vectorized :meth:`stacked`)."""
+        t = np.asarray(t, dtype=float).ravel()
+        t_k, inv_h, CD = self.pieces(t)
+        s = np.clip((t - t_k) * inv_h, 0.0, 1.0)
+        out = np.einsum("mi,mij->mj", s[:, None] ** np.arange(6), CD)
         return out[:, : self.n], out[:, self.n:]
 
 
