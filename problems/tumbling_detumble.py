@@ -3,7 +3,8 @@
 The capture is problems/tumbling.py's; the post-grasp phase needs the bus's mass (80 kg here,
 with its principal moments 100 : 140 : 190 kg·m² from the target) and the detumble settings. Two
 cases, each with and without reaction wheels: the 1.7 deg/s tumble of tumbling.py and a 2.3 deg/s
-one (the same state at T, ω scaled by 4/3). Run with
+one (the same state at T, ω scaled by 4/3). The planar version of the same on the paper's model
+(problems/spinning.py, a 1 m disc of 80 kg) closes the list. Run with
 ``python -m rlocp.postcapture.run problems/tumbling_detumble.py``.
 """
 
@@ -17,17 +18,23 @@ from rlocp.postcapture.run import DetumbleCase
 from rlocp.problem import load_problem
 
 _BASE = load_problem(__file__.replace("tumbling_detumble.py", "tumbling.py"))
+_PLANAR = load_problem(__file__.replace("tumbling_detumble.py", "spinning.py"))
 problem = replace(_BASE, name="tumbling_detumble")
 _FAST = replace(problem, name="tumbling_detumble_fast",
                 target=replace(problem.target, omega=tuple(4.0 / 3.0 * np.asarray(problem.target.omega))))
 
 _PAYLOAD = Payload(mass=80.0)
 _WHEELS = WheelSettings(capacity=10.0, max_torque=0.5)  # N·m·s per axis, ≥ 2|L| of either case
-_PLAN = DetumbleSettings(horizon=40.0, N=8, substeps=2, tau_max=20.0, force_max=50.0, moment_max=50.0)
+_PLAN = DetumbleSettings(horizon=40.0, N=4, substeps=2, tau_max=20.0, force_max=50.0, moment_max=50.0,
+                         rate_weight=1.0)
 
 cases = (
     DetumbleCase("slow-no-wheels", problem, _PAYLOAD, GraspSettings(), _PLAN),
     DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
     DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
+    DetumbleCase("planar-no-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
+                 replace(_PLAN, horizon=20.0, N=4, substeps=1, rate_weight=0.0)),
+    DetumbleCase("planar-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
+                 replace(_PLAN, horizon=20.0, N=4, substeps=1, rate_weight=0.0, wheels=WheelSettings(capacity=1.0, max_torque=0.1))),
 )

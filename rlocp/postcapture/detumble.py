@@ -54,6 +54,10 @@ class DetumbleSettings:
         dynamics are nearly affine). The exact one is an SX expression of ~1.8 M instructions
         per RK4 step for the planar model and far more for the spatial one; L-BFGS converged
         slowly in the planar tests.
+    rate_weight : float
+        Weight of ``∫ |φ̇|² dt`` (joint rates in units of 0.01 rad/s against torques in units of
+        0.01 N·m) in the objective: a smoother detumble, and curvature on the states for the
+        Gauss–Newton Hessian.
     acceptable_tol : float
         Ipopt's ``acceptable_tol`` (the scaled optimality error of an acceptable point); the
         constraints must still hold to ``acceptable_constr_viol_tol`` = 1e-9.
@@ -76,6 +80,7 @@ class DetumbleSettings:
     hessian: str = "gauss-newton"
     baumgarte: float = 0.1
     acceptable_tol: float = 1e-3
+    rate_weight: float = 0.0
 
     def validate(self) -> None:
         """Check every field; raise :class:`InputError` naming the bad one."""
@@ -83,6 +88,7 @@ class DetumbleSettings:
             _positive(getattr(self, name), f"detumble {name}")
         _positive(self.baumgarte, "detumble baumgarte (1/s)", allow_zero=True)
         _positive(self.acceptable_tol, "detumble acceptable_tol")
+        _positive(self.rate_weight, "detumble rate_weight", allow_zero=True)
         for name in ("N", "substeps", "max_iter"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -166,7 +172,7 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
     robot, nq, nv, nw, n = red.robot, red.nq, red.nv, red.nw, red.n
     nx, nu, N = nq + nv + nw, n + nw, settings.N
     h = settings.horizon / N
-    xs, us = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+    xs, us = ca.MX.sym("x", nx), ca.MX.sym("u", nu)  # MX: the dynamics stay calls, their derivatives built once
     step = ca.Function("step", [xs, us], [_rk4(fun["dynamics"], fun["normalize"], xs, us, h / settings.substeps,
                                                settings.substeps, nq)])
     X, U = ca.MX.sym("X", nx, N + 1), ca.MX.sym("U", nu, N)
@@ -210,6 +216,9 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
         lbu[n:, :], ubu[n:, :] = -settings.wheels.max_torque, settings.wheels.max_torque
     tau_scale = 1e-2  # N·m: the objective's unit, so that it is O(1) for the tumbling targets
     J = h * ca.sumsqr(U) / (settings.horizon * tau_scale ** 2)
+    joint_rows = [nq + red.nb + i for i in range(n)]
+    if settings.rate_weight:
+        J = J + settings.rate_weight * h * ca.sumsqr(X[joint_rows, 1:]) / (settings.horizon * tau_scale ** 2)
     z = ca.veccat(X, U)
     nlp = {"x": z, "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.max_iter": settings.max_iter, "ipopt.tol": settings.tol, "ipopt.print_level": settings.print_level,
@@ -220,7 +229,10 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
     elif settings.hessian == "gauss-newton":
         nz = z.shape[0]
         zs, lf, lg = ca.MX.sym("x", nz), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp["g"].shape[0])
-        diag = np.concatenate([np.zeros(nx * (N + 1)), np.full(nu * N, 2 * h / (settings.horizon * tau_scale ** 2))])
+        w = 2 * h / (settings.horizon * tau_scale ** 2)
+        dx = np.zeros((N + 1, nx))
+        dx[1:, joint_rows] = settings.rate_weight * w
+        diag = np.concatenate([dx.ravel(), np.full(nu * N, w)])
         H = ca.MX(ca.Sparsity.diag(nz), 1) * 0 + lf * ca.DM(ca.Sparsity.diag(nz), diag)
         opts["hess_lag"] = ca.Function("nlp_hess_l", [zs, ca.MX.sym("p", 0), lf, lg], [H],
                                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
