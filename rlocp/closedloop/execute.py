@@ -8,8 +8,9 @@ describes the model and how to read the figures.
 Timing. The estimate issued at ``t_k`` is answered by :func:`rlocp.closedloop.replan.retarget`,
 timed on the wall clock. A replan that takes longer than ``replan_budget`` is discarded (a
 deadline miss) and the old reference stays; one that fails keeps the old reference and is
-recorded with its status. A new reference is applied from ``t_k`` + its measured compute time;
-it equals the old one until ``t_k + replan_budget``, where its correction starts.
+recorded with its status. A new reference is applied from the first output or reference sample
+at or after ``t_k`` + its measured compute time; it equals the old one until
+``t_k + replan_budget``, where its correction starts.
 """
 
 from __future__ import annotations
@@ -184,7 +185,9 @@ class _Runner:
             entry = dict(t=float(t_k), status=status, wall=w, applied_at=None, before=res.residual_before,
                          after=res.residual_after, message=res.message)
             if status == "replanned":
-                t_apply = t_k + w
+                # from the first output or reference sample at or after t_k + the measured time
+                grid = np.r_[self.t_out, ref.t]
+                t_apply = float(grid[grid >= t_k + w - 1e-12].min())
                 if not (ok := self._piece(t, t_apply, ref, out)):
                     break
                 t, ref = t_apply, res.reference
