@@ -34,7 +34,7 @@ cases = (
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
     DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
     DetumbleCase("planar-no-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
-                 replace(_PLAN, horizon=20.0, N=4, substeps=1, rate_weight=0.0)),
+                 replace(_PLAN, horizon=20.0, N=4, substeps=1)),
     DetumbleCase("planar-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
-                 replace(_PLAN, horizon=20.0, N=4, substeps=1, rate_weight=0.0, wheels=WheelSettings(capacity=1.0, max_torque=0.1))),
+                 replace(_PLAN, horizon=20.0, N=4, substeps=1, wheels=WheelSettings(capacity=1.0, max_torque=0.1))),
 )
