@@ -49,7 +49,7 @@ def test_rate_term_adds_to_the_energy_in_both_transcriptions(name):
 
     def red_args(fns):
         kin = KinematicReduced(fns)
-        phim, dphim = kin.midpoint(phi, dphi, u, h)
+        phim, dphim, _ = kin.midpoint(phi, dphi, u, h)
         vb = np.asarray(kin.velocity(fns.robot.configuration(phim), dphim)).ravel()[:kin.n_lin]
         return phim, dphim, u, np.zeros(fns.sizes.nb), vb, h, fns.base_values()
 
@@ -64,7 +64,7 @@ def test_rate_term_adds_to_the_energy_in_both_transcriptions(name):
     a = np.concatenate([rng.normal(scale=0.01, size=nb), u])
 
     def full_args(fns):
-        return q, v, a, h
+        return q, v, a, h, np.zeros(fns.sizes.nv)
 
     e = _costs(p, OcpSettings, "energy", full_interval, full_args)
     both = _costs(p, OcpSettings, (("energy", 1.0), ("rate", w)), full_interval, full_args)

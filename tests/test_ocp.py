@@ -94,7 +94,7 @@ def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
         hb = pin.rnea(model, data, qm, v + 0.5 * h * a, np.concatenate([np.zeros(nb), ddphi]))
         ab = -np.linalg.solve(M[:nb, :nb], hb[:nb])
     a = np.concatenate([ab, ddphi])
-    qn, vn, base, tau, _ = (np.asarray(x).ravel() for x in F(q, v, a, h))
+    qn, vn, base, tau, _, _ = (np.asarray(x).ravel() for x in F(q, v, a, h, np.zeros(nv)))
     qm = retract(q, 0.5 * h * v + 0.125 * h ** 2 * a)
     ref = pin.rnea(model, data, qm, v + 0.5 * h * a, a)
     np.testing.assert_allclose(np.concatenate([base, tau]), ref, atol=1e-9)

@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from rlocp.method import Method, resolve_warm_start
+from rlocp.ocp.between import raised_thresholds
 from rlocp.ocp.guess import interpolation_guess, plan_guess, usable_plan_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.progress import note, solve_label
@@ -150,14 +151,15 @@ class OcpMethod(Method):
                              label=solve_label(self.name, st.N), derivatives=st.use_derivatives(problem),
                              threads=st.use_threads())
         plan = values.decode(out.x)
+        S, gjm = self._indices(fns, plan["q"])
+        out, plan, S, gjm, rounds = self._hold_between_nodes(fns, tpl, values, out, plan, S, gjm, problem)
         names = [jn for arm in problem.robot.arms for jn in arm.joint_names]
         shares = rate_bound_shares(plan["v"][:, problem.robot.phi_indices], st.joint_velocity_bounds)
-        S, gjm = self._indices(fns, plan["q"])
         xh = self._task_velocities(fns, plan["q"], plan["v"])
         stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, t_template=0.0 if reused else tpl.t_build,
                      template_reused=reused, warm_start=guess.source, mu_init=ipopt.get("mu_init"),
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
-                     continuation=continuation,
+                     continuation=continuation, between_node_rounds=rounds,
                      rate_bound_share={n: float(v) for n, v in zip(names, shares) if v > 0},
                      min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
                      singularity_threshold=fns.singularity_threshold if st.singularity_bound else None,
@@ -170,12 +172,45 @@ class OcpMethod(Method):
             status, msg = STATUS_SOLVER_FAILED, (f"Ipopt: {out.return_status} after {out.stats['iterations']} "
                                                  f"iterations (max constraint violation "
                                                  f"{out.stats['constraint_violation']:.2e})")
+        if rounds:
+            msg += (f"; singularity bounds raised at the nodes in {len(rounds)} re-solve(s) "
+                    f"({sum(r['iterations'] for r in rounds)} iterations), as the plan dipped "
+                    f"{100 * rounds[0]['dip']:.1f} % below them between the nodes")
         for extra in (guess.note, rate_bound_note(names, shares)):
             if extra:
                 msg += f"; {extra}"
         return PlanResult(method=self.name, success=out.success, status=status, message=msg,
                           t=plan["t"], q=plan["q"], v=plan["v"], task_velocities=xh,
                           singularity_index=S, failure_time=None, tau_ff=plan["tau"], stats=stats)
+
+    def _hold_between_nodes(self, fns, tpl, values, out, plan, S, gjm, problem):
+        """Re-solve from the solution with the singularity thresholds of the nodes raised around
+        every interval where the plan dips below a bound (:mod:`rlocp.ocp.between`), at most
+        ``between_node_rounds`` times; a re-solve that fails leaves the last success. Returns
+        ``(out, plan, S, gjm, rounds)``, ``rounds`` a record per re-solve."""
+        from dataclasses import replace  # noqa: PLC0415
+        st, rounds = fns.settings, []
+        for _ in range(st.between_node_rounds):
+            if not out.success:
+                break
+            raised, dip = raised_thresholds(fns, tpl.layout.unpack(values.p, "node"), plan["t"], S, gjm)
+            if raised is None:
+                break
+            pv = {name: tpl.layout.unpack(values.p, name) for name, _ in tpl.layout.blocks}
+            pv["node"] = raised
+            values = replace(values, x0=out.x, p=tpl.layout.pack(pv))
+            note(f"[{self.name}] the plan dips {100 * dip:.1f} % below a singularity bound between the nodes: "
+                 "raising the nodes' bounds and solving again")
+            again = solve_template(tpl, values, st.ipopt(warm=True, refine=True), compiled=st.use_compiled(problem),
+                                   expand=st.expand, flags=st.compiler_flags, label=solve_label(self.name, st.N),
+                                   derivatives=st.use_derivatives(problem), threads=st.use_threads())
+            rounds.append({"dip": dip, "return_status": again.return_status,
+                           "iterations": again.stats["iterations"], "t_solve": again.stats["t_solve"]})
+            if not again.success:
+                break
+            out, plan = again, values.decode(again.x)
+            S, gjm = self._indices(fns, plan["q"])
+        return out, plan, S, gjm, rounds
 
     def _continuation(self, problem, fns: OcpFunctions, t: np.ndarray):
         """Grid continuation from the interpolation: solve at ``coarse_N``, then at twice that,
@@ -188,7 +223,8 @@ class OcpMethod(Method):
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
             # warm_start=None: the first grid starts from the interpolation, as this run does
-            trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None)).run(problem, initial_plan=plan)
+            trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None, between_node_rounds=0)).run(
+                problem, initial_plan=plan)
             record.append({"N": grid, "return_status": trial.stats["return_status"],
                            "iterations": trial.stats["iterations"], "t_solve": trial.stats["t_solve"],
                            "t_solver_build": trial.stats["t_solver_build"], "t_template": trial.stats["t_template"]})

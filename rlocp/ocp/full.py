@@ -32,7 +32,7 @@ import numpy as np
 from rlocp.ocp.base import OcpMethod
 from rlocp.ocp.guess import lift_guess
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.kinematic import KinematicReduced, rate_square_mean
+from rlocp.ocp.kinematic import KinematicReduced, jerk_directions, jerks, rate_square_mean
 from rlocp.ocp.solve import Constraints, bounds, finish_template, lift_inputs, scale_values
 from rlocp.ocp.stagewise import StageCalls
 from rlocp.ocp.template import NlpTemplate, NlpValues, ParameterLayout
@@ -41,24 +41,32 @@ from rlocp.registry import register
 
 def full_interval(fns) -> ca.Function:
     """One shooting piece of the inverse-dynamics transcription, with a constant generalized
-    acceleration.
+    acceleration and a constant jerk.
 
-    ``F(q, v, a, h) -> (q_next, v_next, base, tau, cost)``: ``a`` (nv,) is the piece's
-    acceleration; ``q_next = retract(q, h·v + h²/2·a)``, ``v_next = v + h·a``; ``base`` (nb,)
-    the base rows of RNEA at the midpoint (``= 0``), ``tau`` (n,) its joint rows (N·m), and
+    ``F(q, v, a, h, j) -> (q_next, v_next, base, tau, reaction_mid, cost)``: ``a`` (nv,) is the
+    piece's acceleration at its start and ``j`` (nv,) its jerk (zero on the base rows; zero
+    without ``midpoint_reactionless``); ``q_next = retract(q, h·v + h²/2·a + h³/6·j)``,
+    ``v_next = v + h·a + h²/2·j``; ``base`` (nb,) the base rows of RNEA at the midpoint (``= 0``),
+    ``tau`` (n,) its joint rows (N·m), ``reaction_mid`` (na,) (3b) at the midpoint, kg·m²/s, and
     ``cost`` the weighted running cost by the midpoint rule.
     """
     sz = fns.sizes
     nb = sz.nb
     q, v, a, h = ca.SX.sym("q", sz.nq), ca.SX.sym("v", sz.nv), ca.SX.sym("a", sz.nv), ca.SX.sym("h")
+    j = ca.SX.sym("j", sz.nv)
     retract = fns.chart.retract
     wts = fns.settings.objective_weights()
-    r = fns.sym["rnea"](retract(q, 0.5 * h * v + 0.125 * h ** 2 * a), v + 0.5 * h * a, a)
-    cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(a[nb:])
-                + wts.get("rate", 0.0) * rate_square_mean(v[nb:], a[nb:], h))
-    return ca.Function("full_interval", [q, v, a, h],
-                       [retract(q, h * v + 0.5 * h ** 2 * a), v + h * a, r[:nb], r[nb:], cost],
-                       ["q", "v", "a", "h"], ["q_next", "v_next", "base", "tau", "cost"], {"cse": True})
+    qm, vm, am = retract(q, 0.5 * h * v + 0.125 * h ** 2 * a + h ** 3 / 48 * j), v + 0.5 * h * a + 0.125 * h ** 2 * j, \
+        a + 0.5 * h * j
+    r = fns.sym["rnea"](qm, vm, am)
+    cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(am[nb:])
+                + wts.get("rate", 0.0) * rate_square_mean(v[nb:], am[nb:], h))
+    react = fns.reaction_map(fns.untranslated(qm)) @ vm[nb:]
+    return ca.Function("full_interval", [q, v, a, h, j],
+                       [retract(q, h * v + 0.5 * h ** 2 * a + h ** 3 / 6 * j), v + h * a + 0.5 * h ** 2 * j, r[:nb],
+                        r[nb:], react, cost],
+                       ["q", "v", "a", "h", "j"], ["q_next", "v_next", "base", "tau", "reaction_mid", "cost"],
+                       {"cse": True})
 
 
 def on_tangent(fn: ca.Function, fns, name: str) -> ca.Function:
@@ -76,20 +84,20 @@ def on_tangent(fn: ca.Function, fns, name: str) -> ca.Function:
 def full_piece(fns, F: ca.Function) -> ca.Function:
     """One piece of the transcription on the tangent decisions, with its continuity defect.
 
-    ``G(q_ref, dq, v, a, h, q_ref_next, dq_next) -> (defect, v_next, base, tau, cost)``: the
-    piece of :func:`full_interval` from ``retract(q_ref, dq)``, and ``defect =
-    error(retract(q_ref_next, dq_next), q_next)`` (nv,), ``= 0`` for continuity.
+    ``G(q_ref, dq, v, a, h, j, q_ref_next, dq_next) -> (defect, v_next, base, tau, reaction_mid,
+    cost)``: the piece of :func:`full_interval` from ``retract(q_ref, dq)``, and
+    ``defect = error(retract(q_ref_next, dq_next), q_next)`` (nv,), ``= 0`` for continuity.
     """
     sz = fns.sizes
     qref, dq, qref1, dq1 = (ca.SX.sym(n, k) for n, k in (("q_ref", sz.nq), ("dq", sz.nv), ("q_ref_next", sz.nq),
                                                           ("dq_next", sz.nv)))
-    v, a, h = ca.SX.sym("v", sz.nv), ca.SX.sym("a", sz.nv), ca.SX.sym("h")
+    v, a, h, j = ca.SX.sym("v", sz.nv), ca.SX.sym("a", sz.nv), ca.SX.sym("h"), ca.SX.sym("j", sz.nv)
     retract = fns.chart.retract
-    qn, vn, base, tau, cost = F(retract(qref, dq), v, a, h)
+    qn, vn, base, tau, react, cost = F(retract(qref, dq), v, a, h, j)
     defect = fns.chart.error(retract(qref1, dq1), qn)
-    return ca.Function("full_piece", [qref, dq, v, a, h, qref1, dq1], [defect, vn, base, tau, cost],
-                       ["q_ref", "dq", "v", "a", "h", "q_ref_next", "dq_next"],
-                       ["defect", "v_next", "base", "tau", "cost"], {"cse": True})
+    return ca.Function("full_piece", [qref, dq, v, a, h, j, qref1, dq1], [defect, vn, base, tau, react, cost],
+                       ["q_ref", "dq", "v", "a", "h", "j", "q_ref_next", "dq_next"],
+                       ["defect", "v_next", "base", "tau", "reaction_mid", "cost"], {"cse": True})
 
 
 @register("ocp")
@@ -141,7 +149,9 @@ class FullOcp(OcpMethod):
         st, sz = fns.settings, fns.sizes
         nv, nb, N, P = sz.nv, sz.nb, st.N, st.substeps
         M = N * P
-        layout = ParameterLayout([("qref", (sz.nq, M + 1)), *fns.problem_blocks(N)])
+        n, na, mid = sz.n, sz.na, st.midpoint_reactionless
+        layout = ParameterLayout([("qref", (sz.nq, M + 1)), *fns.problem_blocks(N),
+                                  *([("jerk_dirs", (n * na, M))] if mid else [])])
         p, par = layout.symbols()
         T = par["T"]
         hp, sv, sa = T / M, 1.0 / T, 1.0 / T ** 2
@@ -154,11 +164,14 @@ class FullOcp(OcpMethod):
         DQ, Vs, As = ca.MX.sym("dq", nv, M + 1), ca.MX.sym("v", nv, M + 1), ca.MX.sym("a", nv, M)
         V, A = sv * Vs, sa * As
         Z = ca.MX.sym("z", fns.lift_size, N)  # the lifted singularity bound's variables, nodes 1..N
-        x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As), ca.vec(Z))
+        LAM = ca.MX.sym("jerk", na if mid else 0, M)  # each piece's jerk along its momentum directions
+        x = ca.vertcat(ca.vec(DQ), ca.vec(Vs), ca.vec(As), ca.vec(Z), ca.vec(LAM))
         QR = par["qref"]
+        JK = ca.vertcat(ca.MX.zeros(nb, M), jerks(par["jerk_dirs"], LAM, n, sa / T) if mid else ca.MX.zeros(n, M))
 
         c, calls = Constraints(), StageCalls()
-        defect, vn, BASE, TAU, cost = calls(piece, M, QR[:, :M], DQ[:, :M], V[:, :M], A, hp, QR[:, 1:], DQ[:, 1:])
+        defect, vn, BASE, TAU, rmid, cost = calls(piece, M, QR[:, :M], DQ[:, :M], V[:, :M], A, hp, JK, QR[:, 1:],
+                                                  DQ[:, 1:])
         c.add("continuity", ca.vec(defect), 0.0, 0.0)
         c.add("continuity", ca.vec(V[:, 1:] - vn), 0.0, 0.0, sv)
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
@@ -166,7 +179,8 @@ class FullOcp(OcpMethod):
         _, sing, clear, *lift = calls(path, N, QR[:, nodes], DQ[:, nodes], V[:, nodes], par["node"],
                                       *lift_inputs(fns, Z))
         react, = calls(react_fn, M, QR[:, 1:], DQ[:, 1:], V[:, 1:])
-        c.add("reactionless", ca.vec(react), 0.0, 0.0, par["reaction_scale"] * sv)
+        c.add("reactionless", ca.vertcat(ca.vec(react), ca.vec(rmid) if mid else ca.MX(0, 1)), 0.0, 0.0,
+              par["reaction_scale"] * sv)
         c.add("singularity", ca.vec(sing), 0.0, np.inf)
         c.add("clearance", ca.vec(clear), 0.0, np.inf)
         c.add_lift(lift)
@@ -193,7 +207,7 @@ class FullOcp(OcpMethod):
         Qref[:, 0] = fns.q0  # the initial state is exactly the reference: δq_0 = 0
         Vg[:, 0] = 0.0
         Ag = np.diff(Vg, axis=1) / hp  # finite-difference accelerations of the guess
-        _, _, _, TAUg, _ = F.map(M)(Qref[:, :M], Vg[:, :M], Ag, hp)
+        _, _, _, TAUg, _, _ = F.map(M)(Qref[:, :M], Vg[:, :M], Ag, hp, np.zeros((nv, M)))
         stau = max(float(np.abs(np.asarray(TAUg)).max()), 1e-8)
 
         dlo, dhi = bounds(st.joint_velocity_bounds, n)
@@ -209,19 +223,24 @@ class FullOcp(OcpMethod):
         lb_v, ub_v = np.full((nv, M + 1), -np.inf), np.full((nv, M + 1), np.inf)
         lb_v[nb:, :], ub_v[nb:, :] = (dlo / sv)[:, None], (dhi / sv)[:, None]
         lb_v[:, 0] = ub_v[:, 0] = 0.0
-        free = np.full(nv * M + fns.lift_size * N, np.inf)
+        mid = st.midpoint_reactionless
+        n_jerk = sz.na * M if mid else 0
+        free = np.full(nv * M + fns.lift_size * N + n_jerk, np.inf)
         lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])
         ubx = np.concatenate([ub_dq.ravel("F"), ub_v.ravel("F"), free])
         z0 = lift_guess(fns, [Qref[:, P * k] for k in range(1, N + 1)])
-        x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F"), z0])
+        x0 = np.concatenate([np.zeros(nv * (M + 1)), (Vg / sv).ravel("F"), (Ag / sa).ravel("F"), z0, np.zeros(n_jerk)])
         pvals = {"qref": Qref, **fns.problem_values(N, stau)}
+        if mid:  # the guess's (3b) rows at each piece's start
+            pvals["jerk_dirs"] = np.column_stack([jerk_directions(fns.reaction_map(Qref[:, k])) for k in range(M)])
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
-                         decode=lambda xs: self._decode(fns, F, xs, Qref, hp, sv, sa), info=dict(info, torque_scale=stau))
+                         decode=lambda xs: self._decode(fns, F, xs, Qref, hp, sv, sa, pvals.get("jerk_dirs")),
+                         info=dict(info, torque_scale=stau))
 
-    def _decode(self, fns, F, xs, Qref, hp, sv, sa) -> dict:
+    def _decode(self, fns, F, xs, Qref, hp, sv, sa, dirs=None) -> dict:
         """Plan arrays from a decision vector: each piece sampled every ``hp/r`` s along its
-        constant acceleration from its start state, ``r`` the smallest count with ``hp/r ≤
+        acceleration and jerk from its start state, ``r`` the smallest count with ``hp/r ≤
         output_dt`` (K = N·substeps·r + 1 samples); the torque at a sample is that of the piece
         it starts (RNEA at the piece's midpoint)."""
         sz, M = fns.sizes, fns.settings.N * fns.settings.substeps
@@ -230,13 +249,17 @@ class FullOcp(OcpMethod):
         DQ = xs[:nv * (M + 1)].reshape(M + 1, nv).T
         V = sv * xs[nv * (M + 1):2 * nv * (M + 1)].reshape(M + 1, nv).T
         A = sa * xs[2 * nv * (M + 1):2 * nv * (M + 1) + nv * M].reshape(M, nv).T
+        Jk = np.zeros((nv, M))
+        if dirs is not None:
+            lam = xs[xs.size - sz.na * M:].reshape(M, sz.na).T
+            Jk[sz.nb:] = np.asarray(jerks(ca.DM(dirs), ca.DM(lam), sz.n, sa * sv))
         Q = np.asarray(fns.chart.retract.map(M + 1)(Qref, DQ))
-        TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp)[3])
+        TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp, Jk)[3])
         K = M * r + 1
         piece = np.minimum(np.arange(K) // r, M - 1)
         s = ((np.arange(K) - piece * r) * (hp / r))[None, :]
-        dq = s * V[:, piece] + 0.5 * s ** 2 * A[:, piece]
+        dq = s * V[:, piece] + 0.5 * s ** 2 * A[:, piece] + s ** 3 / 6 * Jk[:, piece]
         q = np.asarray(fns.chart.retract.map(K)(Q[:, piece], dq)).T
-        v = (V[:, piece] + s * A[:, piece]).T
+        v = (V[:, piece] + s * A[:, piece] + 0.5 * s ** 2 * Jk[:, piece]).T
         q[-1], v[-1] = Q[:, M], V[:, M]
         return {"t": np.linspace(0.0, M * hp, K), "q": q, "v": v, "tau": TAU[:, piece].T}

@@ -20,6 +20,7 @@ from __future__ import annotations
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
 
 from rlocp.models.robot import BASE_FRAME
 
@@ -28,6 +29,24 @@ def rate_square_mean(rate, acc, h):
     """Mean of ‖φ̇(t)‖² over a piece of length ``h`` (s) with constant acceleration ``acc``:
     ``(1/h)∫₀ʰ ‖rate + acc·t‖² dt`` exactly, rad²/s²; ``rate`` and ``acc`` (n,), SX or MX."""
     return ca.sumsqr(rate) + h * ca.dot(rate, acc) + h ** 2 / 3 * ca.sumsqr(acc)
+
+
+def jerks(dirs, lam, n: int, scale):
+    """Each piece's jerk ``j_k = scale · Σ_i λ_ik · d_ik`` (n, K), rad/s³: ``dirs`` (n·na, K) holds
+    per piece na unit directions (column blocks of n), ``lam`` (na, K) the decisions. Affine in
+    ``lam`` with coefficients that are parameters (the stage-wise premise)."""
+    na = lam.size1()
+    return scale * sum(dirs[i * n:(i + 1) * n, :] * ca.repmat(lam[i, :], n, 1) for i in range(na))
+
+
+def jerk_directions(rows: np.ndarray) -> np.ndarray:
+    """Unit directions of the jerk of one piece from its (3b) rows ``rows`` (na, n): each row
+    normalized, stacked as one column (n·na,). A jerk along the rows of H̃bm gives the piece the
+    na degrees of freedom that (3b) at its midpoint takes away, so the piece's cubic can stay
+    reactionless between its ends without bending the rest of the motion."""
+    rows = np.atleast_2d(np.asarray(rows, dtype=float))
+    norms = np.maximum(np.linalg.norm(rows, axis=1, keepdims=True), 1e-12)
+    return (rows / norms).ravel()
 
 
 class KinematicReduced:
@@ -80,17 +99,26 @@ class KinematicReduced:
         return R[self.lin_rows, self.lin_rows], (Ag[self.lin_rows, self.nb:] @ dphi) / self.fns.sym.mass
 
     @staticmethod
-    def midpoint(phi, dphi, u, h):
-        """Joint angles and rates at the midpoint of a piece of constant acceleration ``u`` and
-        length ``h`` that starts at ``(phi, dphi)``: ``(φ + h/2·φ̇ + h²/8·u, φ̇ + h/2·u)``, SX,
-        MX or numbers. Affine in ``(phi, dphi, u)``, so the transcription forms them and the
-        stage-wise derivatives take them as they are."""
-        return phi + 0.5 * h * dphi + 0.125 * h ** 2 * u, dphi + 0.5 * h * u
+    def midpoint(phi, dphi, u, h, jerk=0.0):
+        """Joint angles, rates and accelerations at the midpoint of a piece of length ``h`` that
+        starts at ``(phi, dphi)`` with acceleration ``u`` and constant ``jerk`` (rad/s³, 0 for
+        a quadratic piece): ``(φ + h/2·φ̇ + h²/8·u + h³/48·j, φ̇ + h/2·u + h²/8·j, u + h/2·j)``,
+        SX, MX or numbers. Affine in ``(phi, dphi, u, jerk)``, so the transcription forms them
+        and the stage-wise derivatives take them as they are."""
+        return (phi + 0.5 * h * dphi + 0.125 * h ** 2 * u + h ** 3 / 48 * jerk,
+                dphi + 0.5 * h * u + 0.125 * h ** 2 * jerk, u + 0.5 * h * jerk)
 
     @staticmethod
-    def piece_end(phi, dphi, u, h):
-        """``(φ, φ̇)`` at the end of the piece of :meth:`midpoint` (exact quadratic φ)."""
-        return phi + h * dphi + 0.5 * h ** 2 * u, dphi + h * u
+    def piece_end(phi, dphi, u, h, jerk=0.0):
+        """``(φ, φ̇)`` at the end of the piece of :meth:`midpoint` (exact cubic φ)."""
+        return phi + h * dphi + 0.5 * h ** 2 * u + h ** 3 / 6 * jerk, dphi + h * u + 0.5 * h ** 2 * jerk
+
+    def reaction_rows(self) -> ca.Function:
+        """``rows(phi, base) -> H̃bm(q(φ))`` (na, n), kg·m²/s per rad/s: the rows of (3b), numeric
+        use (the jerk directions of :func:`jerks`)."""
+        phi, _, base = self._syms()
+        return ca.Function("kin_reaction_rows", [phi, base],
+                           [self.fns.reaction_map(self.fns.untranslated(self.q_of_phi(phi, base)))])
 
     def interval(self) -> ca.Function:
         """The dynamics and cost of one shooting piece with a constant joint acceleration ``u``,

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp.base import OcpMethod
-from rlocp.ocp.kinematic import KinematicReduced
+from rlocp.ocp.kinematic import KinematicReduced, jerk_directions, jerks
 from rlocp.ocp.guess import lift_guess
 from rlocp.ocp.settings import OcpReducedSettings
 from rlocp.ocp.stagewise import StageCalls
@@ -60,7 +60,9 @@ class ReducedOcp(OcpMethod):
         n, nb, N, P = sz.n, sz.nb, st.N, st.substeps
         M = N * P
         kin = KinematicReduced(fns)
-        layout = ParameterLayout([("base", (kin.n_base, 1)), *fns.problem_blocks(N)])
+        na, mid = sz.na, st.midpoint_reactionless
+        layout = ParameterLayout([("base", (kin.n_base, 1)), *fns.problem_blocks(N),
+                                  *([("jerk_dirs", (n * na, M))] if mid else [])])
         p, par = layout.symbols()
         T, base = par["T"], par["base"]
         hp, sv, su = T / M, 1.0 / T, 1.0 / T ** 2
@@ -73,12 +75,14 @@ class ReducedOcp(OcpMethod):
         ABs, VBs = ca.MX.sym("ab", nb, M), ca.MX.sym("vb", kin.n_lin, M)
         DP, U, AB, VB = sv * DPs, su * Us, su * ABs, sv * VBs
         Z = ca.MX.sym("z", fns.lift_size, N)  # the lifted singularity bound's variables, nodes 1..N
-        x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs), ca.vec(VBs), ca.vec(Z))
+        LAM = ca.MX.sym("jerk", na if mid else 0, M)  # each piece's jerk along its momentum directions
+        x = ca.vertcat(ca.vec(PHI), ca.vec(DPs), ca.vec(Us), ca.vec(ABs), ca.vec(VBs), ca.vec(Z), ca.vec(LAM))
+        JK = jerks(par["jerk_dirs"], LAM, n, 1.0 / T ** 3) if mid else ca.MX.zeros(n, M)
 
         c, calls = Constraints(), StageCalls()
-        phm, dpm = kin.midpoint(PHI[:, :M], DP[:, :M], U, hp)
-        phn, dpn = kin.piece_end(PHI[:, :M], DP[:, :M], U, hp)
-        BASE, TAU, MOM, cost = calls(F, M, phm, dpm, U, AB, VB, hp, base)
+        phm, dpm, acm = kin.midpoint(PHI[:, :M], DP[:, :M], U, hp, JK)
+        phn, dpn = kin.piece_end(PHI[:, :M], DP[:, :M], U, hp, JK)
+        BASE, TAU, MOM, cost = calls(F, M, phm, dpm, acm, AB, VB, hp, base)
         c.add("continuity", ca.vec(PHI[:, 1:] - phn), 0.0, 0.0)
         c.add("continuity", ca.vec(DP[:, 1:] - dpn), 0.0, 0.0, sv)
         c.add_dynamics(BASE, TAU, par["torque_scale"], st.torque_bounds)
@@ -88,7 +92,9 @@ class ReducedOcp(OcpMethod):
         react, sing, clear, *lift = calls(node, N, PHI[:, nodes], DP[:, nodes], base, par["node"],
                                           *lift_inputs(fns, Z))
         rin = calls(react_fn, len(inner), PHI[:, inner], DP[:, inner], base)[0] if inner else ca.MX(0, 1)
-        c.add("reactionless", ca.vertcat(ca.vec(react), ca.vec(rin)), 0.0, 0.0, par["reaction_scale"] * sv)
+        rmid = calls(react_fn, M, phm, dpm, base)[0] if mid else ca.MX(0, 1)
+        c.add("reactionless", ca.vertcat(ca.vec(react), ca.vec(rin), ca.vec(rmid)), 0.0, 0.0,
+              par["reaction_scale"] * sv)
         c.add("singularity", ca.vec(sing), 0.0, np.inf)
         c.add("clearance", ca.vec(clear), 0.0, np.inf)
         c.add_lift(lift)
@@ -116,7 +122,7 @@ class ReducedOcp(OcpMethod):
         dphi_p = np.column_stack([np.interp(tp, guess.t, guess.dphi[:, j]) for j in range(n)])
         phi_p = np.column_stack([np.interp(tp, guess.t, guess.phi[:, j]) for j in range(n)])
         ug = np.diff(dphi_p, axis=0) / hp
-        phim, dphim = kin.midpoint(phi_p[:-1], dphi_p[:-1], ug, hp)
+        phim, dphim, _ = kin.midpoint(phi_p[:-1], dphi_p[:-1], ug, hp)
         _, v_g, tau_g, ab_g = kin.samples.map(M)(phim.T, dphim.T, ug.T, base)
         vb_g = np.asarray(v_g)[:kin.n_lin]
         stau = max(float(np.abs(np.asarray(tau_g)).max()), 1e-8)
@@ -127,35 +133,50 @@ class ReducedOcp(OcpMethod):
         lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
         lb_dp, ub_dp = np.tile((dlo / sv)[:, None], M + 1), np.tile((dhi / sv)[:, None], M + 1)
         lb_dp[:, 0] = ub_dp[:, 0] = 0.0
-        free = np.full((n + sz.nb + kin.n_lin) * M + fns.lift_size * N, np.inf)
+        mid = st.midpoint_reactionless
+        n_jerk = sz.na * M if mid else 0
+        free = np.full((n + sz.nb + kin.n_lin) * M + fns.lift_size * N + n_jerk, np.inf)
         lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free])
         ubx = np.concatenate([ub_phi.ravel("F"), ub_dp.ravel("F"), free])
         q_nodes = np.asarray(fns.phi_to_q().map(N)(phi_p[P::P].T)).T  # nodes 1..N, (N, nq)
         z0 = lift_guess(fns, q_nodes)
         x0 = np.concatenate([phi_p.ravel(), (dphi_p / sv).ravel(), (ug / su).ravel(),
-                             (np.asarray(ab_g) / su).ravel("F"), (vb_g / sv).ravel("F"), z0])
+                             (np.asarray(ab_g) / su).ravel("F"), (vb_g / sv).ravel("F"), z0, np.zeros(n_jerk)])
         pvals = {"base": base, **fns.problem_values(N, stau)}
+        if mid:
+            H = np.asarray(kin.reaction_rows().map(M)(phim.T, base))  # (na, n·M), the guess's (3b) rows
+            pvals["jerk_dirs"] = np.column_stack([jerk_directions(H[:, k * n:(k + 1) * n]) for k in range(M)])
         pvals, info = scale_values(tpl, x0, pvals, st.normalize_rows)
         return NlpValues(x0=x0, lbx=lbx, ubx=ubx, p=tpl.layout.pack(pvals),
-                         decode=lambda xs: self._decode(fns, kin, xs, hp, sv, su), info=dict(info, torque_scale=stau))
+                         decode=lambda xs: self._decode(fns, kin, xs, hp, sv, su, pvals.get("jerk_dirs")),
+                         info=dict(info, torque_scale=stau))
 
-    def _decode(self, fns, kin, xs, hp, sv, su) -> dict:
-        """Plan arrays from a decision vector: the piecewise-quadratic joint motion sampled every
+    def _decode(self, fns, kin, xs, hp, sv, su, dirs=None) -> dict:
+        """Plan arrays from a decision vector: the piecewise-cubic joint motion sampled every
         ``hp/r`` s on each piece, ``r`` the smallest count with ``hp/r ≤ output_dt``
-        (K = N·substeps·r + 1 samples); the torque at a sample is that of the piece it starts."""
-        n, M = fns.sizes.n, fns.settings.N * fns.settings.substeps
-        r = max(1, int(np.ceil(hp / fns.settings.output_dt - 1e-9)))
+        (K = N·substeps·r + 1 samples); the torque at a sample is the inverse dynamics of its
+        acceleration (:attr:`KinematicReduced.samples`)."""
+        st, sz = fns.settings, fns.sizes
+        n, M = sz.n, st.N * st.substeps
+        r = max(1, int(np.ceil(hp / st.output_dt - 1e-9)))
         i = 0
         Pb = xs[i:i + n * (M + 1)].reshape(M + 1, n).T
         i += n * (M + 1)
         Db = sv * xs[i:i + n * (M + 1)].reshape(M + 1, n).T
         i += n * (M + 1)
         U = su * xs[i:i + n * M].reshape(M, n).T
+        if dirs is not None:
+            lam = xs[xs.size - sz.na * M:].reshape(M, sz.na).T
+            Jk = np.asarray(jerks(ca.DM(dirs), ca.DM(lam), n, sv ** 3))  # scale 1/T³, as in build
+        else:
+            Jk = np.zeros((n, M))
         K = M * r + 1
         piece = np.minimum(np.arange(K) // r, M - 1)
         dt = (np.arange(K) - piece * r) * (hp / r)
-        ph = Pb[:, piece] + dt * Db[:, piece] + 0.5 * dt ** 2 * U[:, piece]
-        dp = Db[:, piece] + dt * U[:, piece]
+        Jp = Jk[:, piece]
+        ph = Pb[:, piece] + dt * Db[:, piece] + 0.5 * dt ** 2 * U[:, piece] + dt ** 3 / 6 * Jp
+        dp = Db[:, piece] + dt * U[:, piece] + 0.5 * dt ** 2 * Jp
         ph[:, -1], dp[:, -1] = Pb[:, M], Db[:, M]
-        q, v, tau, _ = (np.asarray(a) for a in kin.samples.map(K)(ph, dp, U[:, piece], fns.base_values()))
+        acc = U[:, piece] + dt * Jp
+        q, v, tau, _ = (np.asarray(a) for a in kin.samples.map(K)(ph, dp, acc, fns.base_values()))
         return {"t": np.linspace(0.0, M * hp, K), "q": q.T, "v": v.T, "tau": tau.T}

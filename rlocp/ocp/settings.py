@@ -99,6 +99,13 @@ class OcpSettings:
     substeps: int = 4
     """Pieces per interval, each its own shooting interval with a constant acceleration; (3b)
     holds at every piece boundary and RNEA (torques, unactuated base) at every piece midpoint."""
+    midpoint_reactionless: bool = True
+    """Also impose (3b) at every piece's midpoint, and give each piece a constant jerk along its
+    na momentum directions (the rows of H̃bm at the guess) for the na degrees of freedom that
+    takes: (3b) then holds at three points of each piece instead of two, and the momentum the
+    plan carries between them falls from second to third order in the piece length. Without the
+    jerk, (3b) at the midpoint over-constrains the quadratic piece (docs/ocp.md, "Between the
+    nodes")."""
     output_dt: float = 0.1
     """Largest sample step of the returned plan, s: each interval is re-integrated with its
     optimal control in ``ceil(h/output_dt)`` RK4 steps, so the simulator's interpolation of the
@@ -132,6 +139,11 @@ class OcpSettings:
     bound_fraction: float = 0.01
     """Scale-free default of both singularity bounds: this fraction of the start pose's index
     (on the paper's problems S ≥ 0.59 and GJM ≥ 0.0065; docs/ocp.md, "The problem")."""
+    between_node_rounds: int = 3
+    """Most re-solves that hold the singularity bounds between the nodes: where the plan's S or
+    a GJM index dips below its bound between two nodes, the two nodes' thresholds rise by 1.25 ×
+    the dip and the OCP solves again from its solution (:mod:`rlocp.ocp.between`). 0 holds the
+    bounds at the nodes only."""
     clearance: bool = True
     """Impose a minimum distance between every arm link segment and the target disc at every node."""
     clearance_margin: float = 0.02
@@ -342,6 +354,11 @@ class OcpSettings:
         for k, v in self.ipopt_options:
             if isinstance(v, float) and math.isnan(v):
                 raise InputError(f"{tag}: Ipopt option {k} is NaN")
+        r = self.between_node_rounds
+        if isinstance(r, bool) or not isinstance(r, int) or r < 0:
+            raise InputError(f"{tag}: between_node_rounds must be an integer ≥ 0, got {r!r}")
+        if not isinstance(self.midpoint_reactionless, bool):
+            raise InputError(f"{tag}: midpoint_reactionless must be True or False")
         if self.coarse_N is not None and (isinstance(self.coarse_N, bool) or not isinstance(self.coarse_N, int)
                                           or self.coarse_N < 2):
             raise InputError(f"{tag}: coarse_N must be None or an integer of at least 2, got {self.coarse_N!r}")
