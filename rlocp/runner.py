@@ -124,7 +124,10 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
     t0 = time.perf_counter()
     with report_progress(log):
         initial_plan, settings = resolve_warm_start(problem, name, settings, earlier or {}, log)
-        plan = cls(settings).run(problem, initial_plan=initial_plan)
+        # an OCP that fails from its guess retries from this run's successful plans (rlocp.ocp.ladder)
+        extra = ({"fallback_plans": tuple(p for p in (earlier or {}).values() if p is not None and p.success)}
+                 if name in OCP_METHODS else {})
+        plan = cls(settings).run(problem, initial_plan=initial_plan, **extra)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")
     sim = simulate(problem, plan, problem.simulation, log=log)

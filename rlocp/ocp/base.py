@@ -32,6 +32,7 @@ import numpy as np
 
 from rlocp.method import Method, resolve_warm_start
 from rlocp.ocp.between import raised_thresholds
+from rlocp.ocp.ladder import attempt_record, cpu_limit, diagnosis, earliest_violation
 from rlocp.ocp.guess import interpolation_guess, plan_guess, usable_plan_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.progress import note, solve_label
@@ -111,7 +112,8 @@ class OcpMethod(Method):
         reused."""
         return template_for(self.name, fns, lambda: self.build(fns))
 
-    def run(self, problem, initial_plan: PlanResult | None = None) -> PlanResult:
+    def run(self, problem, initial_plan: PlanResult | None = None,
+            fallback_plans: tuple = ()) -> PlanResult:
         """Solve the OCP on ``problem`` and return the plan (module docstring: the contract).
 
         Parameters
@@ -122,6 +124,9 @@ class OcpMethod(Method):
             passed by the runner, or for instance the solution on a coarser grid, for a
             refinement study). One that failed or does not cover [0, T] is not used: the guess is
             then the interpolation, and the result's message says why.
+        fallback_plans : sequence of PlanResult
+            Plans to start from if the first solve fails (:mod:`rlocp.ocp.ladder`): ``rlocp solve``
+            passes this run's successful heuristic plans, a sweep cell its neighbours'.
         """
         st = self.resolve_settings(problem)
         st.validate(problem)
@@ -145,11 +150,13 @@ class OcpMethod(Method):
         values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
         refine = guess.source in ("grid-continuation", self.name)  # this method's optimum, another grid
-        ipopt = st.ipopt(warm=guess.source != "interpolation", refine=refine)
-        out = solve_template(tpl, values, ipopt,
-                             compiled=st.use_compiled(problem), expand=st.expand, flags=st.compiler_flags,
-                             label=solve_label(self.name, st.N), derivatives=st.use_derivatives(problem),
-                             threads=st.use_threads())
+        ipopt = cpu_limit(st.ipopt(warm=guess.source != "interpolation", refine=refine), st.time_budget)
+        t_ladder = time.perf_counter()
+        out = self._solve(tpl, values, ipopt, problem, st)
+        attempts = [attempt_record(guess.source, ipopt, out)]
+        if not out.success and st.retry:
+            out, values, guess, attempts = self._ladder(problem, fns, tpl, values, guess, ipopt, out, attempts,
+                                                        fallback_plans, t_ladder)
         plan = values.decode(out.x)
         S, gjm = self._indices(fns, plan["q"])
         out, plan, S, gjm, rounds = self._hold_between_nodes(fns, tpl, values, out, plan, S, gjm, problem)
@@ -159,7 +166,7 @@ class OcpMethod(Method):
         stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, t_template=0.0 if reused else tpl.t_build,
                      template_reused=reused, warm_start=guess.source, mu_init=ipopt.get("mu_init"),
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
-                     continuation=continuation, between_node_rounds=rounds,
+                     continuation=continuation, between_node_rounds=rounds, attempts=attempts,
                      rate_bound_share={n: float(v) for n, v in zip(names, shares) if v > 0},
                      min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
                      singularity_threshold=fns.singularity_threshold if st.singularity_bound else None,
@@ -172,6 +179,12 @@ class OcpMethod(Method):
             status, msg = STATUS_SOLVER_FAILED, (f"Ipopt: {out.return_status} after {out.stats['iterations']} "
                                                  f"iterations (max constraint violation "
                                                  f"{out.stats['constraint_violation']:.2e})")
+            if len(attempts) > 1:
+                msg += (f"; no attempt of the retry ladder solved it ({len(attempts)} attempts, "
+                        f"{time.perf_counter() - t_ladder:.0f} s)")
+            why = diagnosis(tpl, out.g, float(problem.T)) if out.g is not None else ""
+            if why:
+                msg += f"; {why}"
         if rounds:
             msg += (f"; singularity bounds raised at the nodes in {len(rounds)} re-solve(s) "
                     f"({sum(r['iterations'] for r in rounds)} iterations), as the plan dipped "
@@ -179,9 +192,55 @@ class OcpMethod(Method):
         for extra in (guess.note, rate_bound_note(names, shares)):
             if extra:
                 msg += f"; {extra}"
+        failed_at = None if out.success or out.g is None else earliest_violation(tpl, out.g, float(problem.T))
         return PlanResult(method=self.name, success=out.success, status=status, message=msg,
                           t=plan["t"], q=plan["q"], v=plan["v"], task_velocities=xh,
-                          singularity_index=S, failure_time=None, tau_ff=plan["tau"], stats=stats)
+                          singularity_index=S, failure_time=failed_at, tau_ff=plan["tau"], stats=stats)
+
+    def _solve(self, tpl, values, ipopt: dict, problem, st):
+        """One Ipopt solve of ``tpl`` at ``values`` with the settings ``st``'s solver choices."""
+        return solve_template(tpl, values, ipopt, compiled=st.use_compiled(problem), expand=st.expand,
+                              flags=st.compiler_flags, label=solve_label(self.name, st.N),
+                              derivatives=st.use_derivatives(problem), threads=st.use_threads())
+
+    def _ladder(self, problem, fns, tpl, values, guess, ipopt, out, attempts, fallback_plans, t_ladder):
+        """The retry ladder after a failed first solve (:mod:`rlocp.ocp.ladder`); returns
+        ``(out, values, guess, attempts)`` of the first success, else of the attempt with the least
+        constraint violation, with every attempt recorded."""
+        st, T = fns.settings, float(problem.T)
+        best = (out, values, guess)
+        steps = [("interpolation", None)] if guess.source != "interpolation" else []
+        steps += [(p.method, p) for p in fallback_plans if p is not None and p.success]
+        steps.append(("adaptive", None))
+        for label, plan in steps:
+            remaining = st.time_budget - (time.perf_counter() - t_ladder)
+            if remaining <= 0:
+                attempts.append({"guess": label, "return_status": "skipped: time budget spent", "iterations": 0,
+                                 "t_solve": 0.0})
+                break
+            if label == "adaptive":
+                g, vals = guess, values
+                opts = dict(st.ipopt(warm=guess.source != "interpolation"), mu_strategy="adaptive")
+            elif label == "interpolation":
+                g = interpolation_guess(fns, np.linspace(0.0, T, st.N + 1))
+                vals, opts = self.values(fns, tpl, g), st.ipopt()
+            else:
+                g, why = usable_plan_guess(fns, self.guess_times(st, T), plan)
+                if g is None:
+                    attempts.append({"guess": label, "return_status": f"skipped: {why}", "iterations": 0,
+                                     "t_solve": 0.0})
+                    continue
+                vals, opts = self.values(fns, tpl, g), st.ipopt(warm=True)
+            opts = cpu_limit(opts, remaining)
+            note(f"[{self.name}] Ipopt failed ({attempts[-1]['return_status']}): trying again from "
+                 f"{'the first guess with the adaptive barrier' if label == 'adaptive' else label}")
+            o = self._solve(tpl, vals, opts, problem, st)
+            attempts.append(attempt_record(g.source if label != "adaptive" else guess.source, opts, o))
+            if o.success:
+                return o, vals, g, attempts
+            if o.stats["constraint_violation"] < best[0].stats["constraint_violation"]:
+                best = (o, vals, g)
+        return (*best, attempts)
 
     def _hold_between_nodes(self, fns, tpl, values, out, plan, S, gjm, problem):
         """Re-solve from the solution with the singularity thresholds of the nodes raised around
@@ -223,7 +282,8 @@ class OcpMethod(Method):
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
             # warm_start=None: the first grid starts from the interpolation, as this run does
-            trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None, between_node_rounds=0)).run(
+            trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None, between_node_rounds=0,
+                                               retry=False)).run(
                 problem, initial_plan=plan)
             record.append({"N": grid, "return_status": trial.stats["return_status"],
                            "iterations": trial.stats["iterations"], "t_solve": trial.stats["t_solve"],

@@ -139,6 +139,14 @@ class OcpSettings:
     bound_fraction: float = 0.01
     """Scale-free default of both singularity bounds: this fraction of the start pose's index
     (on the paper's problems S ≥ 0.59 and GJM ≥ 0.0065; docs/ocp.md, "The problem")."""
+    retry: bool = True
+    """On a failed solve, try again from other guesses and with the adaptive barrier (the retry
+    ladder of :mod:`rlocp.ocp.ladder`: the interpolation, the caller's fallback plans, then
+    ``mu_strategy = adaptive``), each attempt recorded in the statistics' ``attempts``."""
+    time_budget: float = 600.0
+    """Wall time for all the attempts of one solve, s: no attempt starts after it, and each gets
+    at most the time left (Ipopt's ``max_cpu_time``, rounded up to 10 s). The grid continuation's
+    coarse solves and the warm start's method come before it."""
     between_node_rounds: int = 3
     """Most re-solves that hold the singularity bounds between the nodes: where the plan's S or
     a GJM index dips below its bound between two nodes, the two nodes' thresholds rise by 1.25 ×
@@ -354,6 +362,9 @@ class OcpSettings:
         for k, v in self.ipopt_options:
             if isinstance(v, float) and math.isnan(v):
                 raise InputError(f"{tag}: Ipopt option {k} is NaN")
+        _finite(self.time_budget, f"{tag}: time_budget", positive=True)
+        if not isinstance(self.retry, bool):
+            raise InputError(f"{tag}: retry must be True or False")
         r = self.between_node_rounds
         if isinstance(r, bool) or not isinstance(r, int) or r < 0:
             raise InputError(f"{tag}: between_node_rounds must be an integer ≥ 0, got {r!r}")

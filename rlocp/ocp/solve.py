@@ -32,12 +32,15 @@ class SolveOutcome:
         JSON-serializable: ``return_status``, ``iterations``, ``t_solve`` (wall, s),
         ``t_proc_*``/``t_wall_*`` timings of the function evaluations, ``constraint_violation``
         (max violation of the scaled bounds and constraints at ``x``), ``objective`` (physical).
+    g : ndarray, shape (ng,)
+        The constraint values at ``x`` (scaled rows).
     """
 
     x: np.ndarray
     success: bool
     return_status: str
     stats: dict
+    g: np.ndarray | None = None
 
 
 class Constraints:
@@ -298,4 +301,4 @@ def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, com
     it = stats["iterations"]
     stats["t_per_iteration"] = t_solve / it if it > 0 else None
     ok = status in SUCCESS_STATUSES and bool(st.get("success", False))
-    return SolveOutcome(x=x, success=ok, return_status=status, stats=stats)
+    return SolveOutcome(x=x, success=ok, return_status=status, stats=stats, g=g)
