@@ -26,7 +26,7 @@ from rlocp.results import PlanResult
 from conftest import PROBLEMS, run_cli
 
 #: Small, fast OCP settings: the test checks which settings ran, not the optimum.
-TINY_OCP = dict(N=4, substeps=1, coarse_N=None, compiled=False, ipopt_options={"max_iter": 2})
+TINY_OCP = dict(N=4, substeps=1, coarse_N=None, compiled=False, ipopt_options={"max_iter": 2}, retry=False)
 
 #: Coarse planner settings (a fast plan; its accuracy does not matter here).
 COARSE = dict(sample_dt=0.5, step=0.5)
@@ -192,7 +192,8 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
     import rlocp.ocp.guess as guess_module
     problem = load_problem(PROBLEMS / problem_file)
     iterations = {} if first_grid_converges else {"max_iter": 2}
-    st = OcpReducedSettings(N=8, substeps=1, coarse_N=4, compiled=False, warm_start=None, ipopt_options=iterations)
+    st = OcpReducedSettings(N=8, substeps=1, coarse_N=4, compiled=False, warm_start=None, ipopt_options=iterations,
+                            retry=False)
     calls = []
     real = guess_module.terminal_joint_angles
     monkeypatch.setattr(guess_module, "terminal_joint_angles", lambda fns: calls.append(fns.settings.N) or real(fns))
@@ -212,7 +213,8 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
         assert again.stats["warm_start"] == "ocp-reduced" and again.stats["mu_init"] == 1e-5
         mine = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None, ipopt_options={"mu_init": 1e-3}))
         assert mine.run(problem, initial_plan=plan).stats["mu_init"] == 1e-3  # the settings win
-        full = FullOcp(OcpSettings(N=8, substeps=1, compiled=False, warm_start=None, ipopt_options={"max_iter": 2}))
+        full = FullOcp(OcpSettings(N=8, substeps=1, compiled=False, warm_start=None, ipopt_options={"max_iter": 2},
+                                   retry=False))
         assert full.run(problem, initial_plan=plan).stats["mu_init"] == 1e-4  # another method's plan
     else:
         assert calls == [4, 8], calls

@@ -177,7 +177,7 @@ def test_settings_are_frozen_without_mutable_defaults():
 
 def test_failed_solve_is_a_failed_result(spinning):
     """An iteration limit (or infeasibility) is a failed result with Ipopt's reason, not an exception."""
-    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 2})
+    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 2}, retry=False)  # one solve
     plan = ReducedOcp(st).run(spinning)
     assert not plan.success
     assert plan.status == STATUS_SOLVER_FAILED
@@ -192,7 +192,7 @@ def test_progress_lines_from_the_iterations(spinning):
     reporter are reused by the second run)."""
     import re
     from rlocp.ocp.progress import report_progress
-    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 3})
+    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 3}, retry=False)
     lines = []
     with report_progress(lines.append, every=0.0):
         ReducedOcp(st).run(spinning)

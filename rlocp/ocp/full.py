@@ -69,6 +69,19 @@ def full_interval(fns) -> ca.Function:
                        {"cse": True})
 
 
+def free_floating_torque(fns) -> ca.Function:
+    """``tau(q, v, ddphi) -> tau`` (n,), N·m: the joint torques of the free-floating inverse
+    dynamics, with the base acceleration that makes the base wrench zero (CRBA and non-linear
+    effects; a symbolic solve, for decoding only, not for an NLP)."""
+    sz = fns.sizes
+    nb = sz.nb
+    q, v, ddphi = ca.SX.sym("q", sz.nq), ca.SX.sym("v", sz.nv), ca.SX.sym("ddphi", sz.n)
+    M = fns.sym["crba"](q)
+    h = fns.sym["nle"](q, v)
+    ab = -ca.solve(M[:nb, :nb], M[:nb, nb:] @ ddphi + h[:nb])
+    return ca.Function("free_floating_torque", [q, v, ddphi], [M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + h[nb:]])
+
+
 def on_tangent(fn: ca.Function, fns, name: str) -> ca.Function:
     """``fn`` with its first input, a configuration ``q``, replaced by ``(q_ref, dq)``:
     ``G(q_ref, dq, *rest) = fn(retract(q_ref, dq), *rest)``. The tangent decision ``dq`` then
@@ -241,8 +254,11 @@ class FullOcp(OcpMethod):
     def _decode(self, fns, F, xs, Qref, hp, sv, sa, dirs=None) -> dict:
         """Plan arrays from a decision vector: each piece sampled every ``hp/r`` s along its
         acceleration and jerk from its start state, ``r`` the smallest count with ``hp/r ≤
-        output_dt`` (K = N·substeps·r + 1 samples); the torque at a sample is that of the piece
-        it starts (RNEA at the piece's midpoint)."""
+        output_dt`` (K = N·substeps·r + 1 samples); the torque at a sample is the free-floating
+        inverse dynamics of that sample's state and joint acceleration, as ``ocp-reduced``'s
+        (:func:`free_floating_torque`; the piece's midpoint torque, held over the piece, left the
+        simulated base turning at 2.8e-6 rad/s on problems/spinning.py against 8e-7 for
+        ``ocp-reduced``; docs/ocp.md, "Between the nodes")."""
         sz, M = fns.sizes, fns.settings.N * fns.settings.substeps
         nv = sz.nv
         r = max(1, int(np.ceil(hp / fns.settings.output_dt - 1e-9)))
@@ -254,7 +270,6 @@ class FullOcp(OcpMethod):
             lam = xs[xs.size - sz.na * M:].reshape(M, sz.na).T
             Jk[sz.nb:] = np.asarray(jerks(ca.DM(dirs), ca.DM(lam), sz.n, sa * sv))
         Q = np.asarray(fns.chart.retract.map(M + 1)(Qref, DQ))
-        TAU = np.asarray(F.map(M)(Q[:, :M], V[:, :M], A, hp, Jk)[3])
         K = M * r + 1
         piece = np.minimum(np.arange(K) // r, M - 1)
         s = ((np.arange(K) - piece * r) * (hp / r))[None, :]
@@ -262,4 +277,7 @@ class FullOcp(OcpMethod):
         q = np.asarray(fns.chart.retract.map(K)(Q[:, piece], dq)).T
         v = (V[:, piece] + s * A[:, piece] + 0.5 * s ** 2 * Jk[:, piece]).T
         q[-1], v[-1] = Q[:, M], V[:, M]
-        return {"t": np.linspace(0.0, M * hp, K), "q": q, "v": v, "tau": TAU[:, piece].T}
+        acc = A[:, piece] + s * Jk[:, piece]
+        acc[:, -1] = A[:, M - 1] + hp * Jk[:, M - 1]
+        tau = np.asarray(free_floating_torque(fns).map(K)(q.T, v.T, acc[sz.nb:]))
+        return {"t": np.linspace(0.0, M * hp, K), "q": q, "v": v, "tau": tau.T}
