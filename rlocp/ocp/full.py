@@ -162,7 +162,7 @@ class FullOcp(OcpMethod):
         st, sz = fns.settings, fns.sizes
         nv, nb, N, P = sz.nv, sz.nb, st.N, st.substeps
         M = N * P
-        n, na, mid = sz.n, sz.na, st.midpoint_reactionless
+        n, na, mid = sz.n, sz.na, st.use_midpoint(fns.robot)
         layout = ParameterLayout([("qref", (sz.nq, M + 1)), *fns.problem_blocks(N),
                                   *([("jerk_dirs", (n * na, M))] if mid else [])])
         p, par = layout.symbols()
@@ -236,7 +236,7 @@ class FullOcp(OcpMethod):
         lb_v, ub_v = np.full((nv, M + 1), -np.inf), np.full((nv, M + 1), np.inf)
         lb_v[nb:, :], ub_v[nb:, :] = (dlo / sv)[:, None], (dhi / sv)[:, None]
         lb_v[:, 0] = ub_v[:, 0] = 0.0
-        mid = st.midpoint_reactionless
+        mid = st.use_midpoint(fns.robot)
         n_jerk = sz.na * M if mid else 0
         free = np.full(nv * M + fns.lift_size * N + n_jerk, np.inf)
         lbx = np.concatenate([lb_dq.ravel("F"), lb_v.ravel("F"), -free])

@@ -60,7 +60,7 @@ class ReducedOcp(OcpMethod):
         n, nb, N, P = sz.n, sz.nb, st.N, st.substeps
         M = N * P
         kin = KinematicReduced(fns)
-        na, mid = sz.na, st.midpoint_reactionless
+        na, mid = sz.na, st.use_midpoint(fns.robot)
         layout = ParameterLayout([("base", (kin.n_base, 1)), *fns.problem_blocks(N),
                                   *([("jerk_dirs", (n * na, M))] if mid else [])])
         p, par = layout.symbols()
@@ -133,7 +133,7 @@ class ReducedOcp(OcpMethod):
         lb_phi[:, 0] = ub_phi[:, 0] = guess.phi[0]
         lb_dp, ub_dp = np.tile((dlo / sv)[:, None], M + 1), np.tile((dhi / sv)[:, None], M + 1)
         lb_dp[:, 0] = ub_dp[:, 0] = 0.0
-        mid = st.midpoint_reactionless
+        mid = st.use_midpoint(fns.robot)
         n_jerk = sz.na * M if mid else 0
         free = np.full((n + sz.nb + kin.n_lin) * M + fns.lift_size * N + n_jerk, np.inf)
         lbx = np.concatenate([lb_phi.ravel("F"), lb_dp.ravel("F"), -free])

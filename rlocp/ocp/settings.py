@@ -99,13 +99,15 @@ class OcpSettings:
     substeps: int = 4
     """Pieces per interval, each its own shooting interval with a constant acceleration; (3b)
     holds at every piece boundary and RNEA (torques, unactuated base) at every piece midpoint."""
-    midpoint_reactionless: bool = True
+    midpoint_reactionless: bool | None = None
     """Also impose (3b) at every piece's midpoint, and give each piece a constant jerk along its
     na momentum directions (the rows of H̃bm at the guess) for the na degrees of freedom that
     takes: (3b) then holds at three points of each piece instead of two, and the momentum the
     plan carries between them falls from second to third order in the piece length. Without the
     jerk, (3b) at the midpoint over-constrains the quadratic piece (docs/ocp.md, "Between the
-    nodes")."""
+    nodes"). None (the default): on for planar robots, off for spatial ones, where the dual UR5's
+    ``ocp-reduced`` at N = 25 did not converge with it in 1000 iterations and its base rates were
+    8e-8 rad/s without it."""
     output_dt: float = 0.1
     """Largest sample step of the returned plan, s: each interval is re-integrated with its
     optimal control in ``ceil(h/output_dt)`` RK4 steps, so the simulator's interpolation of the
@@ -275,6 +277,12 @@ class OcpSettings:
             raise InputError(f"RLOCP_COMPILE must be 0, planar or 1, got {mode!r}")
         return problem is not None
 
+    def use_midpoint(self, robot) -> bool:
+        """``midpoint_reactionless``, or for None whether ``robot`` is planar (see there)."""
+        if self.midpoint_reactionless is not None:
+            return bool(self.midpoint_reactionless)
+        return bool(robot.planar)
+
     def use_threads(self) -> int:
         """``threads``, or for None ``$RLOCP_THREADS``, else the CPUs this process may use, at
         most :data:`MAX_THREADS` (see ``threads``)."""
@@ -368,8 +376,8 @@ class OcpSettings:
         r = self.between_node_rounds
         if isinstance(r, bool) or not isinstance(r, int) or r < 0:
             raise InputError(f"{tag}: between_node_rounds must be an integer ≥ 0, got {r!r}")
-        if not isinstance(self.midpoint_reactionless, bool):
-            raise InputError(f"{tag}: midpoint_reactionless must be True or False")
+        if self.midpoint_reactionless is not None and not isinstance(self.midpoint_reactionless, bool):
+            raise InputError(f"{tag}: midpoint_reactionless must be None, True or False")
         if self.coarse_N is not None and (isinstance(self.coarse_N, bool) or not isinstance(self.coarse_N, int)
                                           or self.coarse_N < 2):
             raise InputError(f"{tag}: coarse_N must be None or an integer of at least 2, got {self.coarse_N!r}")
