@@ -32,7 +32,8 @@ def short_problem(tmp_path_factory):
 def test_killed_worker_and_resume(short_problem, tmp_path):
     """SIGKILL a busy worker after the first row: every seed still gets both rows (the killed run is
     run again, or recorded as worker-lost), earlier rows are untouched; a second call runs nothing
-    new, and a larger --runs runs only the new seeds."""
+    new, and a larger --runs runs only the new seeds. Three seeds on two workers, so that when the
+    first row arrives a worker is still busy (with two, both could have finished by then)."""
     out = tmp_path / "mc"
     killed, snapshot = {}, {}
 
@@ -48,26 +49,26 @@ def test_killed_worker_and_resume(short_problem, tmp_path):
         os.kill(pid, signal.SIGKILL)
         killed.update(addr=addr, keys=list(keys))
 
-    s = run_montecarlo(short_problem, out, 2, SETTINGS, method="task-level", workers=2, on_row=kill_busy_worker)
+    s = run_montecarlo(short_problem, out, 3, SETTINGS, method="task-level", workers=2, on_row=kill_busy_worker)
     assert killed, "no busy worker was found to kill"
     rows = read_rows(out / "table")
-    assert s.ran == 2 and len(rows) == 4
-    assert sorted((int(r["param.seed"]), r["method"]) for r in rows) == [(i, m) for i in range(2) for m in sorted(MODES)]
+    assert s.ran == 3 and len(rows) == 6
+    assert sorted((int(r["param.seed"]), r["method"]) for r in rows) == [(i, m) for i in range(3) for m in sorted(MODES)]
     for name, data in snapshot.items():
         assert (out / "table" / name).read_bytes() == data
     for r in rows:
         assert r["outcome"] == "worker-lost" and "died" in r["message"] or r["terminal_position_error"] is not None
     closed = [r for r in rows if r["method"] == "closed-loop" and r["outcome"] != "worker-lost"]
     assert closed and all(r["estimates"] > 5 and len(r["replan_walls"]) >= r["replans"] for r in closed)
-    again = run_montecarlo(short_problem, out, 2, SETTINGS, method="task-level", workers=1)
-    assert again.ran == 0 and again.skipped == 2
-    more = run_montecarlo(short_problem, out, 3, SETTINGS, method="task-level", workers=1)
-    assert more.ran == 1 and len(read_rows(out / "table")) == 6
+    again = run_montecarlo(short_problem, out, 3, SETTINGS, method="task-level", workers=1)
+    assert again.ran == 0 and again.skipped == 3
+    more = run_montecarlo(short_problem, out, 4, SETTINGS, method="task-level", workers=1)
+    assert more.ran == 1 and len(read_rows(out / "table")) == 8
     summary = summarize(out)
-    assert summary["runs"] == 3 and set(summary["modes"]) == set(MODES)
+    assert summary["runs"] == 4 and set(summary["modes"]) == set(MODES)
     report = write_report(out)
     assert "closed loop" in report.read_text() and (out / "montecarlo.png").is_file()
-    assert json.loads((out / "montecarlo.json").read_text())["seeds"] == [0, 1, 2]
+    assert json.loads((out / "montecarlo.json").read_text())["seeds"] == [0, 1, 2, 3]
     with pytest.raises(Exception, match="another problem, method or settings"):
         run_montecarlo(short_problem, out, 1, ClosedLoopSettings(), method="task-level", workers=1)
 
