@@ -98,3 +98,29 @@ def _forget_ocp_templates():
     yield
     from rlocp.ocp.template import clear_templates
     clear_templates()
+
+
+def busy_worker_killer(table: Path):
+    """An ``on_row(row, client)`` callback for the Dask sweep engine that SIGKILLs one busy worker,
+    once, after taking a snapshot of the rows already in ``table`` (a folder of ``*.parquet``).
+
+    Returns ``(on_row, killed, snapshot)``: ``killed`` gets the worker's ``addr`` and the ``keys``
+    it was running, ``snapshot`` maps each earlier row file's name to its bytes.
+    """
+    import signal
+
+    killed, snapshot = {}, {}
+
+    def on_row(row, client):
+        if killed:
+            return
+        busy = {w: keys for w, keys in client.processing().items() if keys}
+        if not busy:
+            return
+        addr, keys = next(iter(busy.items()))
+        pid = client.run(os.getpid, workers=[addr])[addr]
+        snapshot.update({p.name: p.read_bytes() for p in table.glob("*.parquet")})
+        os.kill(pid, signal.SIGKILL)
+        killed.update(addr=addr, keys=list(keys))
+
+    return on_row, killed, snapshot

@@ -4,8 +4,6 @@ report, and the CLI's bad input. Small: a 20 s planar capture, 3 seeds, 2 worker
 from __future__ import annotations
 
 import json
-import os
-import signal
 
 import pytest
 
@@ -15,7 +13,7 @@ from rlocp.closedloop.montecarlo import MODES, run_montecarlo
 from rlocp.closedloop.report import summarize, write_report
 from rlocp.sweep.table import read_rows
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, busy_worker_killer
 
 SETTINGS = ClosedLoopSettings(estimate_errors=EstimateErrors(center=0.005, convergence_time=3.0))
 
@@ -35,19 +33,7 @@ def test_killed_worker_and_resume(short_problem, tmp_path):
     new, and a larger --runs runs only the new seeds. Three seeds on two workers, so that when the
     first row arrives a worker is still busy (with two, both could have finished by then)."""
     out = tmp_path / "mc"
-    killed, snapshot = {}, {}
-
-    def kill_busy_worker(row, client):
-        if killed:
-            return
-        busy = {w: keys for w, keys in client.processing().items() if keys}
-        if not busy:
-            return
-        addr, keys = next(iter(busy.items()))
-        pid = client.run(os.getpid, workers=[addr])[addr]
-        snapshot.update({p.name: p.read_bytes() for p in (out / "table").glob("*.parquet")})
-        os.kill(pid, signal.SIGKILL)
-        killed.update(addr=addr, keys=list(keys))
+    kill_busy_worker, killed, snapshot = busy_worker_killer(out / "table")
 
     s = run_montecarlo(short_problem, out, 3, SETTINGS, method="task-level", workers=2, on_row=kill_busy_worker)
     assert killed, "no busy worker was found to kill"

@@ -6,14 +6,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, busy_worker_killer
 from rlocp.cli import main
 from rlocp.errors import InputError
 from rlocp.problem import load_problem
@@ -269,20 +268,7 @@ def test_killed_worker_loses_no_finished_cell(tmp_path):
     """SIGKILL a worker while it runs a cell: every other cell is in the table, the killed cell
     is retried on another worker or recorded as failed with the reason."""
     out = tmp_path / "k"
-    killed = {}
-    snapshot = {}
-
-    def kill_busy_worker(row, client):
-        if killed:
-            return
-        busy = {w: keys for w, keys in client.processing().items() if keys}
-        if not busy:
-            return
-        addr, keys = next(iter(busy.items()))
-        pid = client.run(os.getpid, workers=[addr])[addr]
-        snapshot.update({p.name: p.read_bytes() for p in (out / "table").glob("*.parquet")})
-        os.kill(pid, signal.SIGKILL)
-        killed.update(addr=addr, keys=list(keys))
+    kill_busy_worker, killed, snapshot = busy_worker_killer(out / "table")
 
     s = run_sweep(SPINNING, ["spin=0:0.06:5"], methods="task-level,strategy-a", out=out, workers=2,
                   progress=False, log=lambda _: None, on_row=kill_busy_worker)
