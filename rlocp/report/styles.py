@@ -1,7 +1,7 @@
 """How the figures tell runs apart and keep a failed run from squashing the others.
 
-Colour means the method in every figure (:func:`run_styles`); within one run, line styles tell
-components or joints apart. A failed run whose curve would squash the successful ones is drawn
+Colour means the method in every figure that compares methods (:func:`run_styles`); within one
+run, line styles tell components or joints apart. A failed run whose curve would squash the successful ones is drawn
 but clipped, and the axes say so with its peak (:func:`clip_limits`). matplotlib is imported
 inside the functions.
 """

@@ -2,7 +2,7 @@
 
 :func:`write_view` runs at solve time (it needs the problem): it writes one JSON file holding the
 scene's MeshCat commands (msgpack, base64) and, per plan, the poses of the moving parts at
-:data:`FRAMES` times as float32 (position and quaternion of each node). The report
+:data:`FRAMES` times as int16 (position over the scene's half size and quaternion of each node). The report
 (:func:`view_html`) embeds that file with MeshCat's own viewer bundle, ``main.min.js`` of the
 ``meshcat`` package, and a small player (plan selector, play/pause, time slider), so the page
 plays the motions offline and loads nothing.
