@@ -81,7 +81,10 @@ def test_the_direct_optimum_is_an_optimum_of_the_lifted_form(cls):
 
     def settings(method, lift):
         return replace(p.settings_for(method.name) or method.settings_class(), N=10, substeps=2,
-                       lift_singularity=lift, compiled=False, coarse_N=None, warm_start=None)
+                       lift_singularity=lift, compiled=False, coarse_N=None, warm_start=None,
+                       between_node_rounds=0, midpoint_reactionless=False)
+    # the two NLPs as they are: no re-solve with raised bounds, and no midpoint jerk, whose directions
+    # are taken at each solve's own guess (so the two solves would not be of the same NLP)
 
     start = None if cls is ReducedOcp else ReducedOcp(settings(ReducedOcp, False)).run(p)
     direct = cls(settings(cls, False)).run(p, initial_plan=start)

@@ -18,7 +18,7 @@ from rlocp.ocp.reduced import ReducedOcp
 from rlocp.problem import load_problem
 from rlocp.simulation import compute_metrics, simulate
 
-from conftest import PROBLEMS, ROOT
+from conftest import PROBLEMS, assert_one_line_error, run_cli
 
 #: Enough iterations from a neighbour's optimum (18 at N = 10), too few from the interpolation (45).
 MAX_ITER = 25
@@ -84,9 +84,6 @@ def test_bad_time_budget_is_one_line_and_exit_code_2_through_the_cli(tmp_path):
                    "from rlocp.ocp import OcpReducedSettings\n"
                    f"problem = replace(load_problem({str(PROBLEMS / 'spinning.py')!r}),\n"
                    "                  methods=(OcpReducedSettings(time_budget=-1.0),))\n")
-    r = subprocess.run([sys.executable, "-m", "rlocp", "solve", str(src), "--methods", "ocp-reduced",
-                        "--out", str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert r.returncode == 2, r.stderr
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "time_budget" in lines[0], r.stderr
+    r = run_cli("solve", str(src), "--methods", "ocp-reduced", "--out", str(tmp_path / "out"))
+    assert_one_line_error(r, "time_budget")
     assert not (tmp_path / "out").exists()

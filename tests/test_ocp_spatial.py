@@ -222,9 +222,13 @@ def test_an_active_joint_limit_holds_in_the_plan():
     piece boundaries (within the solver's tolerance) and the simulator reports how far the PD
     tracking goes past it; with the default margin the plan stays that far inside, and the
     simulation within the limit. The paper's spinning problem (its joints have no limits),
-    interpreted at N = 10."""
+    interpreted at N = 10, without the midpoint (3b) rows and the between-node re-solves
+    (tests/test_ocp_robust_between.py checks those). With the midpoint rows, the default for planar
+    robots, the limited problem converges to another optimum (objective 0.0147 against 0.0081 on
+    21 December, 457da59) whose joint stays 0.77 rad inside the limit, so the limit is not active
+    there: an open finding of issue 26 (docs/ocp.md, "Between the nodes")."""
     p = load_problem(PROBLEMS / "spinning.py")
-    st = OcpReducedSettings(N=10, compiled=False)
+    st = OcpReducedSettings(N=10, compiled=False, between_node_rounds=0, midpoint_reactionless=False)
     free = ReducedOcp(replace(st, joint_limit_margin=0.0)).run(p)
     assert free.stats["return_status"] == "Solve_Succeeded", free.message
     phi = free.q[:, p.robot.nqb:]

@@ -36,7 +36,7 @@ from rlocp.ocp.ladder import attempt_record, cpu_limit, diagnosis, earliest_viol
 from rlocp.ocp.guess import interpolation_guess, plan_guess, usable_plan_guess
 from rlocp.ocp.settings import OcpSettings
 from rlocp.ocp.progress import note, solve_label
-from rlocp.ocp.solve import SUCCESS_STATUSES, solve_template
+from rlocp.ocp.solve import BUILD_KEYS, SUCCESS_STATUSES, solve_template
 from rlocp.ocp.template import NlpTemplate, NlpValues, template_for
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
@@ -264,9 +264,13 @@ class OcpMethod(Method):
                                    expand=st.expand, flags=st.compiler_flags, label=solve_label(self.name, st.N),
                                    derivatives=st.use_derivatives(problem), threads=st.use_threads())
             rounds.append({"dip": dip, "return_status": again.return_status,
-                           "iterations": again.stats["iterations"], "t_solve": again.stats["t_solve"]})
+                           "iterations": again.stats["iterations"], "t_solve": again.stats["t_solve"],
+                           "t_solver_build": again.stats["t_solver_build"],
+                           "solver_cache": again.stats["solver_cache"]})
             if not again.success:
                 break
+            # the statistics say how the method's solver was built (its first solve), not the re-solve's
+            again.stats.update({k: out.stats[k] for k in BUILD_KEYS if k in out.stats})
             out, plan = again, values.decode(again.x)
             S, gjm = self._indices(fns, plan["q"])
         return out, plan, S, gjm, rounds

@@ -191,6 +191,11 @@ def stagewise_functions(tpl: NlpTemplate, threads: int = 1) -> dict | None:
     return built[threads]
 
 
+#: The statistics that say how a solve's solver was obtained (:func:`solver_for`), not what it did.
+BUILD_KEYS = ("t_solver_build", "compiled", "solver_cache", "t_codegen", "t_compile", "library",
+              "compiler_flags")
+
+
 def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str | None = None,
                derivatives: str = "stagewise", threads: int = 1, label: str = "ocp"):
     """The Ipopt solver of ``tpl`` for these options, built once per option set.
@@ -241,10 +246,17 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     t0 = time.perf_counter()
     solver, info = None, {"compiled": False, "cache": "off"}
     if compiled:  # the library holds the derivatives; they are built only to generate it
-        from rlocp.ocp.compiled import compiled_solver  # noqa: PLC0415
-        solver, info = compiled_solver(tpl, opts, flags, variant="stagewise" if stagewise else "graph",
-                                       derivatives=(lambda: stagewise_functions(tpl)) if stagewise else None,
-                                       label=label)
+        from rlocp.ocp.compiled import compiled_solver, compiler  # noqa: PLC0415
+        failed = tpl.data.setdefault("compile_failed", {})  # one warning per compiler and flags
+        attempt = (compiler(), flags)
+        if attempt in failed:
+            info = {"compiled": False, "cache": failed[attempt]}
+        else:
+            solver, info = compiled_solver(tpl, opts, flags, variant="stagewise" if stagewise else "graph",
+                                           derivatives=(lambda: stagewise_functions(tpl)) if stagewise else None,
+                                           label=label)
+            if solver is None:
+                failed[attempt] = info["cache"]
     if solver is None:
         nlp = {"x": tpl.x, "p": tpl.p, "f": tpl.f, "g": tpl.g}
         if stagewise:
