@@ -186,7 +186,7 @@ class Problem:
         import pinocchio as pin  # noqa: PLC0415
 
         from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
-        from rlocp.simulation.collision import box_shape_clearance, shape_capsule_clearance  # noqa: PLC0415
+        from rlocp.dynamics.clearance import box_clearance, capsule_clearance  # noqa: PLC0415
         robot, dim = self.robot, self.target.dim
         center, R = self.target.pose(0.0, float(self.T))
         shape = self.target.shape
@@ -197,13 +197,13 @@ class Problem:
             M = data.oMf[model.getFrameId(BASE_FRAME)]
             c3 = np.zeros(3)
             c3[:dim] = center
-            out["base"] = box_shape_clearance(np.asarray(robot.base_half_extents, dtype=float), M.translation,
-                                              M.rotation, shape, c3, R)
+            out["base"] = box_clearance(np.asarray(robot.base_half_extents, dtype=float), M.translation,
+                                        M.rotation, shape, c3, R)
         for arm in robot.arms:
             P = np.array([data.oMf[model.getFrameId(f)].translation for f in arm.link_frames])[:, :dim]
             for i in range(len(P) - 1):
                 key = f"{arm.name} link {i + 1} ({arm.link_frames[i]} → {arm.link_frames[i + 1]})"
-                out[key] = float(shape_capsule_clearance(P[i], P[i + 1], shape, center, R, arm.link_radius))
+                out[key] = float(capsule_clearance(P[i], P[i + 1], shape, center, R, arm.link_radius))
         return out
 
     def check_start_clearance(self) -> None:

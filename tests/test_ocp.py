@@ -110,7 +110,11 @@ def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
 def test_clearance_function_matches_simulator_geometry(spinning):
     """The smooth clearance constraint is |closest point − centre|² − (r + margin)², the
     simulator's segment–disc distance squared."""
-    from rlocp.simulation.collision import point_segment_distance
+    from rlocp.dynamics.clearance import capsule_clearance
+    from rlocp.models.shapes import Sphere
+
+    def point_segment_distance(p, a, b):
+        return capsule_clearance(a, b, Sphere(0.0), p, None)
     st = OcpSettings(clearance_margin=0.0)
     fns = OcpFunctions(spinning, st)
     q = spinning.q0

@@ -12,18 +12,19 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from rlocp.dynamics.clearance import capsule_clearance, tip_cut_fraction
 from rlocp.errors import InputError
+from rlocp.models.shapes import Sphere
 from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.ocp.template import clear_templates
 from rlocp.problem import load_problem
-from rlocp.simulation.collision import capsule_ball_clearance
 
 from conftest import PROBLEMS
 from ocp_checks import accept_at_nodes, simulated
 
 #: Grids for CI: both problems' defaults, N = 25 × 4. With the grasping tip's radius relaxed near
-#: its grapple point (rlocp.ocp.clearance) the xArm7 pair's ``ocp-reduced`` took 55 iterations and
+#: its grapple point (rlocp.dynamics.clearance) the xArm7 pair's ``ocp-reduced`` took 55 iterations and
 #: 42 s there, against 138 iterations at N = 10 (a worse local optimum;
 #: docs/notes/ocp-measurements.md, "The grasping tip's radius").
 N_CI = {"ur5_pair": 25, "xarm7_pair": 25}
@@ -122,7 +123,6 @@ def test_clearance_counts_the_capsule_radius():
     p = load_problem(PROBLEMS / "ur5_pair.py")
     assert all(a.link_radius > 0 for a in p.robot.arms)
     fns = OcpFunctions(p, OcpSettings(clearance_margin=0.0))
-    from rlocp.simulation.collision import tip_cut_fraction
     rng = np.random.default_rng(3)
     c, R = np.asarray(p.target.center), p.target.radius
     for _ in range(5):
@@ -136,7 +136,7 @@ def test_clearance_counts_the_capsule_radius():
                 a, b = P[j], P[j + 1]
                 if j == len(P) - 2:
                     b = a + (1 - tip_cut_fraction(np.linalg.norm(b - a), arm.tip_length)) * (b - a)
-                want.append(capsule_ball_clearance(a, b, c, R, arm.link_radius))
+                want.append(capsule_clearance(a, b, Sphere(R), c, None, arm.link_radius))
         r = p.robot.arms[0].link_radius
         got = np.sqrt(clear + (R + r) ** 2) - R - r
         np.testing.assert_allclose(got, want, atol=1e-9)

@@ -7,12 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from rlocp.dynamics.clearance import tip_cut_fraction
 from rlocp.dynamics.quantities import NumpyOps
 from rlocp.ocp import OcpReducedSettings, ReducedOcp
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.problem import load_problem
 from rlocp.simulation import simulate
-from rlocp.simulation.collision import tip_cut_fraction
 from rlocp.simulation.metrics import compute_metrics
 
 from conftest import PROBLEMS

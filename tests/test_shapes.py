@@ -221,7 +221,7 @@ def test_base_box_clearance_against_a_dense_grid(shape):
     """The start check's box–shape clearance (min over the base box of the shape's signed
     distance) against a dense grid of the base box's points, at random poses, apart and
     overlapping."""
-    from rlocp.simulation.collision import box_shape_clearance  # noqa: PLC0415
+    from rlocp.dynamics.clearance import box_clearance  # noqa: PLC0415
     rng = np.random.default_rng(8)
     h = np.array([0.3, 0.2, 0.25])
     g = np.linspace(-1.0, 1.0, 41)
@@ -231,7 +231,7 @@ def test_base_box_clearance_against_a_dense_grid(shape):
     for _ in range(8):
         Rb, R = _random_rotation(rng), _random_rotation(rng)
         pb, c = rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3) + rng.choice([0.0, 0.9]) * rng.normal(size=3)
-        got = box_shape_clearance(h, pb, Rb, shape, c, R)
+        got = box_clearance(h, pb, Rb, shape, c, R)
         brute = float(np.min(shape.surface_distance((pb + grid @ Rb.T - c) @ R)))
         if brute > 0:  # apart: exact (L-BFGS-B on a C¹ convex function)
             assert got <= brute + 1e-9 and brute - got <= step

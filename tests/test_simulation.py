@@ -1,4 +1,4 @@
-"""Tests of the forward simulator, its metrics and the link–target distance functions.
+"""Tests of the forward simulator and its metrics.
 
 The plans are built here from joint motions (no planner): a robot held still, a sinusoidal joint
 motion (not reactionless: the base turns), and a reactionless motion φ̇ ∈ null(H̃bm) integrated
@@ -24,8 +24,8 @@ from rlocp.problem import load_problem
 from rlocp.results import PlanResult
 from rlocp.simulation import (STATUS_SIM_FAILED, SimulationSettings, compute_metrics, plan_from_joint_trajectory,
                               simulate)
-from rlocp.simulation.collision import (arms_target_clearance, capsule_ball_clearance, grasping_mask,
-                                        point_segment_distance, polyline_ball_clearance, tip_cut_fraction)
+from rlocp.dynamics.clearance import capsule_clearance
+from rlocp.models.shapes import Sphere
 from rlocp.simulation.integrators import right_jacobian_inverse
 from rlocp.simulation.metrics import JOINT_LIMIT_TOLERANCE, METRIC_KEYS, STATUS_JOINT_LIMIT, joint_limit_violation
 from rlocp.simulation.joint_plans import null_space_joint_plan
@@ -86,106 +86,7 @@ def final_state(sim) -> np.ndarray:
     return np.concatenate([sim.q[-1], sim.v[-1]])
 
 
-# --- collision distances -------------------------------------------------------------------------
-def test_clearance_hand_made_cases():
-    c, r = np.array([2.0, 1.0]), 0.5
-    # a segment through the centre: the whole radius inside
-    assert capsule_ball_clearance([1.0, 1.0], [3.0, 1.0], c, r) == pytest.approx(-0.5)
-    # a chord 0.3 m from the centre: 0.2 m deep
-    assert capsule_ball_clearance([1.0, 1.3], [3.0, 1.3], c, r) == pytest.approx(-0.2)
-    # far away, the nearest point an end point: sqrt(1 + 4) − r
-    assert capsule_ball_clearance([3.0, 3.0], [4.0, 4.0], c, r) == pytest.approx(math.sqrt(5.0) - 0.5)
-    # far away, nearest point inside the segment
-    assert capsule_ball_clearance([0.0, -1.0], [0.0, 3.0], c, r) == pytest.approx(1.5)
-    # touching from outside and a degenerate segment (a point)
-    assert capsule_ball_clearance([2.5, -1.0], [2.5, 3.0], c, r) == pytest.approx(0.0, abs=1e-15)
-    assert capsule_ball_clearance([2.0, 1.2], [2.0, 1.2], c, r) == pytest.approx(-0.3)
-    # 3-D capsule (radius 0.2) against a sphere (radius 0.3)
-    a, b = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
-    assert capsule_ball_clearance(a, b, [1.0, 0.0, 0.0], 0.3, link_radius=0.2) == pytest.approx(0.5)
-    assert capsule_ball_clearance(a, b, [0.5, 0.0, 0.0], 0.3, link_radius=0.2) == pytest.approx(0.0, abs=1e-15)
-    assert capsule_ball_clearance(a, b, [0.1, 0.0, 2.0], 0.3, link_radius=0.2) == pytest.approx(
-        math.hypot(0.1, 1.0) - 0.5)
-    # a polyline: the minimum is on its second segment
-    P = np.array([[0.0, 0.0], [1.0, 1.0], [3.0, 1.0]])
-    assert polyline_ball_clearance(P, c, r).tolist() == pytest.approx([1.0 - 0.5, -0.5])  # (1, 1) is 1 m away
-
-
-@pytest.mark.parametrize("dim", [2, 3])
-def test_segment_distance_matches_dense_sampling(dim):
-    rng = np.random.default_rng(dim)
-    a, b, p = (rng.normal(size=(200, dim)) for _ in range(3))
-    s = np.linspace(0.0, 1.0, 20001)
-    pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
-    brute = np.min(np.linalg.norm(pts - p[:, None, :], axis=-1), axis=1)
-    exact = point_segment_distance(p, a, b)
-    assert np.all(exact <= brute + 1e-12)
-    assert np.max(brute - exact) < 1e-3 * np.max(np.linalg.norm(b - a, axis=1)) / 20000 * 20
-
-
-def test_arm_clearance_of_the_paper_robot(stationary):
-    """The start pose is clear of the target; moving the target onto a link makes it negative."""
-    robot = stationary.robot
-    nm = NumericModel(robot)
-    q0 = stationary.q0
-    pts = [nm.frame_positions(q0, arm.link_frames)[:, :2] for arm in robot.arms]
-    c, r = np.asarray(stationary.target.center), stationary.target.radius
-    got = arms_target_clearance(pts, [0.0, 0.0], c, r)
-    brute = [min(np.min(np.linalg.norm(P[i] + np.linspace(0, 1, 5001)[:, None] * (P[i + 1] - P[i]) - c, axis=1))
-                 for i in range(len(P) - 1)) - r for P in pts]
-    assert got == pytest.approx(brute, abs=1e-6)
-    assert np.all(got > 0)
-    mid = 0.5 * (pts[0][1] + pts[0][2])  # the middle of arm 1's second link
-    assert arms_target_clearance(pts, [0.0, 0.0], mid, 0.1)[0] == pytest.approx(-0.1)
-
-
-def test_tip_cut_fraction():
-    """The exempt fraction of the last link: tip_length of it, at most half."""
-    assert tip_cut_fraction(1.0, 0.1) == pytest.approx(0.1) and isinstance(tip_cut_fraction(1.0, 0.1), float)
-    assert tip_cut_fraction(0.1, 0.1) == 0.5 and tip_cut_fraction(0.0823, 0.1) == 0.5  # capped at half
-    assert tip_cut_fraction(1.0, 0.0) == 0.0 and tip_cut_fraction(0.0, 0.1) == 0.0
-    np.testing.assert_allclose(tip_cut_fraction(np.array([2.0, 0.1, 0.0]), 0.1), [0.05, 0.5, 0.0])
-
-
-def test_capsule_clearance_with_a_radius_at_a_known_distance():
-    """Capsules of radius 0.05: the sphere's centre is 0.5 m from the first link (its nearest point
-    inside the link) and farther from the second, so the clearance is 0.5 − R − r exactly."""
-    P = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
-    c, R, r = np.array([0.5, 0.4, 0.3]), 0.2, 0.05
-    assert polyline_ball_clearance(P, c, R, r).tolist() == pytest.approx([0.5 - R - r, math.hypot(0.5, 0.3) - R - r],
-                                                                       abs=1e-15)
-    assert arms_target_clearance([P], [r], c, R)[0] == pytest.approx(0.25, abs=1e-15)
-    assert arms_target_clearance([P], [0.3], c, R)[0] == pytest.approx(0.0, abs=1e-15)  # touching
-    assert arms_target_clearance([P], [0.4], c, R)[0] == pytest.approx(-0.1, abs=1e-15)  # overlapping
-    # one call scores every sample of every arm: shape (K, n_arms)
-    got = arms_target_clearance([np.stack([P, P + [0.0, 0.0, 1.0]]), np.stack([P, P])], [r, 0.0], c, R)
-    assert got.shape == (2, 2)
-    np.testing.assert_allclose(got, [[0.25, 0.3], [math.hypot(0.4, 0.7) - R - r, 0.3]], atol=1e-15)
-
-
-@pytest.mark.parametrize("last,depth,tip_length,r,expected", [
-    (1.0, 0.05, 0.1, 0.0, 0.05),     # the tip inside by less than tip_length: clear by the difference
-    (1.0, 0.15, 0.1, 0.0, -0.05),    # inside beyond it: the link's body cuts the sphere
-    (1.0, 0.05, 0.02, 0.0, -0.03),   # a shorter grasping end exempts less
-    (1.0, 0.05, 0.0, 0.0, -0.05),    # no grasping end: the whole link counts
-    (1.0, 0.02, 0.1, 0.05, 0.03),    # a capsule: its round end reaches r beyond the cut point
-    (0.1, 0.08, 0.1, 0.0, -0.03),    # a 0.1 m last link: only its half (0.05 m) is exempt
-])
-def test_tip_exemption_uses_tip_length(last, depth, tip_length, r, expected):
-    """The last link [0, last] along x points at the centre of a sphere of radius 0.3 with its tip
-    ``depth`` m inside: only the last min(tip_length, last/2) m of it are exempt."""
-    P = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [last, 0.0, 0.0]])
-    R = 0.3
-    c = np.array([last + R - depth, 0.0, 0.0])
-    assert arms_target_clearance([P], [r], c, R)[0] == pytest.approx(-depth - r, abs=1e-12)
-    got = arms_target_clearance([P], [r], c, R, tip_lengths=[tip_length])[0]
-    assert got == pytest.approx(expected, abs=1e-12)
-    assert bool(got < 0) == (depth + r > min(tip_length, 0.5 * last))
-    # where the arm is not grasping, its grasping end counts like the rest of the link
-    both = arms_target_clearance([np.stack([P, P])], [r], c, R, tip_lengths=[tip_length], grasping=[[True], [False]])
-    assert both[:, 0] == pytest.approx([expected, -depth - r], abs=1e-12)
-
-
+# --- the simulated clearance (the distances themselves: tests/test_clearance.py) ----------------
 def _tip_into_disc_problem(stationary, depth: float, tip_length: float, grasping: bool = True,
                            position_tolerance: float = 1e-3):
     """Arm 1 of the paper robot at its start, its last link pointing at the centre of a disc of
@@ -223,13 +124,6 @@ def test_simulated_clearance_exempts_the_grasping_end_by_tip_length(stationary, 
     assert m["collision"] is (expected < 0)
 
 
-def test_grasping_mask():
-    ee = np.array([[[0.0, 0.0], [1.0, 0.0]]])
-    g = np.array([[[0.05, 0.0], [1.0, 0.2]]])
-    assert grasping_mask(ee, g, [0.1, 0.1]).tolist() == [[True, False]]
-    assert grasping_mask(ee, g, [0.01, 0.3]).tolist() == [[False, True]]
-
-
 def test_simulated_clearance_of_ur5_capsules(urdf_robot):
     """Dual UR5 held still, capsules of radius 0.05 m: a sphere 0.4 m from the middle of arm 1's
     upper arm, square to it, has clearance 0.4 − R − 0.05 exactly, in the simulator and the metric."""
@@ -247,7 +141,7 @@ def test_simulated_clearance_of_ur5_capsules(urdf_robot):
     problem = Problem(robot=robot, target=Target(center=tuple(centre), radius=R, spin=(0.0, 0.0, 0.0),
                                                  grapple_points=(tuple(centre + [0, 0, R]), tuple(centre - [0, 0, R]))),
                       phi0=tuple(phi0), T=1.0)
-    per_link = polyline_ball_clearance(P, centre, R, robot.arms[0].link_radius)
+    per_link = capsule_clearance(P[:-1], P[1:], Sphere(R), centre, None, robot.arms[0].link_radius)
     assert int(np.argmin(per_link)) == 1 and np.sort(per_link)[1] > 0.18  # the upper arm is the nearest link
     sim = simulate(problem, hold_plan(problem, 1.0))
     assert robot.arms[0].link_radius == 0.05

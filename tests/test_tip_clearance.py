@@ -1,4 +1,4 @@
-"""The grasping tip's clearance bound before T (rlocp.ocp.clearance): its capsule radius relaxes as
+"""The grasping tip's clearance bound before T (rlocp.dynamics.clearance, the OCP's rows): its capsule radius relaxes as
 the EE nears its grapple point, where the simulator's metric exempts the tip, and it is the full
 capsule clearance from ``tip_length`` on. docs/notes/ocp-measurements.md
 ("The grasping tip's radius") has the solves.
@@ -6,15 +6,15 @@ capsule clearance from ``tip_length`` on. docs/notes/ocp-measurements.md
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
+from rlocp.dynamics.clearance import arm_margins, capsule_clearance, tip_cut_fraction, tip_radius_share
+from rlocp.dynamics.quantities import NumpyOps
+from rlocp.models.shapes import Sphere
 from rlocp.ocp import OcpSettings
-from rlocp.ocp.clearance import link_clearances, tip_radius_share
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.problem import load_problem
-from rlocp.simulation.collision import capsule_ball_clearance, tip_cut_fraction
 
 from conftest import PROBLEMS
 
@@ -35,11 +35,10 @@ def test_tip_radius_share_is_one_from_the_tip_length_and_c1():
 
 def _tip_rows(fns, p, q, grapple):
     """The two grasping-tip rows of a node before T, with the given grapple points (world)."""
-    c = ca.DM(np.asarray(p.target.center, dtype=float))
-    R = ca.DM(np.eye(3))
-    size = ca.DM(fns.shape.size_vector())
-    rows = np.asarray(ca.evalf(link_clearances(fns, ca.DM(q), False, c, R, size,
-                                               [ca.DM(g) for g in grapple], ca.DM(0.0)))).ravel()
+    pts = [[np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel() for f in a.link_frames] for a in p.robot.arms]
+    rows = np.array(arm_margins(p.robot.arms, pts, fns.link_lengths, fns.shape, np.asarray(p.target.center, float),
+                                np.eye(3), fns.shape.size_vector(), 0.0, [np.asarray(g, float) for g in grapple],
+                                0.0, False, ops=NumpyOps), dtype=float)
     per_arm = len(rows) // p.robot.n_arms
     return rows[per_arm - 1::per_arm]
 
@@ -65,10 +64,10 @@ def test_tip_keeps_its_full_radius_away_from_its_grapple_point(name):
         rows = _tip_rows(fns, p, q, far)  # each |closest point − centre|² − (R + need)²
         assert rows.size == p.robot.n_arms
         for g, (a, b, r) in zip(rows, tips):
-            want = capsule_ball_clearance(a, b, np.asarray(p.target.center), Rt, r)
+            want = capsule_clearance(a, b, Sphere(Rt), np.asarray(p.target.center), None, r)
             np.testing.assert_allclose(np.sqrt(g + (Rt + r) ** 2) - Rt - r, want, atol=1e-9)
         for g, (a, b, _) in zip(_tip_rows(fns, p, q, ees), tips):
-            want = capsule_ball_clearance(a, b, np.asarray(p.target.center), Rt, 0.0)
+            want = capsule_clearance(a, b, Sphere(Rt), np.asarray(p.target.center), None, 0.0)
             np.testing.assert_allclose(np.sqrt(g + Rt ** 2) - Rt, want, atol=1e-9)
 
 

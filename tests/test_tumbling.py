@@ -199,18 +199,18 @@ def test_tumbling_problem_nutates_and_starts_clear(tumbling_problem):
 
 def test_simulator_clearance_uses_the_moving_shape(tumbling_problem):
     """The metric follows the box's pose: a link held still is scored against the box at each time."""
-    from rlocp.simulation.collision import arms_shape_clearance  # noqa: PLC0415
+    from rlocp.dynamics.clearance import arms_clearance  # noqa: PLC0415
     p = tumbling_problem
     tg = p.target
     ts = np.linspace(0.0, p.T, 7)
     c, R = tg.poses(ts, p.T)
     corner = c[0] + R[0] @ np.array([0.25, 0.2, 0.12])  # a corner of the box at t = 0
     link = np.tile(np.stack([corner + [0.0, 0.0, 0.3], corner + [0.0, 0.0, 0.5]]), (len(ts), 1, 1))
-    got = arms_shape_clearance([link], [0.0], tg.shape, c, R)[:, 0]
+    got = arms_clearance([link], [0.0], tg.shape, c, R)[:, 0]
     want = [float(tg.shape.segment_distance(R[k].T @ (link[k, 0] - c[k]), R[k].T @ (link[k, 1] - c[k])))
             for k in range(len(ts))]
     assert np.allclose(got, want, atol=1e-15) and np.ptp(got) > 0.01
-    sphere = arms_shape_clearance([link], [0.0], Sphere(0.2), c, R)[:, 0]
+    sphere = arms_clearance([link], [0.0], Sphere(0.2), c, R)[:, 0]
     s = np.linspace(0.0, 1.0, 20001)[:, None]
     dense = [np.min(np.linalg.norm(link[k, 0] + s * (link[k, 1] - link[k, 0]) - c[k], axis=1)) - 0.2
              for k in range(len(ts))]

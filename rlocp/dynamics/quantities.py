@@ -34,6 +34,7 @@ class NumpyOps:
     fabs = staticmethod(np.abs)
     fmax = staticmethod(np.maximum)
     fmin = staticmethod(np.minimum)
+    if_else = staticmethod(np.where)
 
     @staticmethod
     def skew(r):
@@ -82,6 +83,7 @@ class CasadiOps:
     fabs = staticmethod(ca.fabs)
     fmax = staticmethod(ca.fmax)
     fmin = staticmethod(ca.fmin)
+    if_else = staticmethod(ca.if_else)
 
     @staticmethod
     def sub(A, rows, cols):

@@ -16,9 +16,9 @@ import casadi as ca
 import numpy as np
 
 from rlocp.dynamics.chart import RootChart
+from rlocp.dynamics.clearance import arm_margins, tip_margins
 from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import symbolic_model
-from rlocp.ocp.clearance import link_clearances, tip_margins
 from rlocp.ocp.singularity import barrier_measure, lift_value, lifted_singularity
 
 
@@ -253,7 +253,7 @@ class OcpFunctions:
 
     def tip_margins(self, t) -> np.ndarray:
         """The clearance the grasping tips keep at the times ``t`` (s), m, shape (len(t),)
-        (:func:`rlocp.ocp.clearance.tip_margins`)."""
+        (:func:`rlocp.dynamics.clearance.tip_margins`)."""
         return tip_margins(float(self.problem.T), t, self.settings.clearance_margin)
 
     def problem_blocks(self, N: int) -> list:
@@ -331,11 +331,15 @@ class OcpFunctions:
 
     def _clearance(self, q, final: bool | None, pn):
         """Clearance margins of every link capsule at the node's pose, m², each ``≥ 0``
-        (:func:`rlocp.ocp.clearance.link_clearances`); ``pn`` the node parameters, which say
+        (:func:`rlocp.dynamics.clearance.arm_margins`); ``pn`` the node parameters, which say
         whether the node is the final one when ``final`` is None."""
         _, _, c, R, size = self._node_parts(pn)
         grapple = [self._node_grapple(pn, i) for i in range(self.sizes.n_arms)]
-        return link_clearances(self, q, final, c, R, size, grapple, pn[-3], body_margin=pn[-2], tip_offset=pn[-1])
+        d = self.sizes.dim
+        points = [[self.sym[f"placement_{f}"](q)[0][:d] for f in a.link_frames] for a in self.robot.arms]
+        return ca.vertcat(*arm_margins(self.robot.arms, points, self.link_lengths, self.shape, c, R, size,
+                                       self.settings.clearance_margin, grapple, pn[-3], final,
+                                       body_margin=pn[-2], tip_offset=pn[-1]))
 
     @property
     def lifted(self) -> bool:

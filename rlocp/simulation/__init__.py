@@ -5,7 +5,7 @@
   :class:`SimResult`.
 - :func:`compute_metrics` scores a plan and its simulation against the moving grapple points; every
   method is scored by this one function (docs/metrics.md lists the keys).
-- :mod:`rlocp.simulation.collision` has the link–target distance functions;
+- the link–target distances are :mod:`rlocp.dynamics.clearance`'s (shared with the OCP);
   :mod:`~rlocp.simulation.reference` the PD law's joint reference; :mod:`~rlocp.simulation.outputs`
   the sampled outputs; :mod:`~rlocp.simulation.joint_plans` plans made from joint samples alone.
 """

@@ -3,7 +3,7 @@
 :func:`sample_outputs` computes them from the simulated states with numeric Pinocchio: base pose
 and twist, end-effector poses and velocities, momentum, S (14) and the GJM indices (on the whole
 trajectory at once, :func:`rlocp.dynamics.batch.batch_indices`) and the target clearance (the
-grasping ends exempt while grasping: :func:`~rlocp.simulation.collision.grasping_mask`).
+grasping ends exempt while grasping: :func:`~rlocp.dynamics.clearance.arms_clearance`).
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import numpy as np
 import pinocchio as pin
 
 from rlocp.dynamics.batch import batch_indices
+from rlocp.dynamics.clearance import arms_clearance, grasping_mask
 from rlocp.dynamics.quantities import layout_of
 from rlocp.models.robot import BASE_FRAME
-from rlocp.simulation.collision import arms_shape_clearance, grasping_mask
 
 
 def sample_outputs(problem, t: np.ndarray, Q: np.ndarray, V: np.ndarray) -> dict:
@@ -89,8 +89,8 @@ def sample_outputs(problem, t: np.ndarray, Q: np.ndarray, V: np.ndarray) -> dict
     goals = np.array([target.grapple_positions(float(tk), float(problem.T)) for tk in t]).reshape(K, robot.n_arms, dim)
     if K:
         centers, rotations = target.poses(t, float(problem.T))
-        per_arm = arms_shape_clearance(links, [arm.link_radius for arm in robot.arms], target.shape, centers,
-                                       rotations, tip_lengths=tips, grasping=grasping_mask(ee_p, goals, tips))
+        per_arm = arms_clearance(links, [arm.link_radius for arm in robot.arms], target.shape, centers,
+                                 rotations, tip_lengths=tips, grasping=grasping_mask(ee_p, goals, tips))
     else:
         per_arm = np.zeros((0, robot.n_arms))
     return dict(base_pose=base_pose, base_twist=base_tw, ee_positions=ee_p, ee_velocities=ee_v,
