@@ -219,45 +219,16 @@ class Problem:
                                  f"the robot's {what} at t = 0 (overlap {-clearance:.3g} m)")
 
     def start_singularity(self) -> str | None:
-        """Why the start pose is singular for the problem's partition, in one line; None if regular.
-
-        The pose is singular when an arm's generalized Jacobian Jg (8) is singular (its index
-        sqrt(det(Jg·Jgᵀ)) below 1e-6 of its scale reach^(linear rows)), or when the dependent task
-        velocities cannot be solved from the reactionless constraint (10): the normalized index
-        s = (S(H̃bh^d)/S(H̃bh))^(1/na) (:mod:`rlocp.planners.base`) below the lowest
-        ``singularity_threshold`` of the planners the problem configures (default 0.01).
-        """
-        from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
-        from rlocp.dynamics.quantities import NumpyOps, singularity_measure  # noqa: PLC0415
-        from rlocp.planners.base import DEFAULT_SINGULARITY_THRESHOLD  # noqa: PLC0415
-        robot = self.robot
+        """Why the start pose is singular for the problem's partition, in one line; None if regular
+        (:func:`rlocp.dynamics.singularity.start_singularity`, with the lowest
+        ``singularity_threshold`` of the planners the problem configures, default 0.01, on the
+        normalized index)."""
+        from rlocp.dynamics.singularity import DEFAULT_SINGULARITY_THRESHOLD, start_singularity  # noqa: PLC0415
         thr = min([DEFAULT_SINGULARITY_THRESHOLD] + [
             float(m.singularity_threshold) for m in self.methods
             if type(m).__module__.startswith("rlocp.planners")
             and isinstance(getattr(m, "singularity_threshold", None), (int, float))])
-        nm = NumericModel(robot, self.independent)
-        terms = nm.terms(self.q0)
-        n_lin = 2 if robot.planar else 3
-        reach = self.arm_reach()
-        for k, (arm, g) in enumerate(zip(robot.arms, np.ravel(terms["gjm_index"]))):
-            if not (np.isfinite(g) and g >= 1e-6 * reach[k] ** n_lin):
-                return (f"the start pose problem.phi0 is singular: {arm.name}'s generalized Jacobian (8) is "
-                        f"singular there (GJM index {g:.3g}, the arm stretched out or folded), so no joint rates "
-                        f"give its task velocities; bend its joints")
-        names = robot.task_names
-        dep = ", ".join(names[i] for i in nm.layout.dependent)
-        Hd = np.asarray(terms["H_bh_d"])
-        S = float(np.ravel(terms["S"])[0])
-        S_full = float(singularity_measure(terms["H_bh_tilde"], NumpyOps))
-        na = len(robot.base_angular)
-        ratio = (S / S_full) ** (1.0 / na) if S_full > 0 and np.isfinite(S_full) else float("nan")
-        if np.isfinite(ratio) and ratio >= thr:
-            return None
-        what = (f"det H̃bh^d = {float(np.linalg.det(Hd)):.3g}" if Hd.shape[0] == Hd.shape[1]
-                else f"S(H̃bh^d) = {S:.3g}")
-        return (f"the start pose problem.phi0 is singular for the problem's partition: the dependent velocities "
-                f"({dep}) cannot be solved from the reactionless constraint (10) there ({what}, normalized "
-                f"index {ratio:.3g} < {thr:g}); change problem.phi0 or problem.independent")
+        return start_singularity(self.robot, self.q0, self.independent, thr, reach=self.arm_reach())
 
     def check_reach(self, points: np.ndarray | None = None, what: str | None = None) -> None:
         """Raise :class:`InputError` if a point lies beyond its arm's reach, measured from the

@@ -17,9 +17,9 @@ import numpy as np
 
 from rlocp.dynamics.chart import RootChart
 from rlocp.dynamics.clearance import arm_margins, tip_margins
+from rlocp.dynamics.singularity import barrier_measure, lift_value, lifted_singularity
 from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import symbolic_model
-from rlocp.ocp.singularity import barrier_measure, lift_value, lifted_singularity
 
 
 def _function(name, ins, outs, names_in, names_out) -> ca.Function:
@@ -74,17 +74,15 @@ def check_start(problem, settings, fns) -> None:
         j = int(bad[0])
         raise InputError(f"{tag}: the start pose has joint {j + 1} at {phi0[j]:.4g} rad, outside its limits "
                          f"[{lo[j]:.4g}, {hi[j]:.4g}] rad")
+    singular = problem.start_singularity() if settings.singularity_bound or settings.gjm_bound else None
+    if singular is not None:  # the problem's one start check (rlocp.dynamics.singularity)
+        raise InputError(f"{tag}: {singular}")
     if settings.singularity_bound:
-        if not fns.start_S > 0:
-            raise InputError(f"{tag}: the start pose is singular for the partition {list(problem.independent)} "
-                             f"(S = {fns.start_S:.3g}); choose another start pose or partition")
         if fns.start_S < fns.singularity_threshold:
             raise InputError(f"{tag}: the start pose has S = {fns.start_S:.4g}, below singularity_threshold "
                              f"{fns.singularity_threshold:.4g}")
     if settings.gjm_bound:
         for i, (g, thr) in enumerate(zip(fns.start_gjm, fns.gjm_thresholds)):
-            if not g > 0:
-                raise InputError(f"{tag}: arm {i + 1} is singular at the start pose (GJM index {g:.3g})")
             if g < thr:
                 raise InputError(f"{tag}: arm {i + 1}'s GJM index at the start pose is {g:.4g}, below "
                                  f"gjm_threshold {thr:.4g}")
@@ -360,11 +358,11 @@ class OcpFunctions:
         return min(len(self.robot.task_rows) * self.sizes.n_arms, self.sizes.n)
 
     def lifted_singularity(self, q, Z, sign, threshold):
-        """:func:`rlocp.ocp.singularity.lifted_singularity` of this robot and partition."""
+        """:func:`rlocp.dynamics.singularity.lifted_singularity` of this robot and partition."""
         return lifted_singularity(self.sym, q, Z, sign, threshold)
 
     def lift_value(self, q) -> np.ndarray:
-        """:func:`rlocp.ocp.singularity.lift_value` of this robot and partition at ``q`` (nq,)."""
+        """:func:`rlocp.dynamics.singularity.lift_value` of this robot and partition at ``q`` (nq,)."""
         return lift_value(self.sym, q)
 
     def node_constraints_p(self, final: bool | None = None, lift: bool | None = None) -> ca.Function:

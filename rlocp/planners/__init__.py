@@ -11,7 +11,8 @@ integrated on the configuration manifold (:mod:`rlocp.planners.lie_integrator`).
 docs/planners.md gives the equations as implemented.
 """
 
-from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner
+from rlocp.dynamics.singularity import DEFAULT_SINGULARITY_THRESHOLD
+from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_STEP, Planner
 from rlocp.planners.profile import QuinticProfile
 from rlocp.planners.task_level import StrategyAPlanner, StrategyASettings, TaskLevelPlanner, TaskLevelSettings
 from rlocp.planners.piecewise import StrategyBPlanner, StrategyBSettings, Waypoint

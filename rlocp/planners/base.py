@@ -31,10 +31,6 @@ from rlocp.planners.lie_integrator import integrate_plan
 from rlocp.planners.segment import SegmentSpec
 from rlocp.results import PlanResult
 
-#: Default lower bound on the normalized index s = (S(H^d)/S(H))^(1/na) below which a plan stops.
-#: In the paper's model s is 0.45 at the start pose for ωE1 dependent and never below 0.23 on the
-#: regular plans; in III-C it reaches 0.01 (S ≈ 1.1 kg·m²) 0.02 s before S = 0 (docs/planners.md).
-DEFAULT_SINGULARITY_THRESHOLD = 0.01
 #: Default integrator step, s (the paper's plans reach their targets to ~1e-12 m with it).
 DEFAULT_STEP = 0.1
 #: Default sampling interval of the returned plan, s.

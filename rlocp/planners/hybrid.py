@@ -38,8 +38,9 @@ import numpy as np
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, singularity_measure
+from rlocp.dynamics.singularity import DEFAULT_SINGULARITY_THRESHOLD
 from rlocp.errors import InputError
-from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner
+from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_STEP, Planner
 from rlocp.planners.segment import Segment, SegmentSpec, dependent_rates, square_sign, translational_names
 from rlocp.planners.profile import QuinticProfile
 from rlocp.planners.task_level import check_task_targets, task_segment_spec

@@ -4,15 +4,11 @@ A segment maps the time and configuration to joint rates φ̇ (the paper's plann
 resolved-rate laws); the base follows from momentum conservation with zero momentum,
 ``ẋ_b = −Hb⁻¹·Hbm·φ̇`` (:meth:`Segment.evaluate`). The law carries the paper's singularity index
 S (14) of the segment's dependent matrix (H̃bh^d for task-level segments, H̃bm^d for joint-level
-ones). Singularity is judged on the normalized index
-
-    s = (S(H^d) / S(H))^(1/na),   S(A) = sqrt(det(A·Aᵀ)),
-
-with H the whole reactionless matrix of the segment (H̃bh or H̃bm) and na its number of rows (1
-planar, 3 spatial). Since H·Hᵀ = H^d·H^dᵀ + H^i·H^iᵀ, s lies in [0, 1]. It is dimensionless (the
-same threshold serves robots of any size) and, unlike S(H̃bh^d), it has no poles where the GJM
-is singular. A point is regular (:meth:`Segment.regular`) while s ≥ ``singularity_threshold``,
-det H^d keeps the sign it had at the segment start, and the GJM can be inverted.
+ones). Singularity is judged on the normalized index s = (S(H^d) / S(H))^(1/na) in [0, 1]
+(:func:`rlocp.dynamics.singularity.normalized_index`), with H the whole reactionless matrix of the
+segment (H̃bh or H̃bm). A point is regular (:meth:`Segment.regular`) while s ≥
+``singularity_threshold``, det H^d keeps the sign it had at the segment start, and the GJM can be
+inverted.
 
 :mod:`rlocp.planners.lie_integrator` integrates a chain of segments; :mod:`rlocp.planners.base`
 states the planners' contract.
@@ -28,6 +24,7 @@ import numpy as np
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, base_twist
+from rlocp.dynamics.singularity import normalized_index
 
 
 class Rates(NamedTuple):
@@ -91,8 +88,7 @@ class Segment(ABC):
                          0.0, 0.0, False)
         # ν_b = T·ẋ_b with ẋ_b = −Hb⁻¹·Hbm·φ̇: the same as NumericModel.base_velocity, one evaluation
         v = np.concatenate([terms["T"] @ base_twist(terms["Hb"], terms["Hbm"], dphi, NumpyOps), dphi])
-        na = len(self.nm.robot.base_angular)
-        ratio = (S / S_full) ** (1.0 / na) if S_full > 0 else np.nan
+        ratio = normalized_index(S, S_full, len(self.nm.robot.base_angular))
         ok = bool(np.all(np.isfinite(v)) and np.all(np.isfinite(xh)) and np.isfinite(ratio))
         return Rates(v, xh, float(S), float(ratio), ok, float(sign))
 

@@ -28,8 +28,9 @@ import numpy as np
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, singularity_measure
+from rlocp.dynamics.singularity import DEFAULT_SINGULARITY_THRESHOLD
 from rlocp.errors import InputError
-from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_SINGULARITY_THRESHOLD, DEFAULT_STEP, Planner
+from rlocp.planners.base import DEFAULT_SAMPLE_DT, DEFAULT_STEP, Planner
 from rlocp.planners.segment import (Segment, SegmentSpec, dependent_rates, solve_gjm, square_sign,
                                     task_coordinates, translational_names, wrap_angle)
 from rlocp.planners.profile import QuinticProfile

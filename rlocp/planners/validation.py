@@ -8,6 +8,7 @@ from typing import Sequence
 import numpy as np
 
 from rlocp.dynamics.numeric import NumericModel
+from rlocp.dynamics.singularity import is_regular
 from rlocp.errors import InputError
 
 
@@ -70,10 +71,12 @@ def check_partition(problem, independent: Sequence[str], field: str, square: boo
 
 
 def check_start_regular(segment, q0: np.ndarray, threshold: float, field: str, what: str) -> None:
-    """InputError if the start pose is singular for the first segment (normalized index below
-    ``threshold``, or a matrix that cannot be inverted)."""
+    """InputError if the start pose is singular for the first segment (its normalized index not
+    :func:`rlocp.dynamics.singularity.is_regular`, or a matrix that cannot be inverted): the
+    problem's start check (:func:`~rlocp.dynamics.singularity.start_singularity`) for the law of
+    the planner's own first segment."""
     r = segment.evaluate(0.0, q0)
-    if not (r.ok and r.ratio >= threshold):
+    if not (r.ok and is_regular(r.ratio, threshold)):
         raise InputError(f"{field}: the start pose is singular for {what}, so its dependent velocities cannot "
                          f"be solved from the reactionless constraint (10): {segment.irregularity(r, threshold)} "
                          f"(singularity_threshold)")
