@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from rlocp.errors import InputError
-from rlocp.postcapture import (ClosedChain, GraspSettings, Payload, PostCaptureSettings, grasp_state,
+from rlocp.postcapture import (ClosedChain, GraspSettings, Payload, PostCaptureSettings, brake_state, grasp_state,
                                simulate_post_capture)
 from rlocp.problem import load_problem
 
@@ -44,6 +44,28 @@ def test_momentum_conserved_and_grasps_hold(problem, kind):
     if kind == "weld":
         assert res.drift[:, :, 1].max() <= 1e-6
     assert np.abs(res.wrench).max() > 1e-3  # the grasps do carry load
+
+
+def test_braked_chain_turns_at_the_rigid_rate(problem):
+    """Once one arm is braked the closed chain is one rigid body: its base turns at I_c(q)⁻¹ L at
+    every sample (L of the grasp; spatial: ω changes as the body tumbles), to 1e-6 relative; the
+    brakes' engagement keeps the momentum. Before the brakes the joints move and it does not hold."""
+    from rlocp.postcapture.run import rigid_rate_errors
+
+    st = _moving_state(problem)
+    free = simulate_post_capture(st, None, PostCaptureSettings(duration=1.0, dt=1.0))
+    h0 = free.momentum[0]
+    assert rigid_rate_errors(st.chain, free, h0)[-1] > 1e-3  # internal motion: not yet rigid
+    locked = brake_state(free, st.chain)
+    assert np.abs(locked.chain.momentum(locked.q, locked.v) - h0).max() <= 1e-10 * np.abs(h0).max()
+    rigid = simulate_post_capture(locked, None, PostCaptureSettings(duration=12.0, dt=3.0))
+    assert rigid.success, rigid.message
+    nb = problem.robot.nb
+    assert np.abs(rigid.v[:, nb:problem.robot.nv]).max() <= 1e-9  # the joints stay locked
+    assert rigid_rate_errors(locked.chain, rigid, h0).max() <= 1e-6
+    if not problem.robot.planar:  # the common rotation does change along the tumble
+        assert np.linalg.norm(rigid.omega_base[-1] - rigid.omega_base[0]) > 1e-4
+    assert rigid.drift[:, :, 0].max() <= 1e-6
 
 
 def _tree_with_payload(problem, q_r, mass, inertia):

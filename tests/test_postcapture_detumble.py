@@ -9,7 +9,7 @@ import pytest
 from rlocp.postcapture import GraspSettings, Payload, PostCaptureSettings, WheelSettings, grasp_state
 from rlocp.postcapture import simulate_post_capture
 from rlocp.postcapture.detumble import DetumbleSettings, TrackDetumble, plan_detumble
-from rlocp.postcapture.run import base_excursion_deg, main, post_metrics
+from rlocp.postcapture.run import base_excursion_deg, braked_metrics, main, post_metrics
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
@@ -49,6 +49,10 @@ def test_planar_detumble_reaches_rest_in_the_simulator(planar, wheels):
         # the system ends as one rigid body turning at I_c⁻¹ L; here L = 0.2 N·m·s, ω_c ≈ 3e-4 rad/s,
         # and the PD-held joints' residual motion after 40 s bounds the agreement at ~1e-6 of it
         assert m["rigid_rate_error"] <= 1e-5
+        # braked at the end, the detumbled chain turns at I_c⁻¹ L of the grasp to 1e-6 relative
+        b = braked_metrics(state, res, duration=10.0)
+        assert b["success"] and b["momentum_drift"] <= 1e-9
+        assert b["rigid_rate_error_max"] <= 1e-6
 
 
 def test_planned_dynamics_agree_with_the_simulator(planar):

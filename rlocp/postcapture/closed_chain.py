@@ -15,6 +15,8 @@ The grasp wrenches are internal forces, so the total momentum is conserved whate
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import cho_factor, cho_solve
@@ -79,6 +81,32 @@ class ClosedChain:
         self._base = model.getFrameId(BASE_FRAME)
         self._com = model.getFrameId("rlocp_target_com")
         self._grasp: list[int] = []
+        self._lock_v = np.zeros(0, dtype=int)  # velocity indices of braked joints (with_brakes)
+        self._lock_q = np.zeros(0, dtype=int)
+        self._lock_phi = np.zeros(0)
+
+    @property
+    def n_lock(self) -> int:
+        """Number of braked joints (rows after the grasps' ``nc`` in λ)."""
+        return len(self._lock_v)
+
+    def with_brakes(self, arm: int, q: np.ndarray) -> "ClosedChain":
+        """A copy of the chain with arm ``arm``'s joints braked (locked) at their angles in ``q``.
+
+        The brakes are bilateral constraints ``φ̇_arm = 0`` (Baumgarte on ``φ_arm − φ_lock``); their
+        multipliers, after the grasps' in λ, are the brake torques (N·m). One braked arm with the
+        loops closed makes the whole chain rigid (braking every arm as well would be a redundant,
+        singular set). The model and the grasp frames are shared with ``self``.
+        """
+        if not isinstance(arm, (int, np.integer)) or not 0 <= arm < self.robot.n_arms:
+            raise InputError(f"brakes: arm must be an arm index below {self.robot.n_arms}, got {arm!r}")
+        other = copy.copy(self)
+        other.data = self.model.createData()
+        joints = [self.model.joints[self.model.getJointId(jn)] for jn in self.robot.arms[arm].joint_names]
+        other._lock_v = np.array([j.idx_v for j in joints], dtype=int)
+        other._lock_q = np.array([j.idx_q for j in joints], dtype=int)
+        other._lock_phi = np.asarray(q, dtype=float)[other._lock_q].copy()
+        return other
 
     # --- the state at the grasp ---------------------------------------------------------------
     def target_configuration(self, c, R: np.ndarray, v_c, omega) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +173,8 @@ class ClosedChain:
         return np.array(out)
 
     def constraint(self, q: np.ndarray, v: np.ndarray):
-        """Grasp Jacobian J (nc, nv), drift J̇v (nc,) and error e (nc,) at (q, v)."""
+        """Constraint Jacobian J (nc + n_lock, nv), drift J̇v and error e at (q, v): the grasps'
+        rows, then the brakes' (:meth:`with_brakes`)."""
         self._check_closed()
         m, d = self.model, self.data
         pin.forwardKinematics(m, d, q, v, np.zeros(self.nv))
@@ -162,6 +191,10 @@ class ClosedChain:
             J.append((Je - Jg)[self.rows])
             drift.append((ae - ag)[self.rows])
             err.append(e[self.rows])
+        if self.n_lock:
+            J.append(np.eye(self.nv)[self._lock_v])
+            drift.append(np.zeros(self.n_lock))
+            err.append(np.asarray(q)[self._lock_q] - self._lock_phi)
         return np.vstack(J), np.concatenate(drift), np.concatenate(err)
 
     # --- dynamics -------------------------------------------------------------------------------
@@ -191,8 +224,9 @@ class ClosedChain:
         Returns
         -------
         a : ndarray, shape (nv,)
-        lam : ndarray, shape (nc,)
-            Wrench on each gripper (the target feels −λ), world axes, rows of ``rows``.
+        lam : ndarray, shape (nc + n_lock,)
+            Wrench on each gripper (the target feels −λ), world axes, rows of ``rows``; then the
+            brake torques (N·m), if any.
         """
         m, d = self.model, self.data
         M = pin.crba(m, d, q)
@@ -208,13 +242,15 @@ class ClosedChain:
         return a_free + MiJt @ lam, lam
 
     def impact(self, q: np.ndarray, v: np.ndarray):
-        """Perfectly plastic grasp impact: the momentum-conserving projection onto ``J v = 0``.
+        """Perfectly plastic grasp impact: the momentum-conserving projection onto ``J v = 0``
+        (with brakes, also their engagement: the braked joints' rates become zero).
 
         Returns
         -------
         v_plus : ndarray, shape (nv,)
-        impulse : ndarray, shape (nc,)
-            Impulse on each gripper, N·s and N·m·s (the target receives its opposite).
+        impulse : ndarray, shape (nc + n_lock,)
+            Impulse on each gripper, N·s and N·m·s (the target receives its opposite); then the
+            brakes' angular impulses, N·m·s.
         """
         m, d = self.model, self.data
         M = pin.crba(m, d, q)

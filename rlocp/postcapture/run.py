@@ -5,7 +5,8 @@
 Per case: the capture is planned (``--capture-method``, default strategy A) and simulated by the
 capture simulator; the post-grasp phase starts from the simulated state at T (the impact impulse
 is reported); then (1) the joints are held by PD, the simplest detumble, and (2) the detumble OCP
-is solved and executed by the closed-chain simulator. Each writes its figures to
+is solved and executed by the closed-chain simulator. After each, the carrier arm is braked and
+the rigid chain simulated for 20 s more (its common rotation against ``I_c⁻¹ L``). Each writes its figures to
 ``DIR/<case>/metrics.json`` (written to a temporary file and renamed, so never half-written).
 """
 
@@ -25,7 +26,7 @@ import pinocchio as pin
 from rlocp.errors import RlocpError
 from rlocp.postcapture.detumble import DetumbleSettings, TrackDetumble, plan_detumble
 from rlocp.postcapture.settings import GraspSettings, Payload, PostCaptureSettings
-from rlocp.postcapture.simulator import grasp_from_simulation, hold_joints, simulate_post_capture
+from rlocp.postcapture.simulator import brake_state, grasp_from_simulation, hold_joints, simulate_post_capture
 
 #: Relative rate under which the target counts as detumbled, rad/s (the issue's target).
 DETUMBLED = 1e-4
@@ -101,6 +102,35 @@ def post_metrics(state, res) -> dict:
                 total_angular_momentum=res.momentum[0, 3:].tolist(), wall_time=res.stats.get("wall_time"))
 
 
+def rigid_rate_errors(chain, res, h0) -> np.ndarray:
+    """``|ω_b − I_c(q)⁻¹ L| / |I_c(q)⁻¹ L|`` at each sample of ``res`` (no wheels), with ``L`` the
+    angular part of ``h0`` (N·m·s, world; the momentum at the grasp), shape (K,)."""
+    out = np.zeros(len(res.t))
+    for k in range(len(res.t)):
+        wc = chain.rigid_rate(res.q[k], h0)
+        out[k] = np.linalg.norm(res.omega_base[k] - wc) / max(float(np.linalg.norm(wc)), 1e-300)
+    return out
+
+
+def braked_metrics(state, res, duration: float = 20.0) -> dict:
+    """Brake the carrier arm at the end of ``res`` and simulate the rigid chain for ``duration`` s:
+    the brakes' impulse, and the common rotation against ``I_c⁻¹ L`` at every sample (L of the grasp)."""
+    locked = brake_state(res, state.chain, state.chain.arms[0])
+    rb = simulate_post_capture(locked, None, PostCaptureSettings(duration=duration, dt=duration / 10))
+    nb, n = state.chain.robot.nb, state.chain.robot.n_phi
+    out = dict(success=rb.success, message=rb.message, duration=duration,
+               joint_rate_before=float(np.abs(res.v[-1, nb:nb + n]).max()),
+               brake_impulse=float(np.abs(locked.brake_impulse).max()),
+               peak_brake_torque=float(np.abs(rb.brake).max()),
+               max_relative_rate=float(rb.relative_rate.max()),
+               momentum_drift=float(np.abs(rb.momentum - res.momentum[0]).max()
+                                    / max(float(np.linalg.norm(res.momentum[0])), 1e-300)),
+               grasp_drift=float(rb.drift[:, :, 0].max()))
+    if not state.chain.nw:
+        out["rigid_rate_error_max"] = float(rigid_rate_errors(locked.chain, rb, res.momentum[0]).max())
+    return out
+
+
 @dataclass
 class _Capture:
     """The capture simulation's last sample (what the post-grasp phase needs), as a SimResult has it."""
@@ -150,6 +180,7 @@ def run_case(case: DetumbleCase, capture_method: str = "strategy-a", duration: f
     robot = p.robot
     hold = simulate_post_capture(state, hold_joints(state.chain, state.q[robot.nqb:robot.nq]), sim_settings)
     out["hold"] = post_metrics(state, hold)
+    out["hold"]["braked"] = braked_metrics(state, hold)
     log(f"[{case.name}] hold-PD: {json.dumps({k: out['hold'][k] for k in ('detumble_time', 'peak_grasp_force')})}")
     det = plan_detumble(state, case.detumble, log=log)
     out["plan"] = dict(success=det.success, message=det.message, stats=det.stats,
@@ -159,6 +190,7 @@ def run_case(case: DetumbleCase, capture_method: str = "strategy-a", duration: f
     ctl = TrackDetumble(det, robot)
     res = simulate_post_capture(state, ctl, sim_settings, breaks=det.t)
     out["ocp"] = post_metrics(state, res)
+    out["ocp"]["braked"] = braked_metrics(state, res)
     return out
 
 

@@ -38,6 +38,10 @@ class GraspState:
         Velocity before and after the impact.
     impulse : ndarray, shape (n_arms, len(rows))
         Impulse on each gripper (the target receives its opposite), N·s then N·m·s, world axes.
+    h_w : ndarray, shape (nw,), optional
+        Wheel momentum (base frame, N·m·s); None: zero (the wheels at rest at the grasp).
+    brake_impulse : ndarray, shape (n_lock,)
+        Angular impulse of each brake as it engaged (:func:`brake_state`), N·m·s; empty if none.
     """
 
     chain: ClosedChain
@@ -45,6 +49,8 @@ class GraspState:
     v_minus: np.ndarray
     v: np.ndarray
     impulse: np.ndarray
+    h_w: np.ndarray | None = None
+    brake_impulse: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def grasp_state(problem, q_robot, v_robot, t: float, payload: Payload, grasp: GraspSettings | None = None,
@@ -106,6 +112,8 @@ class PostCaptureResult:
         Grasp constraint error per arm: position (m) and rotation (rad) norms.
     omega_base, omega_target : ndarray, shape (K, 3)
         World angular velocities, rad/s.
+    brake : ndarray, shape (K, n_lock)
+        Brake torques of a braked chain (:func:`brake_state`), N·m; no columns without brakes.
     stats : dict
     """
 
@@ -123,6 +131,7 @@ class PostCaptureResult:
     drift: np.ndarray
     omega_base: np.ndarray
     omega_target: np.ndarray
+    brake: np.ndarray | None = None
     stats: dict = field(default_factory=dict)
 
     @property
@@ -192,7 +201,8 @@ def simulate_post_capture(state: GraspState, control=None, settings: PostCapture
     m, nv, nw = chain.model, chain.nv, chain.nw
     t_out = _output_times(float(settings.duration), float(settings.dt), breaks)
     wall0 = time.perf_counter()
-    q, v, h = state.q.copy(), state.v.copy(), np.zeros(nw)
+    q, v = state.q.copy(), state.v.copy()
+    h = np.zeros(nw) if state.h_w is None else np.asarray(state.h_w, dtype=float).copy()
     Q, V, H = [q], [v], [h]
     n_rhs, ok, msg = [0], True, ""
 
@@ -224,12 +234,14 @@ def simulate_post_capture(state: GraspState, control=None, settings: PostCapture
     tau = np.zeros((K, chain.robot.n_phi))
     u_w = np.zeros((K, nw))
     wrench = np.zeros((K, n_arms, len(chain.rows)))
+    brake = np.zeros((K, chain.n_lock))
     mom, drift = np.zeros((K, 6)), np.zeros((K, n_arms, 2))
     wb, wt = np.zeros((K, 3)), np.zeros((K, 3))
     for k in range(K):
         tau[k], u_w[k] = control(t[k], Q[k], V[k], H[k])
         _, lam = chain.accelerations(Q[k], V[k], tau[k], H[k], u_w[k])
-        wrench[k] = lam.reshape(n_arms, -1)
+        wrench[k] = lam[: chain.nc].reshape(n_arms, -1)
+        brake[k] = lam[chain.nc:]
         mom[k] = chain.momentum(Q[k], V[k], H[k])
         e = chain.grasp_errors(Q[k])
         drift[k] = np.stack([np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1)], axis=1)
@@ -240,7 +252,7 @@ def simulate_post_capture(state: GraspState, control=None, settings: PostCapture
         msg = f"simulated {t[-1]:.6g} s after the grasp (DOP853, {n_rhs[0]} right-hand sides)"
     return PostCaptureResult(success=ok, status=status, message=msg, t=t, q=Q, v=V, h_w=H, tau=tau, u_w=u_w,
                              wrench=wrench, momentum=mom, drift=drift, omega_base=wb, omega_target=wt,
-                             stats=dict(n_rhs=n_rhs[0], wall_time=wall))
+                             brake=brake, stats=dict(n_rhs=n_rhs[0], wall_time=wall))
 
 
 def grasp_from_simulation(problem, sim, payload: Payload, grasp: GraspSettings | None = None,
@@ -253,3 +265,28 @@ def grasp_from_simulation(problem, sim, payload: Payload, grasp: GraspSettings |
     if not sim.success:
         raise InputError(f"the capture simulation failed ({sim.message}); there is no grasp state to start from")
     return grasp_state(problem, sim.q[-1], sim.v[-1], float(sim.t[-1]), payload, grasp, wheels)
+
+
+def brake_state(res: PostCaptureResult, chain: ClosedChain, arm: int = 0) -> GraspState:
+    """The chain at the last sample of ``res`` with arm ``arm``'s joints braked (locked).
+
+    The brakes engage as a perfectly plastic, momentum-conserving impact (:meth:`ClosedChain.impact`
+    with the brake rows): the remaining internal motion stops, and the chain turns as one rigid
+    body from then on. Simulate it with no control (:func:`simulate_post_capture`).
+
+    Parameters
+    ----------
+    res : PostCaptureResult
+        A successful simulation of ``chain`` (its last sample is the state braked).
+    chain : ClosedChain
+        The chain that ``res`` simulated (grasps closed).
+    arm : int
+        The braked arm (its loops close the rest).
+    """
+    if not res.success:
+        raise InputError(f"brakes: the simulation to brake failed ({res.message})")
+    locked = chain.with_brakes(arm, res.q[-1])
+    v, impulse = locked.impact(res.q[-1], res.v[-1])
+    return GraspState(chain=locked, q=res.q[-1].copy(), v_minus=res.v[-1].copy(), v=v,
+                      impulse=impulse[: chain.nc].reshape(len(chain.arms), -1), h_w=res.h_w[-1].copy(),
+                      brake_impulse=impulse[chain.nc:])
