@@ -30,6 +30,9 @@ _PLAN = DetumbleSettings(horizon=40.0, N=4, substeps=2, tau_max=20.0, force_max=
 
 cases = (
     DetumbleCase("slow-no-wheels", problem, _PAYLOAD, GraspSettings(), _PLAN),
+    # ends spinning about the combined body's major axis (28° from L at the grasp): a longer horizon
+    DetumbleCase("slow-major-axis", problem, _PAYLOAD, GraspSettings(),
+                 replace(_PLAN, horizon=60.0, N=4, substeps=3, final_spin="major-axis")),
     DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
     DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),

@@ -24,6 +24,10 @@ from rlocp.postcapture.settings import WheelSettings, _positive
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS
 
 
+#: Terminal conditions on the final common rotation (``DetumbleSettings.final_spin``).
+FINAL_SPINS = ("any", "major-axis")
+
+
 @dataclass(frozen=True)
 class DetumbleSettings:
     """Settings of the detumble OCP.
@@ -64,6 +68,13 @@ class DetumbleSettings:
     baumgarte : float
         Baumgarte rate α of the loop closures in the transcription, 1/s; keep α·h/substeps below
         about 1 (RK4's stability on the −α double eigenvalue of the drift).
+    final_spin : {"any", "major-axis"}
+        ``"major-axis"`` (spatial, no wheels): the system ends spinning about the combined body's
+        major axis. L is fixed, so the joints must choose a final configuration whose major axis
+        lies along L: at T, ω_b ⟂ two unit vectors ⟂ L (ω_b ∥ L, so ω_b is a principal axis of
+        the rigid chain, L = I_c ω_b) and |ω_b| ≤ |L| / I_thr, with I_thr halfway between the
+        middle and the largest moment of I_c at the grasp (only the major axis, the one of least
+        energy |L|²/2I for the given L, is slow enough). ``"any"``: no condition.
     """
 
     horizon: float = 40.0
@@ -81,6 +92,7 @@ class DetumbleSettings:
     baumgarte: float = 0.1
     acceptable_tol: float = 1e-3
     rate_weight: float = 0.0
+    final_spin: str = "any"
 
     def validate(self) -> None:
         """Check every field; raise :class:`InputError` naming the bad one."""
@@ -96,6 +108,11 @@ class DetumbleSettings:
         if self.hessian not in ("gauss-newton", "exact", "limited-memory"):
             raise InputError(f"detumble hessian must be 'gauss-newton', 'exact' or 'limited-memory', "
                              f"not {self.hessian!r}")
+        if self.final_spin not in FINAL_SPINS:
+            raise InputError(f"detumble final_spin must be one of {', '.join(FINAL_SPINS)}, not {self.final_spin!r}")
+        if self.final_spin == "major-axis" and self.wheels is not None:
+            raise InputError("detumble final_spin='major-axis' is for the case without wheels (with wheels "
+                             "the base ends at rest and the wheels hold L)")
         if self.wheels is not None:
             if not isinstance(self.wheels, WheelSettings):
                 raise InputError(f"detumble wheels must be WheelSettings or None, got {type(self.wheels).__name__}")
@@ -141,6 +158,24 @@ def _rk4(dyn, normalize, x, u, h, steps, nq):
         k4 = dyn(x + h * k3, u)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return ca.vertcat(normalize(x[:nq]), x[nq:])
+
+
+def _major_axis_rows(state, omega_T):
+    """Rows (g, lbg, ubg) for a final spin about the major axis (``DetumbleSettings.final_spin``):
+    ω_b(T) (world, rad/s) along L and slower than |L| / I_thr."""
+    chain = state.chain
+    if chain.planar:
+        raise InputError("detumble final_spin='major-axis' needs a spatial model: a planar chain always "
+                         "turns about z")
+    L = chain.momentum(state.q, state.v)[3:6]
+    e = L / np.linalg.norm(L)
+    e1 = np.cross(e, np.eye(3)[int(np.argmin(np.abs(e)))])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(e, e1)
+    moments = np.linalg.eigvalsh(chain.combined_inertia(state.q))
+    w_max = np.linalg.norm(L) / (0.5 * (moments[1] + moments[2]))
+    g = ca.vertcat(ca.dot(ca.DM(e1), omega_T), ca.dot(ca.DM(e2), omega_T), ca.sumsqr(omega_T) / w_max ** 2)
+    return g, np.array([0.0, 0.0, -np.inf]), np.array([0.0, 0.0, 1.0])
 
 
 def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> DetumbleResult:
@@ -191,6 +226,9 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
     # (all joint rates would be a rank-deficient set and break Ipopt's constraint qualification)
     carrier = [nq + int(i) for i in robot.arm_v_indices[red.arms[0]]]
     g.append(xT[carrier]), lbg.append(np.zeros(len(carrier))), ubg.append(np.zeros(len(carrier)))
+    if settings.final_spin == "major-axis":
+        g_spin, lb_spin, ub_spin = _major_axis_rows(state, fun["base_rate"](xT))
+        g.append(g_spin), lbg.append(lb_spin), ubg.append(ub_spin)
     if nw:
         ang = list(robot.base_angular)
         g.append(xT[[nq + i for i in ang]]), lbg.append(np.zeros(len(ang))), ubg.append(np.zeros(len(ang)))
@@ -256,7 +294,10 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
     ok = bool(st.get("success", False))
     stats = dict(iterations=int(st.get("iter_count", -1)), return_status=str(st.get("return_status")),
                  objective=float(sol["f"]), solve_time=time.perf_counter() - t_solve,
-                 wall_time=time.perf_counter() - wall0)
+                 wall_time=time.perf_counter() - wall0,
+                 # where the solve's time goes: CasADi's evaluations of each NLP Function, the rest Ipopt's
+                 eval_time={k[7:]: float(v) for k, v in st.items() if k.startswith("t_wall_nlp_")},
+                 n_eval={k[7:]: int(v) for k, v in st.items() if k.startswith("n_call_nlp_")})
     msg = (f"detumble planned over {settings.horizon:g} s (Ipopt: {stats['return_status']}, "
            f"{stats['iterations']} iterations)" if ok else
            f"Ipopt did not converge: {stats['return_status']}")

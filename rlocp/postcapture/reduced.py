@@ -75,7 +75,8 @@ class ReducedChain:
         self.alpha = float(chain.grasp.baumgarte if baumgarte is None else baumgarte)
 
     def functions(self) -> dict[str, ca.Function]:
-        """``dynamics(x, u) -> xdot`` and ``outputs(x, u) -> (w_rel (3,), wrench (n_grasps·rows,))``.
+        """``dynamics(x, u) -> xdot``, ``outputs(x, u) -> (w_rel (3,), wrench (n_grasps·rows,))``
+        and ``base_rate(x) -> ω_b`` (3,), the base's angular velocity in world axes, rad/s.
 
         ``x = [q (nq), v (nv), h_w (nw)]``, ``u = [τ (n), u_w (nw)]``; the wrenches are those the
         target receives from each gripper (world axes, moments about the gripper origin).
@@ -138,4 +139,5 @@ class ReducedChain:
         wrench = ca.vertcat(ca.vertcat(f1, n1)[rows], *wrenches)
         return {"dynamics": ca.Function("detumble_dynamics", [x, u], [xdot], ["x", "u"], ["xdot"]),
                 "outputs": ca.Function("detumble_outputs", [x, u], [w_rel, wrench], ["x", "u"], ["w_rel", "wrench"]),
+                "base_rate": ca.Function("detumble_base_rate", [x], [(Jb @ v)[3:6]], ["x"], ["omega_b"]),
                 "normalize": self.chart.normalize}

@@ -7,7 +7,8 @@ capture simulator; the post-grasp phase starts from the simulated state at T (th
 is reported); then (1) the joints are held by PD, the simplest detumble, and (2) the detumble OCP
 is solved and executed by the closed-chain simulator. After each, the carrier arm is braked and
 the rigid chain simulated for 20 s more (its common rotation against ``I_c⁻¹ L``). Each writes its figures to
-``DIR/<case>/metrics.json`` (written to a temporary file and renamed, so never half-written).
+``DIR/<case>/metrics.json`` and the plan's arrays to ``DIR/<case>/plan.npz`` (each written to a
+temporary file and renamed, so never half-written).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from rlocp.errors import RlocpError
+from rlocp.errors import InputError, RlocpError
 from rlocp.postcapture.detumble import DetumbleSettings, TrackDetumble, plan_detumble
 from rlocp.postcapture.settings import GraspSettings, Payload, PostCaptureSettings
 from rlocp.postcapture.simulator import brake_state, grasp_from_simulation, hold_joints, simulate_post_capture
@@ -62,6 +63,9 @@ class DetumbleCase:
         self.payload.validate(self.problem.target)
         self.grasp.validate(self.problem.robot.planar)
         self.detumble.validate()
+        if self.detumble.final_spin == "major-axis" and self.problem.robot.planar:
+            raise InputError("detumble final_spin='major-axis' needs a spatial model: a planar chain always "
+                             "turns about z")
 
 
 def base_excursion_deg(robot, q: np.ndarray) -> np.ndarray:
@@ -72,6 +76,14 @@ def base_excursion_deg(robot, q: np.ndarray) -> np.ndarray:
     R0 = pin.Quaternion(q[0, 3:7]).normalized().matrix()
     return np.array([np.degrees(np.linalg.norm(pin.log3(R0.T @ pin.Quaternion(x[3:7]).normalized().matrix())))
                      for x in q])
+
+
+def major_axis_angle_deg(chain, q: np.ndarray, omega: np.ndarray) -> float:
+    """Angle between ``omega`` (world, rad/s) and the major axis of the chain's combined inertia
+    frozen at ``q``, deg (0 to 90: an axis has no sign)."""
+    _, axes = np.linalg.eigh(chain.combined_inertia(q))
+    c = abs(float(axes[:, 2] @ omega)) / max(float(np.linalg.norm(omega)), 1e-300)
+    return float(np.degrees(np.arccos(min(c, 1.0))))
 
 
 def post_metrics(state, res) -> dict:
@@ -99,6 +111,7 @@ def post_metrics(state, res) -> dict:
                 momentum_drift=res.momentum_drift(), grasp_drift=float(res.drift[:, :, 0].max()),
                 final_base_rate=wb.tolist(), rigid_rate=wc.tolist(),
                 rigid_rate_error=float(np.linalg.norm(wb - wc) / max(np.linalg.norm(wc), 1e-300)),
+                major_axis_angle_deg=None if robot.planar else major_axis_angle_deg(chain, res.q[-1], wb),
                 total_angular_momentum=res.momentum[0, 3:].tolist(), wall_time=res.stats.get("wall_time"))
 
 
@@ -128,6 +141,9 @@ def braked_metrics(state, res, duration: float = 20.0) -> dict:
                grasp_drift=float(rb.drift[:, :, 0].max()))
     if not state.chain.nw:
         out["rigid_rate_error_max"] = float(rigid_rate_errors(locked.chain, rb, res.momentum[0]).max())
+    if not state.chain.planar:
+        out["major_axis_angle_deg_max"] = max(major_axis_angle_deg(locked.chain, q, w)
+                                              for q, w in zip(rb.q, rb.omega_base))
     return out
 
 
@@ -164,8 +180,9 @@ def capture(p, capture_method: str, cache: Path | None, log=print) -> tuple[str,
 
 
 def run_case(case: DetumbleCase, capture_method: str = "strategy-a", duration: float = 60.0, log=print,
-             cache: Path | None = None) -> dict:
-    """Capture, grasp, hold-PD detumble and OCP detumble of one case; returns its figures."""
+             cache: Path | None = None, plan_path: Path | None = None) -> dict:
+    """Capture, grasp, hold-PD detumble and OCP detumble of one case; returns its figures (and
+    writes the plan's arrays to ``plan_path``, an npz, if given)."""
     case.validate()
     p = case.problem
     status, sim = capture(p, capture_method, cache, log)
@@ -187,6 +204,12 @@ def run_case(case: DetumbleCase, capture_method: str = "strategy-a", duration: f
                        peak_joint_torque=float(np.abs(det.tau).max()), peak_wheel_torque=float(
                            np.abs(det.u_w).max()) if wheels else 0.0)
     log(f"[{case.name}] detumble OCP: {det.message} ({det.stats['wall_time']:.0f} s)")
+    if plan_path is not None:  # the plan's arrays, to re-simulate it without solving again
+        plan_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = plan_path.with_name(f".{plan_path.stem}.tmp-{os.getpid()}.npz")
+        np.savez(tmp, t=det.t, q=det.q, v=det.v, h_w=det.h_w, tau=det.tau, u_w=det.u_w, wrench=det.wrench,
+                 success=det.success)
+        os.replace(tmp, plan_path)
     ctl = TrackDetumble(det, robot)
     res = simulate_post_capture(state, ctl, sim_settings, breaks=det.t)
     out["ocp"] = post_metrics(state, res)
@@ -225,7 +248,8 @@ def main(argv=None) -> int:
             case.validate()
         for case in cases:
             cache = Path(args.out) / "captures" / f"{case.problem.name}-{args.capture_method}.npz"
-            out = run_case(case, args.capture_method, args.duration, cache=cache)
+            out = run_case(case, args.capture_method, args.duration, cache=cache,
+                           plan_path=Path(args.out) / case.name / "plan.npz")
             _write_json(Path(args.out) / case.name / "metrics.json", out)
             print(json.dumps(out, default=float))
     except RlocpError as exc:
