@@ -27,17 +27,22 @@ _PAYLOAD = Payload(mass=80.0)
 _WHEELS = WheelSettings(capacity=10.0, max_torque=0.5)  # N·m·s per axis, ≥ 2|L| of either case
 _PLAN = DetumbleSettings(horizon=40.0, N=4, substeps=2, tau_max=20.0, force_max=50.0, moment_max=50.0,
                          rate_weight=1.0)
+# With wheels: 5 s (spatial) and 2 s (planar) control intervals (at 5 s the planar plan's terminal rest did
+# not survive execution: the base kept 1e-4 rad/s), and the base attitude bounded at 0.45° at the nodes, so
+# that its motion between the nodes stays within the target's 0.5°.
+_WHEEL_PLAN = replace(_PLAN, N=8, substeps=1, base_excursion_deg=0.45, wheels=_WHEELS)
 
 cases = (
     DetumbleCase("slow-no-wheels", problem, _PAYLOAD, GraspSettings(), _PLAN),
     # ends spinning about the combined body's major axis (28° from L at the grasp): a longer horizon
     DetumbleCase("slow-major-axis", problem, _PAYLOAD, GraspSettings(),
                  replace(_PLAN, horizon=60.0, N=4, substeps=3, final_spin="major-axis")),
-    DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
+    DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
-    DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), replace(_PLAN, wheels=_WHEELS)),
+    DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),
     DetumbleCase("planar-no-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
                  replace(_PLAN, horizon=20.0, N=4, substeps=1)),
     DetumbleCase("planar-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
-                 replace(_PLAN, horizon=20.0, N=4, substeps=1, wheels=WheelSettings(capacity=1.0, max_torque=0.1))),
+                 replace(_PLAN, horizon=20.0, N=10, substeps=1, base_excursion_deg=0.45,
+                         wheels=WheelSettings(capacity=1.0, max_torque=0.1))),
 )

@@ -263,9 +263,10 @@ class ClosedChain:
 
     # --- outputs --------------------------------------------------------------------------------
     def momentum(self, q: np.ndarray, v: np.ndarray, h_w=None) -> np.ndarray:
-        """Total momentum about the system CoM, linear (N·s) then angular (N·m·s), with the wheels'."""
+        """Total momentum about the system CoM, linear (N·s) then angular (N·m·s), with the wheels'
+        (``h_w``, base frame; None: wheels at rest)."""
         h = pin.computeCentroidalMomentum(self.model, self.data, q, v).vector.copy()
-        if self.nw:
+        if self.nw and h_w is not None:
             if self.planar:
                 h[5] += float(h_w[0])
             else:

@@ -68,6 +68,10 @@ class DetumbleSettings:
     baumgarte : float
         Baumgarte rate α of the loop closures in the transcription, 1/s; keep α·h/substeps below
         about 1 (RK4's stability on the −α double eigenvalue of the drift).
+    jacobian : {"chain", "ad"}
+        How each interval's Jacobian is built (:func:`interval_function`): ``"chain"``, the RK4
+        chain rule on an SX Jacobian of the dynamics (5× faster on the dual UR5, 15× planar), or
+        ``"ad"``, CasADi's AD through the interval. Both are exact; the NLP is the same.
     final_spin : {"any", "major-axis"}
         ``"major-axis"`` (spatial, no wheels): the system ends spinning about the combined body's
         major axis. L is fixed, so the joints must choose a final configuration whose major axis
@@ -93,6 +97,7 @@ class DetumbleSettings:
     acceptable_tol: float = 1e-3
     rate_weight: float = 0.0
     final_spin: str = "any"
+    jacobian: str = "chain"
 
     def validate(self) -> None:
         """Check every field; raise :class:`InputError` naming the bad one."""
@@ -108,6 +113,8 @@ class DetumbleSettings:
         if self.hessian not in ("gauss-newton", "exact", "limited-memory"):
             raise InputError(f"detumble hessian must be 'gauss-newton', 'exact' or 'limited-memory', "
                              f"not {self.hessian!r}")
+        if self.jacobian not in ("chain", "ad"):
+            raise InputError(f"detumble jacobian must be 'chain' or 'ad', not {self.jacobian!r}")
         if self.final_spin not in FINAL_SPINS:
             raise InputError(f"detumble final_spin must be one of {', '.join(FINAL_SPINS)}, not {self.final_spin!r}")
         if self.final_spin == "major-axis" and self.wheels is not None:
@@ -160,6 +167,43 @@ def _rk4(dyn, normalize, x, u, h, steps, nq):
     return ca.vertcat(normalize(x[:nq]), x[nq:])
 
 
+def interval_function(fun: dict, h: float, steps: int, nq: int, jacobian: str = "chain") -> ca.Function:
+    """One shooting interval ``step(x, u) -> x⁺``: ``steps`` RK4 steps of ``h`` s, then the
+    quaternion renormalized.
+
+    ``jacobian="chain"`` gives it an explicit Jacobian (CasADi's ``custom_jacobian``): the RK4
+    stages' chain rule on an SX Jacobian of the dynamics, ``D⁺ = D + h/6 (K₁ + 2K₂ + 2K₃ + K₄)``
+    with ``Kᵢ = f_x(xᵢ, u) Dᵢ + f_u(xᵢ, u) [0 I]``. AD of the whole interval instead sweeps
+    every stage once per input direction (``"ad"``, CasADi's own); on the spatial chain that is
+    most of a solve's time (bench/bench_detumble_cost.py).
+    """
+    dyn, normalize = fun["dynamics"], fun["normalize"]
+    nx, nu = dyn.size1_in(0), dyn.size1_in(1)
+    xs, us = ca.MX.sym("x", nx), ca.MX.sym("u", nu)
+    out = _rk4(dyn, normalize, xs, us, h, steps, nq)
+    if jacobian == "ad":
+        return ca.Function("step", [xs, us], [out], ["x", "u"], ["y"])
+    xe, ue, qe = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("q", nq)
+    fe = dyn(xe, ue)
+    dyn_jac = ca.Function("detumble_dynamics_jac", [xe, ue], [fe, ca.jacobian(fe, xe), ca.jacobian(fe, ue)])
+    norm_jac = ca.Function("detumble_normalize_jac", [qe], [ca.jacobian(normalize(qe), qe)])
+    xj, uj, yj = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("y", nx)
+    E = ca.DM(ca.horzcat(ca.DM.zeros(nu, nx), ca.DM.eye(nu)))
+    x, D = xj, ca.MX(ca.DM(ca.horzcat(ca.DM.eye(nx), ca.DM.zeros(nx, nu))))
+    for _ in range(steps):
+        k, K = [], []
+        for c in (0.0, 0.5, 0.5, 1.0):
+            xi, Di = (x, D) if not k else (x + c * h * k[-1], D + c * h * K[-1])
+            fi, fx, fu = dyn_jac(xi, uj)
+            k.append(fi), K.append(fx @ Di + fu @ E)
+        x = x + h / 6 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+        D = D + h / 6 * (K[0] + 2 * K[1] + 2 * K[2] + K[3])
+    Dy = ca.vertcat(norm_jac(x[:nq]) @ D[:nq, :], D[nq:, :])
+    jac = ca.Function("jac_step", [xj, uj, yj], [Dy[:, :nx], Dy[:, nx:]], ["x", "u", "out_y"],
+                      ["jac_y_x", "jac_y_u"])
+    return ca.Function("step", [xs, us], [out], ["x", "u"], ["y"], {"custom_jacobian": jac, "jac_penalty": 0})
+
+
 def _major_axis_rows(state, omega_T):
     """Rows (g, lbg, ubg) for a final spin about the major axis (``DetumbleSettings.final_spin``):
     ω_b(T) (world, rad/s) along L and slower than |L| / I_thr."""
@@ -207,13 +251,11 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
     robot, nq, nv, nw, n = red.robot, red.nq, red.nv, red.nw, red.n
     nx, nu, N = nq + nv + nw, n + nw, settings.N
     h = settings.horizon / N
-    xs, us = ca.MX.sym("x", nx), ca.MX.sym("u", nu)  # MX: the dynamics stay calls, their derivatives built once
-    step = ca.Function("step", [xs, us], [_rk4(fun["dynamics"], fun["normalize"], xs, us, h / settings.substeps,
-                                               settings.substeps, nq)])
+    step = interval_function(fun, h / settings.substeps, settings.substeps, nq, settings.jacobian)
     X, U = ca.MX.sym("X", nx, N + 1), ca.MX.sym("U", nu, N)
     x0 = np.concatenate([state.q[:nq], state.v[:nv], np.zeros(nw)])
     g, lbg, ubg = [X[:, 0] - x0], [np.zeros(nx)], [np.zeros(nx)]
-    Xn = step.map(N)(X[:, :N], U)
+    Xn = ca.horzcat(*[step(X[:, k], U[:, k]) for k in range(N)])  # calls, not a map: their Jacobians are step's own
     g.append(ca.vec(X[:, 1:] - Xn))
     lbg.append(np.zeros(nx * N)), ubg.append(np.zeros(nx * N))
     _, wrench = fun["outputs"].map(N)(X[:, :N], U)
