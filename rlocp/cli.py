@@ -57,12 +57,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def method_names_in_run_order() -> list[str]:
-    """Every registered method, in the order ``rlocp solve`` runs them: the heuristics in the
-    order they were registered, then the OCPs in :data:`rlocp.runner.OCP_METHODS` order."""
-    from rlocp.registry import METHODS, _load_builtin_methods  # noqa: PLC0415
-    from rlocp.runner import OCP_METHODS  # noqa: PLC0415
-    _load_builtin_methods()
-    return [n for n in METHODS if n not in OCP_METHODS] + [n for n in OCP_METHODS if n in METHODS]
+    """Every registered method, in the order ``rlocp solve`` runs them (:func:`rlocp.registry.run_order`)."""
+    from rlocp.registry import run_order  # noqa: PLC0415
+    return run_order()
 
 
 def _solve_epilog() -> str:
@@ -136,7 +133,8 @@ def _solve_in_this_process(args, problem, methods, out) -> int:
     from rlocp.report.verdict import verdict_lines  # noqa: PLC0415
     for line in verdict_lines(store.read_run(out)["verdict"]):  # the verdict run.json holds
         print(line)
-    failed_ocp = [r.name for r in runs if r.name in runner.OCP_METHODS and not r.plan.success]
+    from rlocp.registry import kind_of  # noqa: PLC0415
+    failed_ocp = [r.name for r in runs if kind_of(r.name) == "ocp" and not r.plan.success]
     return EXIT_OCP_FAILED if failed_ocp else 0
 
 

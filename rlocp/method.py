@@ -7,7 +7,11 @@ A method is a subclass of :class:`Method`, registered under its name with
 
 1. sets the class attribute ``settings_class``, a frozen settings dataclass whose class attribute
    ``method`` is the registry name and whose ``validate(problem)`` raises
-   :class:`rlocp.errors.InputError` with one line naming the bad field;
+   :class:`rlocp.errors.InputError` with one line naming the bad field, and the class attribute
+   ``kind``, one of :data:`METHOD_KINDS` (``"heuristic"``: a planner that integrates a law;
+   ``"ocp"``: an optimal control problem solved numerically, which ``rlocp solve`` runs after the
+   heuristics, each after the method its default ``warm_start`` names, and whose failure is exit
+   code 3);
 2. may override :meth:`Method.default_settings` (the settings of a problem that configures none);
 3. implements :meth:`Method.run`, which starts with ``settings = self.resolve_settings(problem)``
    and ``settings.validate(problem)``, and returns a :class:`rlocp.results.PlanResult` that
@@ -33,6 +37,9 @@ from typing import Callable, ClassVar
 
 from rlocp.errors import InputError
 
+#: The kinds of method (:attr:`Method.kind`).
+METHOD_KINDS = ("heuristic", "ocp")
+
 
 class Method:
     """Base of every registered method; see the module contract.
@@ -53,6 +60,8 @@ class Method:
     name: ClassVar[str] = ""
     #: The method's frozen settings dataclass.
     settings_class: ClassVar[type] = type(None)
+    #: What kind of method it is, one of :data:`METHOD_KINDS` (the module contract, step 1).
+    kind: ClassVar[str] = ""
 
     def __init__(self, settings=None):
         if settings is not None and type(settings) is not self.settings_class:

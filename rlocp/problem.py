@@ -224,9 +224,10 @@ class Problem:
         ``singularity_threshold`` of the planners the problem configures, default 0.01, on the
         normalized index)."""
         from rlocp.dynamics.singularity import DEFAULT_SINGULARITY_THRESHOLD, start_singularity  # noqa: PLC0415
+        from rlocp.registry import kind_of  # noqa: PLC0415
         thr = min([DEFAULT_SINGULARITY_THRESHOLD] + [
             float(m.singularity_threshold) for m in self.methods
-            if type(m).__module__.startswith("rlocp.planners")
+            if kind_of(getattr(m, "method", None)) == "heuristic"
             and isinstance(getattr(m, "singularity_threshold", None), (int, float))])
         return start_singularity(self.robot, self.q0, self.independent, thr, reach=self.arm_reach())
 

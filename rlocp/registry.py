@@ -9,7 +9,7 @@ Settings classes name their method in the class attribute ``method``. As with sc
 from __future__ import annotations
 
 from rlocp.errors import InputError
-from rlocp.method import Method
+from rlocp.method import METHOD_KINDS, Method
 
 METHODS: dict[str, type[Method]] = {}
 
@@ -25,6 +25,8 @@ def register(name: str):
     def deco(cls):
         if not (isinstance(cls, type) and issubclass(cls, Method)):
             raise TypeError(f"{name}: {cls!r} is not a subclass of rlocp.method.Method")
+        if cls.kind not in METHOD_KINDS:
+            raise TypeError(f"{name}: {cls.__name__}.kind must be one of {METHOD_KINDS}, got {cls.kind!r}")
         METHODS[name] = cls
         cls.name = name
         return cls
@@ -57,3 +59,41 @@ def get_method(method) -> type[Method]:
     if method not in METHODS:
         raise InputError(f"unknown method {method!r} (known: {', '.join(sorted(METHODS)) or 'none'})")
     return METHODS[method]
+
+
+def kind_of(name: str) -> str | None:
+    """The :attr:`~rlocp.method.Method.kind` of the method registered as ``name``; None if none is."""
+    _load_builtin_methods()
+    cls = METHODS.get(name)
+    return None if cls is None else cls.kind
+
+
+def run_order(names=None) -> list[str]:
+    """``names`` (default: every registered method) in the order ``rlocp solve`` runs them.
+
+    The heuristics first, in the given order; then the OCPs, each after the OCP its default
+    settings' ``warm_start`` names when that one is among ``names`` (so ``ocp`` follows
+    ``ocp-reduced``, whose plan it starts from), else in the given order.
+
+    Raises
+    ------
+    InputError
+        For an unknown name (:func:`get_method`).
+    """
+    _load_builtin_methods()
+    names = list(METHODS) if names is None else list(names)
+    classes = {n: get_method(n) for n in names}
+    ocps = [n for n in names if classes[n].kind == "ocp"]
+    out: list[str] = []
+
+    def place(n: str, path: tuple[str, ...]) -> None:
+        if n in out:
+            return
+        warm = getattr(classes[n].default_settings(), "warm_start", None)
+        if warm in ocps and warm not in path:  # a loop of warm starts keeps the given order
+            place(warm, path + (n,))
+        out.append(n)
+
+    for n in ocps:
+        place(n, (n,))
+    return [n for n in names if classes[n].kind != "ocp"] + out

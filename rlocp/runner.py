@@ -23,10 +23,8 @@ from rlocp import store
 from rlocp.errors import InputError
 from rlocp.method import resolve_warm_start
 from rlocp.ocp.progress import report_progress
-from rlocp.registry import get_method
+from rlocp.registry import get_method, kind_of, run_order
 
-#: Methods whose failure makes ``rlocp solve`` exit with code 3.
-OCP_METHODS = ("ocp-reduced", "ocp")  # in this order, so that ocp can start from the ocp-reduced plan
 
 #: Figure jobs drawn at once beside the planning (:class:`rlocp.report.background.BackgroundJobs`):
 #: with one, a method's submit waited for the previous method's figures (5–7 s each on
@@ -45,9 +43,10 @@ class MethodRun:
 
 
 def default_methods(problem) -> list[str]:
-    """The methods ``rlocp solve`` runs without ``--methods``: every configured heuristic, then the OCPs."""
-    names = [m.method for m in problem.methods if m.method not in OCP_METHODS]
-    return names + [m for m in OCP_METHODS]
+    """The methods ``rlocp solve`` runs without ``--methods``: every configured heuristic, then every
+    OCP (:attr:`rlocp.method.Method.kind`), in :func:`rlocp.registry.run_order`."""
+    names = [m.method for m in problem.methods if kind_of(m.method) != "ocp"]
+    return run_order(names + [n for n in run_order() if kind_of(n) == "ocp"])
 
 
 def parse_methods(text: str | None, problem) -> list[str]:
@@ -126,7 +125,7 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
         initial_plan, settings = resolve_warm_start(problem, name, settings, earlier or {}, log)
         # an OCP that fails from its guess retries from this run's successful plans (rlocp.ocp.ladder)
         extra = ({"fallback_plans": tuple(p for p in (earlier or {}).values() if p is not None and p.success)}
-                 if name in OCP_METHODS else {})
+                 if cls.kind == "ocp" else {})
         plan = cls(settings).run(problem, initial_plan=initial_plan, **extra)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")

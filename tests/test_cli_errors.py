@@ -104,10 +104,13 @@ def test_force_replaces_a_results_folder(tmp_path):
 
 
 def test_solve_help_lists_the_methods_in_run_order():
+    """The heuristics in registration order, then the OCPs: ocp after ocp-reduced, whose plan its
+    default warm_start names (the method kind and the warm start decide, not a list of names)."""
     from rlocp.registry import METHODS, get_method  # noqa: PLC0415
-    from rlocp.runner import OCP_METHODS  # noqa: PLC0415
     get_method("task-level")  # loads the built-in methods
-    expected = [n for n in METHODS if n not in OCP_METHODS] + list(OCP_METHODS)
+    assert get_method("ocp").default_settings().warm_start == "ocp-reduced"
+    expected = [n for n in METHODS if METHODS[n].kind == "heuristic"] + ["ocp-reduced", "ocp"]
+    assert sorted(expected) == sorted(METHODS)
     proc = run_cli("solve", "--help")
     assert proc.returncode == 0, proc.stderr
     text = " ".join(proc.stdout.split())

@@ -97,6 +97,7 @@ class OcpMethod(Method):
 
     settings_class = OcpSettings
     name = "ocp"
+    kind = "ocp"
 
     def build(self, fns: OcpFunctions) -> NlpTemplate:  # pragma: no cover - abstract
         """Build the parametrized NLP from the stage Functions (see the subclasses)."""

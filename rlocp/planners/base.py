@@ -68,6 +68,8 @@ class Planner(Method):
         (partition, grapple points at T, T).
     """
 
+    kind = "heuristic"
+
     def run(self, problem, initial_plan: PlanResult | None = None) -> PlanResult:
         """Plan on ``problem``; validates the settings first (bad input raises InputError).
 
