@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp import ReducedOcp
-from rlocp.ocp.guess import initial_guess
+from rlocp.ocp.guess import interpolation_guess
 from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.problem import load_problem
@@ -139,7 +139,7 @@ def main(argv=None) -> int:
     method = ReducedOcp(st)
     fns = OcpFunctions(problem, st)
     tpl, _ = method.template(fns)
-    guess = initial_guess(fns, np.linspace(0.0, float(problem.T), st.N + 1), None)
+    guess = interpolation_guess(fns, np.linspace(0.0, float(problem.T), st.N + 1))
     vals = method.values(fns, tpl, guess)
     n, nb, M = fns.sizes.n, fns.sizes.nb, st.N * st.substeps
     nl = tpl.data["kin"].n_lin

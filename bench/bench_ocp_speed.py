@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp import FullOcp, OcpReducedSettings, ReducedOcp
-from rlocp.ocp.guess import initial_guess
+from rlocp.ocp.guess import interpolation_guess
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.ocp.template import clear_templates
@@ -110,7 +110,7 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
     T = float(problem.T)
     hp = T / M
     q_of_phi, rnea = fns.phi_to_q(), fns.sym["rnea"]
-    term = fns.terminal()
+    term_p, goal = fns.terminal_p(), ca.DM(fns.goal_values())
     t0 = time.perf_counter()
     opti = ca.Opti()
     PHI, DP, U, AB = (opti.variable(n, M + 1), opti.variable(n, M + 1), opti.variable(n, M),
@@ -146,13 +146,13 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
         else:
             react = fns.reactionless_constraint()(q1, v1)
         opti.subject_to(react == 0)
-    perr, verr, _ = term(q_of_phi(PHI[:, M]), velocity(q_of_phi(PHI[:, M]), DP[:, M]))
+    perr, verr, _ = term_p(q_of_phi(PHI[:, M]), velocity(q_of_phi(PHI[:, M]), DP[:, M]), goal)
     opti.subject_to(perr == 0)
     opti.subject_to(verr == 0)
     lo, hi = fns.robot.phi_limits
     opti.subject_to(opti.bounded(lo[:, None] @ np.ones((1, M + 1)), PHI, hi[:, None] @ np.ones((1, M + 1))))
     opti.minimize(cost)
-    g = initial_guess(fns, times)
+    g = interpolation_guess(fns, times)
     tp = np.linspace(0.0, T, M + 1)
     phi_p = np.column_stack([np.interp(tp, g.t, g.phi[:, j]) for j in range(n)])
     dphi_p = np.column_stack([np.interp(tp, g.t, g.dphi[:, j]) for j in range(n)])

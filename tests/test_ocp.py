@@ -36,20 +36,22 @@ def stationary():
 
 # --- stage Functions against numeric Pinocchio ---------------------------------------------------
 
-def test_reduced_point_is_free_floating_inverse_dynamics(spinning):
-    """τ of the reduced model, applied with zero base wrench, gives back φ̈ (numeric ABA), and the
-    projected rates are reactionless (3b) with zero momentum."""
+def test_reduced_samples_are_free_floating_inverse_dynamics(spinning):
+    """The reduced model's samples (its plans' decoding): τ applied with zero base wrench gives
+    back φ̈ (numeric ABA), reactionless rates with its base velocity give zero momentum, and the base keeps the system
+    CoM where it was at t = 0."""
+    from rlocp.ocp.kinematic import KinematicReduced
     fns = OcpFunctions(spinning, OcpReducedSettings())
     rng = np.random.default_rng(1)
     phi = np.asarray(spinning.phi0) + rng.normal(scale=0.3, size=6)
-    w, u = rng.normal(scale=0.02, size=6), rng.normal(scale=1e-3, size=6)
-    q, v, dphi, ddphi, tau = (np.asarray(a).ravel() for a in fns.reduced_point()(phi, w, u))
+    dphi, ddphi = rng.normal(scale=0.02, size=6), rng.normal(scale=1e-3, size=6)
+    H = np.atleast_2d(np.asarray(fns.reaction_map(fns.phi_to_q()(phi))))
+    dphi = dphi - H.T @ np.linalg.solve(H @ H.T, H @ dphi)  # reactionless (3b), as the OCP's rates are
+    q, v, tau, _ = (np.asarray(a).ravel() for a in KinematicReduced(fns).samples(phi, dphi, ddphi, fns.base_values()))
     model, data = spinning.robot.model, spinning.robot.model.createData()
     a = pin.aba(model, data, q, v, np.concatenate([np.zeros(3), tau]))
     np.testing.assert_allclose(a[3:], ddphi, atol=1e-10)
-    assert np.abs(np.asarray(fns.sym["H_bm_tilde"](q)) @ dphi).max() < 1e-10
     np.testing.assert_allclose(pin.computeCentroidalMap(model, data, q) @ v, 0.0, atol=1e-10)
-    # the base keeps the system CoM where it was at t = 0
     np.testing.assert_allclose(pin.centerOfMass(model, data, q), pin.centerOfMass(model, data, spinning.q0), atol=1e-12)
 
 

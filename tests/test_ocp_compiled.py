@@ -209,11 +209,11 @@ def test_node_parameters_carry_the_target_pose(spinning):
     fns = OcpFunctions(spinning, OcpSettings(**SMALL))
     t = np.linspace(0.0, spinning.T, 5)
     vals = fns.node_values(t)
-    k = 1 + spinning.robot.n_arms
     for j, tj in enumerate(t):
         c, R = spinning.target.pose(tj, spinning.T)
-        np.testing.assert_allclose(vals[2 * k:2 * k + 2, j], c)
-        np.testing.assert_allclose(vals[2 * k + 3:2 * k + 12, j].reshape(3, 3, order="F"), R)
+        node = fns.node_layout.views(vals[:, j])
+        np.testing.assert_allclose(node["centre"][:2, 0], c)
+        np.testing.assert_allclose(node["rotation"], R)
 
 
 def test_spatial_problem_through_the_compiled_path(cache):

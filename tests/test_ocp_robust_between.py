@@ -76,7 +76,7 @@ def test_raised_thresholds_lift_the_nodes_around_a_dip():
     S[(t > T / 2) & (t < 3 * T / 4)] = 0.5 * thr  # dips in interval index 2 (nodes 2 and 3)
     nodes = fns.node_values(np.linspace(0.0, T, 5)[1:])
     raised, worst = raised_thresholds(fns, nodes, t, S, np.ones((t.size, 2)))
-    row = 1 + fns.sizes.n_arms
+    row = fns.node_layout.rows("thresholds").start  # S's threshold
     np.testing.assert_allclose(raised[row] - nodes[row], [0.0, 0.625 * thr, 0.625 * thr, 0.0])
     assert worst == pytest.approx(0.5)
     assert raised_thresholds(fns, nodes, t, np.full(t.size, 2 * thr), np.ones((t.size, 2)))[0] is None

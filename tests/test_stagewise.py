@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import FullOcp, ReducedOcp
-from rlocp.ocp.guess import initial_guess
+from rlocp.ocp.guess import interpolation_guess
 from rlocp.ocp.solve import stagewise_functions
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.ocp.stagewise import StageCalls, stagewise_derivatives
@@ -32,7 +32,7 @@ def _template_at_random_point(name: str, cls, N: int, substeps: int, seed: int =
     method = cls(st)
     fns = OcpFunctions(problem, st)
     tpl = method.build(fns)
-    vals = method.values(fns, tpl, initial_guess(fns, np.linspace(0.0, float(problem.T), N + 1), None))
+    vals = method.values(fns, tpl, interpolation_guess(fns, np.linspace(0.0, float(problem.T), N + 1)))
     rng = np.random.default_rng(seed)
     x = vals.x0 + 0.05 * rng.standard_normal(vals.x0.size)  # away from the guess's structure
     lam_g = rng.standard_normal(tpl.g.numel())

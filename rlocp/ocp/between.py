@@ -54,7 +54,7 @@ def raised_thresholds(fns, node_block: np.ndarray, t: np.ndarray, S: np.ndarray,
     Parameters
     ----------
     fns : rlocp.ocp.stages.OcpFunctions
-    node_block : ndarray, shape (n_node_values, N)
+    node_block : ndarray, shape (node_layout.size, N)
         The ``node`` parameters of nodes 1..N (:meth:`~rlocp.ocp.stages.OcpFunctions.node_values`).
     t : ndarray, shape (K,)
         The plan's sample times, s.
@@ -73,13 +73,14 @@ def raised_thresholds(fns, node_block: np.ndarray, t: np.ndarray, S: np.ndarray,
         The largest dip below a bound, relative to that bound (0 if none).
     """
     st, T, N, na = fns.settings, float(fns.problem.T), fns.settings.N, fns.sizes.n_arms
+    thr = fns.node_layout.rows("thresholds").start  # S's threshold, then each arm's GJM threshold
     checks = []  # (row of the threshold in a node column, samples, the bound given)
     if st.singularity_bound:
-        checks.append((1 + na, np.asarray(S, dtype=float), fns.singularity_threshold))
+        checks.append((thr, np.asarray(S, dtype=float), fns.singularity_threshold))
     if st.gjm_bound:
         G = np.atleast_2d(np.asarray(gjm, dtype=float))
         for i in range(na):
-            checks.append((2 + na + i, G[:, i], float(fns.gjm_thresholds[i])))
+            checks.append((thr + 1 + i, G[:, i], float(fns.gjm_thresholds[i])))
     out, worst = np.array(node_block, dtype=float, copy=True), 0.0
     for row, vals, bound in checks:
         dips = bound - interval_minima(t, vals, T, N)

@@ -188,18 +188,3 @@ def usable_plan_guess(fns, t: np.ndarray, plan) -> tuple[Guess | None, str]:
     except WarmStartUnavailable as exc:
         return None, f"initial plan unusable ({str(exc).splitlines()[0]}); used the interpolation"
 
-
-def initial_guess(fns, t: np.ndarray, initial_plan=None, plan_t: np.ndarray | None = None) -> Guess:
-    """The guess from ``initial_plan`` (:func:`plan_guess`, sampled at ``plan_t`` if given, else at
-    ``t``), else the interpolation at ``t``.
-
-    ``initial_plan`` is the plan of the settings' ``warm_start``, resolved by
-    :func:`rlocp.method.resolve_warm_start`, or one given to ``run``. A plan that is unusable
-    (:class:`~rlocp.errors.WarmStartUnavailable`: it failed or does not cover [0, T]) falls back
-    to :func:`interpolation_guess`, and ``Guess.note`` says why.
-    """
-    guess, why = usable_plan_guess(fns, t if plan_t is None else plan_t, initial_plan)
-    if guess is None:
-        guess = interpolation_guess(fns, t)
-        guess.note = why
-    return guess

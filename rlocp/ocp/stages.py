@@ -11,6 +11,7 @@ Conventions: ``q`` (nq,) is Pinocchio's configuration (base on its manifold, the
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -20,6 +21,7 @@ from rlocp.dynamics.clearance import arm_margins, tip_margins
 from rlocp.dynamics.singularity import barrier_measure, lift_value, lifted_singularity
 from rlocp.errors import InputError
 from rlocp.dynamics.symbolic import symbolic_model
+from rlocp.ocp.template import ParameterLayout
 
 
 def _function(name, ins, outs, names_in, names_out) -> ca.Function:
@@ -210,35 +212,48 @@ class OcpFunctions:
         and outward normals at T, arm by arm."""
         return np.concatenate([self.goal_p.ravel(), self.goal_v.ravel(), self.goal_n.ravel()])
 
-    @property
-    def n_node_values(self) -> int:
-        """Length of :meth:`node_values`."""
-        return 2 * (1 + self.sizes.n_arms) + 12 + self.shape.size_vector().size + 3 * self.sizes.n_arms + 3
+    @cached_property
+    def node_layout(self) -> ParameterLayout:
+        """The named blocks of one node's parameters (a column of the NLP's ``node`` block, the
+        input ``node`` of :meth:`node_constraints_p`; values from :meth:`node_values`):
+
+        ``signs`` (1 + n_arms,): the signs of the square singularity measures at the start (S,
+        then each arm's GJM); ``thresholds`` (1 + n_arms,): the bounds actually imposed, in the
+        same order; ``centre`` (3,), m, and ``rotation`` (3, 3), body → world: the target's pose
+        at the node's time; ``size``: the shape's size vector, m; ``grapple`` (3, n_arms): each
+        arm's grapple point, world, m; ``tip_margin``: the tips' clearance, m (:meth:`tip_margins`);
+        ``body_margin``: the last links' body margin, m (the clearance margin, 0 at T);
+        ``tip_offset``: what the tip rows add, m² (0, and at T :meth:`tip_offset`, which switches
+        them off there).
+        """
+        k = 1 + self.sizes.n_arms
+        return ParameterLayout([("signs", (k, 1)), ("thresholds", (k, 1)), ("centre", (3, 1)),
+                                ("rotation", (3, 3)), ("size", (self.shape.size_vector().size, 1)),
+                                ("grapple", (3, self.sizes.n_arms)), ("tip_margin", (1, 1)),
+                                ("body_margin", (1, 1)), ("tip_offset", (1, 1))])
 
     def node_values(self, t) -> np.ndarray:
-        """Node parameters at the times ``t``, shape (n_node_values, len(t)): the signs of the
-        square singularity measures at the start (1 + n_arms), the bounds actually imposed
-        (1 + n_arms), the target's centre (3,), m, and rotation body → world (9, column-major)
-        at each time, the shape's size vector (m), the grapple points (3 per arm, m, world), the
-        tips' clearance (m, :meth:`tip_margins`), the last links' body margin (m: the clearance
-        margin, 0 at T) and the tips' offset (m²: 0, and at T :meth:`tip_offset`, which switches
-        the tip rows off there)."""
+        """Node parameters at the times ``t`` (s), shape (node_layout.size, len(t)): one column
+        of :attr:`node_layout`'s blocks per time."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         T = float(self.problem.T)
         centers, rots = self.problem.target.poses(t, T)
         c3 = np.zeros((len(t), 3))
         c3[:, :centers.shape[1]] = centers
-        fixed = np.concatenate([[self.sign_S], self.sign_gjm, [self.singularity_threshold], self.gjm_thresholds])
         tip = self.tip_margins(t)
         final = t >= T - 1e-9 * max(1.0, T)
+        fixed = {"signs": np.concatenate([[self.sign_S], self.sign_gjm]),
+                 "thresholds": np.concatenate([[self.singularity_threshold], self.gjm_thresholds]),
+                 "size": self.shape.size_vector()}
         cols = []
         for k in range(len(t)):
             g = np.asarray(self.problem.target.grapple_positions(float(t[k]), T), dtype=float)
-            g3 = np.zeros((g.shape[0], 3))
-            g3[:, :g.shape[1]] = g
-            cols.append(np.concatenate([fixed, c3[k], rots[k].ravel("F"), self.shape.size_vector(), g3.ravel(),
-                                        [tip[k], 0.0 if final[k] else self.settings.clearance_margin,
-                                         self.tip_offset if final[k] else 0.0]]))
+            g3 = np.zeros((3, g.shape[0]))
+            g3[:g.shape[1]] = g.T
+            cols.append(self.node_layout.pack(dict(
+                fixed, centre=c3[k], rotation=rots[k], grapple=g3, tip_margin=tip[k],
+                body_margin=0.0 if final[k] else self.settings.clearance_margin,
+                tip_offset=self.tip_offset if final[k] else 0.0)))
         return np.column_stack(cols)
 
     @property
@@ -257,7 +272,7 @@ class OcpFunctions:
     def problem_blocks(self, N: int) -> list:
         """The parameter blocks both transcriptions share, after their own start block: ``goal``,
         ``node`` (nodes 1..N), ``T`` and the torque, reaction and objective scales."""
-        return [("goal", (self.goal_values().size, 1)), ("node", (self.n_node_values, N)), ("T", (1, 1)),
+        return [("goal", (self.goal_values().size, 1)), ("node", (self.node_layout.size, N)), ("T", (1, 1)),
                 ("torque_scale", (1, 1)), ("reaction_scale", (1, 1)), ("objective_scale", (1, 1))]
 
     def problem_values(self, N: int, torque_scale: float) -> dict:
@@ -311,33 +326,17 @@ class OcpFunctions:
         return _function("task_velocity", [q, v], [out], ["q", "v"], ["xh_dot"])
 
     # --- node constraints ----------------------------------------------------------------
-    def _node_parts(self, pn):
-        """Split a node parameter vector (:meth:`node_values` layout) into
-        ``(signs, thresholds, centre (3,), R (3, 3), size)``; :meth:`_node_grapple` and the last
-        three entries, the tips' clearance, the last links' body margin and the tips' offset,
-        follow."""
-        k = 1 + self.sizes.n_arms
-        signs, thr = pn[:k], pn[k:2 * k]
-        c = pn[2 * k:2 * k + 3]
-        R = ca.reshape(pn[2 * k + 3:2 * k + 12], 3, 3)
-        return signs, thr, c, R, pn[2 * k + 12:-3 - 3 * self.sizes.n_arms]
-
-    def _node_grapple(self, pn, arm: int):
-        """Grapple point of ``arm`` (0-based) at the node's time in world axes, m, (3,)."""
-        start = pn.numel() - 3 - 3 * self.sizes.n_arms + 3 * arm
-        return pn[start:start + 3]
-
-    def _clearance(self, q, final: bool | None, pn):
+    def _clearance(self, q, final: bool | None, nd: dict):
         """Clearance margins of every link capsule at the node's pose, m², each ``≥ 0``
-        (:func:`rlocp.dynamics.clearance.arm_margins`); ``pn`` the node parameters, which say
-        whether the node is the final one when ``final`` is None."""
-        _, _, c, R, size = self._node_parts(pn)
-        grapple = [self._node_grapple(pn, i) for i in range(self.sizes.n_arms)]
+        (:func:`rlocp.dynamics.clearance.arm_margins`); ``nd`` the node parameters by block
+        (:attr:`node_layout`), which say whether the node is the final one when ``final`` is None."""
+        grapple = [nd["grapple"][:, i] for i in range(self.sizes.n_arms)]
         d = self.sizes.dim
         points = [[self.sym[f"placement_{f}"](q)[0][:d] for f in a.link_frames] for a in self.robot.arms]
-        return ca.vertcat(*arm_margins(self.robot.arms, points, self.link_lengths, self.shape, c, R, size,
-                                       self.settings.clearance_margin, grapple, pn[-3], final,
-                                       body_margin=pn[-2], tip_offset=pn[-1]))
+        return ca.vertcat(*arm_margins(self.robot.arms, points, self.link_lengths, self.shape, nd["centre"],
+                                       nd["rotation"], nd["size"], self.settings.clearance_margin, grapple,
+                                       nd["tip_margin"], final, body_margin=nd["body_margin"],
+                                       tip_offset=nd["tip_offset"]))
 
     @property
     def lifted(self) -> bool:
@@ -367,7 +366,7 @@ class OcpFunctions:
 
     def node_constraints_p(self, final: bool | None = None, lift: bool | None = None) -> ca.Function:
         """``path(q, v, node[, z]) -> (reactionless, singular, clearance[, lift])``, all ``= 0`` or
-        ``≥ 0``; ``node`` (n_node_values,) the node's parameters (:meth:`node_values`). With
+        ``≥ 0``; ``node`` (node_layout.size,) the node's parameters (:attr:`node_layout`). With
         ``final`` None (the transcriptions' form) the parameters make it the final node's or an
         inner node's; True or False fixes it (the final node has fewer clearance rows then).
 
@@ -384,8 +383,8 @@ class OcpFunctions:
             ``lift=False`` forces the unlifted form (None: :attr:`lifted`).
         """
         st, q, v = self.settings, self._q, self._v
-        pn = ca.SX.sym("node", self.n_node_values)
-        signs, thr, _, _, _ = self._node_parts(pn)
+        pn, nd = self.node_layout.symbols("node", ca.SX)
+        signs, thr = nd["signs"], nd["thresholds"]
         nb = self.sizes.nb
         qi = self.untranslated(q)
         react = self.reaction_map(qi) @ v[nb:]
@@ -405,7 +404,7 @@ class OcpFunctions:
             for i, s in enumerate(self.robot.arm_phi_slices):
                 blk = jg[i * k:(i + 1) * k, s.start:s.stop]
                 sing.append(barrier_measure(blk, signs[1 + i], thr[1 + i]))
-        clear = self._clearance(q, final, pn) if st.clearance else ca.SX(0, 1)
+        clear = self._clearance(q, final, nd) if st.clearance else ca.SX(0, 1)
         sing = ca.vertcat(*sing) if sing else ca.SX(0, 1)
         names_in = ["q", "v", "node"] + (["z"] if lifted else [])
         names_out = ["reactionless", "singular", "clearance"] + (["lift"] if lifted else [])
@@ -446,40 +445,7 @@ class OcpFunctions:
         return _function("terminal", [q, v, goal], [p - gp, vel - gv, ori], ["q", "v", "goal"],
                          ["position", "velocity", "orientation"])
 
-    def terminal(self) -> ca.Function:
-        """``terminal(q, v) -> (position, velocity, orientation)``: :meth:`terminal_p` with this
-        problem's grapple points."""
-        q, v = self._q, self._v
-        return _function("terminal0", [q, v], list(self.terminal_p()(q, v, ca.DM(self.goal_values()))),
-                         ["q", "v"], ["position", "velocity", "orientation"])
-
     def singularity_indices(self) -> ca.Function:
         """``indices(q) -> (S, gjm)``: S of H̃bh^d (14) and each arm's GJM index, for the plan."""
         q = self._q
         return _function("indices", [q], [self.sym["S"](q), self.sym["gjm_index"](q)], ["q"], ["S", "gjm"])
-
-    # --- momentum-reduced dynamics ----------------------------------------------------------
-    def reduced_point(self) -> ca.Function:
-        """``point(phi, w, u) -> (q, v, dphi, ddphi, tau)`` of the reduced model.
-
-        The joint rates are the reaction-null-space projection ``φ̇ = P(φ)·w`` with
-        ``P = E − H̃bmᵀ(H̃bm H̃bmᵀ)⁻¹H̃bm``, so H̃bm·φ̇ = 0 holds for any ``w``; ``u = ẇ``
-        (rad/s²). The base twist follows from zero momentum, the base position from the fixed CoM,
-        and the torques from the free-floating inverse dynamics (CRBA + non-linear effects) with
-        zero base wrench.
-        """
-        n, nb = self.sizes.n, self.sizes.nb
-        phi, w, u = ca.SX.sym("phi", n), ca.SX.sym("w", n), ca.SX.sym("u", n)
-        q = self.phi_to_q()(phi)
-        Hm = self.sym["H_bm_tilde"](q)
-        P = ca.SX.eye(n) - Hm.T @ ca.solve(Hm @ Hm.T, Hm)
-        dphi = P @ w
-        ddphi = ca.jtimes(dphi, phi, dphi) + P @ u
-        v = self.sym["base_velocity"](q, dphi)
-        M = self.sym["crba"](q)
-        hnl = self.sym["nle"](q, v)
-        Mbb, Mbm = M[:nb, :nb], M[:nb, nb:]
-        ab = -ca.solve(Mbb, Mbm @ ddphi + hnl[:nb])
-        tau = M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + hnl[nb:]
-        return _function("reduced_point", [phi, w, u], [q, v, dphi, ddphi, tau],
-                           ["phi", "w", "u"], ["q", "v", "dphi", "ddphi", "tau"])

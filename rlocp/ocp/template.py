@@ -37,11 +37,23 @@ class ParameterLayout:
             k += r * c
         self.size = k
 
-    def symbols(self) -> tuple[ca.MX, dict[str, ca.MX]]:
-        """``(p, views)``: the MX parameter vector (size,) and each block as an MX matrix."""
-        p = ca.MX.sym("p", self.size)
-        views = {name: ca.reshape(p[k:k + r * c], r, c) for name, (k, r, c) in self.offsets.items()}
-        return p, views
+    def symbols(self, name: str = "p", kind=ca.MX) -> tuple[Any, dict[str, Any]]:
+        """``(p, views)``: a parameter vector (size,) of ``kind`` (``casadi.MX`` or ``casadi.SX``)
+        and each block of it as a matrix (:meth:`views`)."""
+        p = kind.sym(name, self.size)
+        return p, self.views(p)
+
+    def views(self, p) -> dict[str, Any]:
+        """Each block of the vector ``p`` (size,), symbolic (SX, MX) or numeric, as a (rows,
+        columns) matrix, column-major."""
+        if isinstance(p, (ca.SX, ca.MX, ca.DM)):
+            return {name: ca.reshape(p[k:k + r * c], r, c) for name, (k, r, c) in self.offsets.items()}
+        return {name: self.unpack(p, name) for name in self.offsets}
+
+    def rows(self, name: str) -> slice:
+        """The entries of block ``name`` in ``p``, as a slice."""
+        k, r, c = self.offsets[name]
+        return slice(k, k + r * c)
 
     def pack(self, values: dict[str, Any]) -> np.ndarray:
         """The numeric ``p`` (size,) from one array per block (any shape with rows·columns entries,
