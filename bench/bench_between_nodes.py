@@ -57,10 +57,10 @@ def measure(path: str, methods: list[str], every: int = 1) -> list[dict]:
         phi_d, dphi_d = ref.eval_many(ts)
         q_d = np.array([np.concatenate([qk[:robot.nqb], pk]) for qk, pk in zip(sim.q, phi_d)])
         w_ref = zero_momentum_rates(num, robot, q_d, dphi_d)
-        rows.append({"problem": problem.name, "method": name, "status": plan.stats.get("return_status"),
-                     "iter": plan.stats.get("iterations"), "t_solve": plan.stats.get("t_solve"), "wall": wall,
+        rows.append({"problem": problem.name, "method": name, "status": plan.stats.return_status,
+                     "iter": plan.stats.iterations, "t_solve": plan.stats.t_solve, "wall": wall,
                      "w_plan": float(w_plan.max()), "w_ref": float(w_ref.max()),
-                     "w_sim": m["max_base_angular_velocity"], "S_bound": plan.stats.get("singularity_threshold"),
+                     "w_sim": m["max_base_angular_velocity"], "S_bound": plan.stats.singularity_threshold,
                      "S_plan": float(np.min(plan.singularity_index)), "S_sim": m["min_singularity_index"],
                      "energy": m["energy"], "success": m["success"]})
     return rows

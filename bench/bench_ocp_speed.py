@@ -60,7 +60,7 @@ def settings(problem, method: str, **changes):
 def timed(cls, st, problem) -> dict:
     t0 = time.perf_counter()
     plan = cls(st).run(problem)
-    s = plan.stats
+    s = plan.stats.to_dict()
     return {"wall": time.perf_counter() - t0, "status": s["return_status"], "iterations": s["iterations"],
             "t_solve": s["t_solve"], "ms_per_it": 1e3 * s["t_solve"] / max(s["iterations"], 1),
             "compiled": s.get("compiled"), "cache": s.get("solver_cache"), "objective": s["objective"],
@@ -238,7 +238,7 @@ def derivatives_cell(name: str, method: str, derivatives: str, compiled: bool) -
     st = settings(problem, method, derivatives=derivatives, compiled=compiled)
     t0 = time.perf_counter()
     plan = METHODS[method](st).run(problem)
-    s = plan.stats
+    s = plan.stats.to_dict()
     return {"wall": time.perf_counter() - t0, "build": s["t_template"] + s["t_solver_build"],
             "iterations": s["iterations"], "t_solve": s["t_solve"], "objective": s["objective"],
             "status": s["return_status"], "compiled": s["compiled"],

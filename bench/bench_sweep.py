@@ -80,7 +80,7 @@ def main() -> None:
             rtt.append(time.perf_counter() - t1)
         with tempfile.TemporaryDirectory() as tmp:
             res = run_cells(client, source, cells, Path(tmp) / "table", progress=False)
-            from rlocp.sweep.table import read_rows  # noqa: PLC0415
+            from rlocp.store.table import read_rows  # noqa: PLC0415
             rows = read_rows(Path(tmp) / "table")
     wall = res.wall_time
     busy = sum(r["cell_time"] for r in rows)

@@ -225,7 +225,7 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from rlocp.sweep.driver import is_sweep_folder  # noqa: PLC0415
+    from rlocp.store.table import is_sweep_folder  # noqa: PLC0415
     if is_sweep_folder(args.folder):
         from rlocp.sweep.report import write_sweep_report  # noqa: PLC0415
         print(f"wrote {write_sweep_report(args.folder)}")

@@ -24,13 +24,13 @@ def accept_at_nodes(problem, plan, N: int) -> dict:
     terminal errors, max |ω_b|, the clearance) and the singularity bounds at the ``N`` nodes, which
     is where they are imposed; return the metrics."""
     m = simulated(problem, plan)
-    assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
+    assert plan.stats.return_status == "Solve_Succeeded", plan.message
     assert m["terminal_position_error"] <= POS_TOL, m
     assert m["terminal_velocity_error"] <= VEL_TOL, m
     assert m["max_base_angular_velocity"] <= OMEGA_TOL, m
     assert m["min_target_clearance"] >= 0.0, m
     node = slice(None, None, max(1, (len(plan.t) - 1) // N))
-    thr = plan.stats["singularity_threshold"]
+    thr = plan.stats.singularity_threshold
     assert plan.singularity_index[node][1:].min() >= thr * (1 - 1e-6)
     return m
 
@@ -39,5 +39,5 @@ def check(problem, plan, settings):
     """:func:`accept_at_nodes` on a planar problem, where S between the nodes also stays within
     the discretization error of the bound (docs/notes/ocp-measurements.md, "Measured"); return the metrics."""
     m = accept_at_nodes(problem, plan, settings.N)
-    assert m["min_singularity_index"] >= 0.75 * plan.stats["singularity_threshold"], m
+    assert m["min_singularity_index"] >= 0.75 * plan.stats.singularity_threshold, m
     return m

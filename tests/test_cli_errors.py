@@ -199,7 +199,7 @@ def test_store_writes_and_reads_the_layout(tmp_path):
     res = store.load_results(out)
     assert [r["name"] for r in res["methods"]] == ["b-method", "a-method"]
     got = res["methods"][0]
-    assert got["metrics"] == json.loads(json.dumps(metrics)) and got["solver"] == {"iterations": 3}
+    assert got["metrics"] == json.loads(json.dumps(metrics)) and got["solver"].to_dict() == {"iterations": 3}
     arrays = store.read_arrays(out, "b-method", "plan")
     assert set(arrays) == set(plan.arrays()) and all(np.array_equal(arrays[k], v) for k, v in plan.arrays().items())
     assert np.array_equal(store.read_arrays(out, "a-method", "sim")["q"], sim.q)

@@ -11,7 +11,7 @@ from rlocp.cli import main
 from rlocp.closedloop import ClosedLoopSettings, EstimateErrors
 from rlocp.closedloop.montecarlo import MODES, run_montecarlo
 from rlocp.closedloop.report import summarize, write_report
-from rlocp.sweep.table import read_rows
+from rlocp.store import read_rows
 
 from conftest import PROBLEMS, busy_worker_killer
 

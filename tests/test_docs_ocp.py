@@ -74,7 +74,7 @@ def small_stats():
     assert reduced.success, reduced.message
     full = FullOcp(OcpSettings(**common)).run(problem, initial_plan=reduced)
     assert full.success, full.message
-    return reduced.stats, full.stats
+    return reduced.stats.to_dict(), full.stats.to_dict()
 
 
 def test_solver_statistics_keys_are_documented(small_stats):
@@ -110,3 +110,17 @@ def test_cited_headings_exist():
 
 def test_reference_stays_a_reference():
     assert len(DOC.read_text().splitlines()) <= 450, "docs/ocp.md is a reference; measurements go to docs/notes/"
+
+
+def test_statistics_table_is_the_typed_fields():
+    """docs/ocp.md's statistics table names exactly the OCP fields of SolverStats (CasADi's
+    counters, ``evaluations``, by their key patterns), and SolverStats' docstring describes every field."""
+    from rlocp.results import OCP_FIELDS, SolverStats
+    documented = _documented_stats()
+    named = {k for k in documented if "*" not in k}
+    assert named == set(OCP_FIELDS) - {"evaluations"}, sorted(named ^ (set(OCP_FIELDS) - {"evaluations"}))
+    assert [k for k in documented if "*" in k], "the evaluation counters' patterns are not in docs/ocp.md"
+    described = {n.strip() for line in SolverStats.__doc__.splitlines()
+                 if re.match(r"^    [a-zA-Z_, ]+ : ", line) for n in line.split(" : ")[0].split(",")}
+    assert described == {f.name for f in dataclasses.fields(SolverStats)}, \
+        sorted(described ^ {f.name for f in dataclasses.fields(SolverStats)})

@@ -91,7 +91,7 @@ def test_the_direct_optimum_is_an_optimum_of_the_lifted_form(cls):
     assert direct.success, direct.message
     lifted = cls(settings(cls, True)).run(p, initial_plan=direct)
     assert lifted.success, lifted.message
-    assert lifted.stats["objective"] == pytest.approx(direct.stats["objective"], rel=1e-5)
+    assert lifted.stats.objective == pytest.approx(direct.stats.objective, rel=1e-5)
     assert np.abs(lifted.q - direct.q).max() <= 1e-3
     fns = OcpFunctions(p, settings(cls, False))
     nodes = [int(np.argmin(np.abs(lifted.t - t))) for t in np.linspace(0.0, p.T, 11)[1:]]

@@ -88,9 +88,9 @@ def test_none_settings_are_the_problems_for_every_method(name):
     assert cls(own).resolve_settings(problem) is own
     plan = cls(None).run(problem)
     if isinstance(own, OcpSettings):
-        assert plan.stats["N"] == own.N == 4
+        assert plan.stats.N == own.N == 4
     else:
-        assert plan.stats["sample_dt"] == own.sample_dt == 0.5
+        assert plan.stats.sample_dt == own.sample_dt == 0.5
         assert np.allclose(np.diff(plan.t[:3]), 0.5)
 
 
@@ -134,7 +134,7 @@ def test_an_unusable_initial_plan_falls_back_to_the_interpolation():
     with pytest.raises(WarmStartUnavailable, match="made to fail"):
         plan_guess(OcpFunctions(problem, st), np.linspace(0.0, problem.T, st.N + 1), failed)
     plan = ReducedOcp(st).run(problem, initial_plan=failed)
-    assert plan.stats["warm_start"] == "interpolation"
+    assert plan.stats.warm_start == "interpolation"
     assert "initial plan unusable (task-level failed: made to fail); used the interpolation" in plan.message
 
 
@@ -145,7 +145,7 @@ def test_a_warm_start_the_ocp_runs_itself_is_announced_once():
     lines: list[str] = []
     with report_progress(lines.append, every=1e9):
         plan = FullOcp(None).run(problem)
-    assert plan.stats["warm_start"] == "ocp-reduced" and plan.stats["N"] == 4
+    assert plan.stats.warm_start == "ocp-reduced" and plan.stats.N == 4
     warm = [ln for ln in lines if "warm start" in ln]
     assert len(warm) == 1 and "running ocp-reduced first" in warm[0], lines
 
@@ -198,25 +198,25 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
     real = guess_module.terminal_joint_angles
     monkeypatch.setattr(guess_module, "terminal_joint_angles", lambda fns: calls.append(fns.settings.N) or real(fns))
     plan = ReducedOcp(st).run(problem)
-    assert [r["N"] for r in plan.stats["continuation"]] == [4]
+    assert [r["N"] for r in plan.stats.continuation] == [4]
     # the coarser grid's build is recorded, and the report's build column adds it to the final grid's
     from rlocp.report.tables import time_cells
-    rec = plan.stats["continuation"][0]
+    rec = plan.stats.continuation[0]
     assert rec["t_solver_build"] > 0 and rec["t_template"] >= 0
-    build = sum(r["t_solver_build"] + r["t_template"] for r in (plan.stats, rec))
+    build = plan.stats.t_solver_build + plan.stats.t_template + rec["t_solver_build"] + rec["t_template"]
     assert float(time_cells({"wall_time": 1e3}, plan.stats)[0]) == pytest.approx(build, abs=0.006)
     if first_grid_converges:
         assert plan.success and calls == [4], calls
-        assert plan.stats["warm_start"] == "grid-continuation"
-        assert plan.stats["mu_init"] == 1e-5  # from its own optimum on the coarser grid (REFINE_IPOPT_OPTIONS)
+        assert plan.stats.warm_start == "grid-continuation"
+        assert plan.stats.mu_init == 1e-5  # from its own optimum on the coarser grid (REFINE_IPOPT_OPTIONS)
         again = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None)).run(problem, initial_plan=plan)
-        assert again.stats["warm_start"] == "ocp-reduced" and again.stats["mu_init"] == 1e-5
+        assert again.stats.warm_start == "ocp-reduced" and again.stats.mu_init == 1e-5
         mine = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None, ipopt_options={"mu_init": 1e-3}))
-        assert mine.run(problem, initial_plan=plan).stats["mu_init"] == 1e-3  # the settings win
+        assert mine.run(problem, initial_plan=plan).stats.mu_init == 1e-3  # the settings win
         full = FullOcp(OcpSettings(N=8, substeps=1, compiled=False, warm_start=None, ipopt_options={"max_iter": 2},
                                    retry=False))
-        assert full.run(problem, initial_plan=plan).stats["mu_init"] == 1e-4  # another method's plan
+        assert full.run(problem, initial_plan=plan).stats.mu_init == 1e-4  # another method's plan
     else:
         assert calls == [4, 8], calls
-        assert plan.stats["warm_start"] == "interpolation" and plan.stats["mu_init"] is None
+        assert plan.stats.warm_start == "interpolation" and plan.stats.mu_init is None
         assert "grid continuation failed at N = 4; started from the interpolation" in plan.message

@@ -188,7 +188,7 @@ def test_failed_solve_is_a_failed_result(spinning):
     assert not plan.success
     assert plan.status == STATUS_SOLVER_FAILED
     assert "Maximum_Iterations_Exceeded" in plan.message
-    assert plan.stats["iterations"] == 2
+    assert plan.stats.iterations == 2
 
 
 def test_progress_lines_from_the_iterations(spinning):
@@ -236,7 +236,7 @@ def test_reduced_spinning_acceptance(spinning, reduced_spinning):
     # quadrature (trapezoid over h = 2.4 s) is within its discretization error of it
     dense = np.trapezoid(np.sum(plan.tau_ff ** 2, axis=1), plan.t)
     assert abs(m["energy"] - dense) < 0.01 * dense, (m["energy"], dense)
-    assert abs(dense - plan.stats["objective"]) < 0.2 * dense, (dense, plan.stats["objective"])
+    assert abs(dense - plan.stats.objective) < 0.2 * dense, (dense, plan.stats.objective)
 
 
 def test_reduced_stationary_acceptance(stationary):
@@ -250,11 +250,11 @@ def test_full_spinning_acceptance(spinning, reduced_spinning):
     st = FULL_FAST
     plan = FullOcp(st).run(replace(spinning, methods=(reduced_spinning[0],)))
     m = _check(spinning, plan, st)
-    assert plan.stats["warm_start"] == "ocp-reduced"
+    assert plan.stats.warm_start == "ocp-reduced"
     # both transcriptions approach one optimum; at N = 50 their controls differ (piecewise-constant
     # torques against piecewise-constant ẇ) and the costs 0.0085 and 0.0098 differ by 14 %
-    red = reduced_spinning[1].stats["objective"]
-    assert abs(plan.stats["objective"] - red) < 0.2 * red, (plan.stats["objective"], red)
+    red = reduced_spinning[1].stats.objective
+    assert abs(plan.stats.objective - red) < 0.2 * red, (plan.stats.objective, red)
     assert m["base_attitude_drift"] <= 1e-4
 
 

@@ -40,7 +40,7 @@ def solve_and_print_cache(settings: dict) -> str:
             "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
             f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
             f"s = replace(OcpReducedSettings(), compiled=True, **{settings!r})\n"
-            "print(ReducedOcp(s).run(p).stats['solver_cache'])\n")
+            "print(ReducedOcp(s).run(p).stats.solver_cache)\n")
 
 
 @pytest.fixture()
@@ -108,9 +108,9 @@ def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
 def test_a_miss_compiles_one_entry(compiled_once):
     folder, first = compiled_once
     assert first.success, first.message
-    assert first.stats["compiled"] and first.stats["solver_cache"] == "miss"
-    assert first.stats["t_compile"] > 0
-    assert first.stats["compiler_flags"] == "-O2"  # the planar model's stage Functions are small
+    assert first.stats.compiled and first.stats.solver_cache == "miss"
+    assert first.stats.t_compile > 0
+    assert first.stats.compiler_flags == "-O2"  # the planar model's stage Functions are small
     entries = [p for p in folder.iterdir() if p.is_dir()]
     assert len(entries) == 1 and (entries[0] / "nlp.so").is_file() and (entries[0] / "meta.json").is_file()
 
@@ -118,7 +118,7 @@ def test_a_miss_compiles_one_entry(compiled_once):
 def test_a_new_template_hits_the_cache(warm_cache, spinning, compiled_once):
     """As a new process would: the template is built again and the library loaded."""
     second = solve(spinning, compiled=True)
-    assert second.stats["solver_cache"] == "hit" and "t_compile" not in second.stats
+    assert second.stats.solver_cache == "hit" and second.stats.t_compile is None
     np.testing.assert_array_equal(second.q, compiled_once[1].q)
 
 
@@ -127,7 +127,7 @@ def test_a_corrupt_entry_is_rebuilt(warm_cache, spinning, compiled_once):
     lib = entry / "nlp.so"
     lib.write_bytes(b"not a shared library" + lib.read_bytes()[:100])
     third = solve(spinning, compiled=True)
-    assert third.stats["solver_cache"] == "rebuilt", third.stats["solver_cache"]
+    assert third.stats.solver_cache == "rebuilt", third.stats.solver_cache
     assert third.success
     np.testing.assert_allclose(third.q, compiled_once[1].q, atol=1e-10)
     assert (entry / "nlp.so").stat().st_size > 1000
@@ -150,10 +150,10 @@ def test_compiled_and_interpreted_solvers_agree(cache, spinning, compiled_once):
     b = solve(spinning, compiled=False, expand=False)
     c = solve(spinning, compiled=False, expand=True)
     assert a.success and b.success and c.success
-    assert a.stats["iterations"] == b.stats["iterations"]
-    np.testing.assert_allclose(a.stats["objective"], b.stats["objective"], rtol=1e-8)
+    assert a.stats.iterations == b.stats.iterations
+    np.testing.assert_allclose(a.stats.objective, b.stats.objective, rtol=1e-8)
     np.testing.assert_allclose(a.q, b.q, atol=1e-7)
-    np.testing.assert_allclose(a.stats["objective"], c.stats["objective"], rtol=1e-5)
+    np.testing.assert_allclose(a.stats.objective, c.stats.objective, rtol=1e-5)
 
 
 def test_no_compiler_falls_back_with_one_warning(cache, spinning, monkeypatch):
@@ -163,7 +163,7 @@ def test_no_compiler_falls_back_with_one_warning(cache, spinning, monkeypatch):
         plan = solve(spinning, compiled=True)
     mine = [w for w in caught if issubclass(w.category, CompileWarning)]
     assert len(mine) == 1 and "no C compiler" in str(mine[0].message)
-    assert plan.success and plan.stats["compiled"] is False and plan.stats["solver_cache"] == "no-compiler"
+    assert plan.success and plan.stats.compiled is False and plan.stats.solver_cache == "no-compiler"
 
 
 def test_failing_compiler_falls_back_and_leaves_no_entry(cache, spinning, monkeypatch, tmp_path):
@@ -173,7 +173,7 @@ def test_failing_compiler_falls_back_and_leaves_no_entry(cache, spinning, monkey
     monkeypatch.setenv("CC", str(cc))
     with pytest.warns(CompileWarning, match="compiling the OCP failed"):
         plan = solve(spinning, compiled=True)
-    assert plan.success and plan.stats["solver_cache"] == "compile-failed"
+    assert plan.success and plan.stats.solver_cache == "compile-failed"
     assert not any(p.is_dir() and (p / "nlp.so").exists() for p in cache.iterdir()) if cache.exists() else True
 
 
@@ -191,17 +191,17 @@ def test_one_built_solver_serves_two_targets(warm_cache, spinning, cls):
         return cls(st).run(v, initial_plan=start)
 
     shared = [run(v, s0, compiled=True) for v, s0 in zip(variants, starts)]
-    assert not shared[0].stats["template_reused"] and shared[1].stats["template_reused"]
-    assert shared[1].stats["solver_cache"] == "process"
+    assert not shared[0].stats.template_reused and shared[1].stats.template_reused
+    assert shared[1].stats.solver_cache == "process"
     for v, s0, plan in zip(variants, starts, shared):
         clear_templates()
         alone = run(v, s0, compiled=False, expand=False)
         assert plan.success and alone.success, (plan.message, alone.message)
-        np.testing.assert_allclose(plan.stats["objective"], alone.stats["objective"], rtol=1e-6)
+        np.testing.assert_allclose(plan.stats.objective, alone.stats.objective, rtol=1e-6)
         np.testing.assert_allclose(plan.q, alone.q, atol=1e-6)
         assert abs(plan.t[-1] - v.T) < 1e-9
     # the two targets really differ
-    assert abs(shared[0].stats["objective"] - shared[1].stats["objective"]) > 1e-3 * shared[0].stats["objective"]
+    assert abs(shared[0].stats.objective - shared[1].stats.objective) > 1e-3 * shared[0].stats.objective
 
 
 def test_node_parameters_carry_the_target_pose(spinning):
@@ -226,15 +226,15 @@ def test_spatial_problem_through_the_compiled_path(cache):
     st = replace(OcpReducedSettings(), N=4, substeps=1, coarse_N=None, warm_start=None,
                  singularity_bound=False, gjm_bound=False)
     a = ReducedOcp(replace(st, compiled=True)).run(p)
-    assert a.stats["compiled"] and a.stats["solver_cache"] == "miss"
-    assert a.stats["compiler_flags"] == "-O0"  # the automatic flags: a spatial arm's stages are large
+    assert a.stats.compiled and a.stats.solver_cache == "miss"
+    assert a.stats.compiler_flags == "-O0"  # the automatic flags: a spatial arm's stages are large
     b = ReducedOcp(replace(st, compiled=False, expand=False)).run(p)
     assert a.success and b.success, (a.message, b.message)
-    assert a.stats["iterations"] == b.stats["iterations"]
+    assert a.stats.iterations == b.stats.iterations
     np.testing.assert_allclose(a.q, b.q, atol=1e-7)
     clear_templates()
     c = ReducedOcp(replace(st, compiled=True)).run(p)
-    assert c.stats["solver_cache"] == "hit"
+    assert c.stats.solver_cache == "hit"
     np.testing.assert_array_equal(c.q, a.q)
 
 
@@ -261,14 +261,14 @@ def test_one_built_solver_serves_two_spatial_targets(cache):
     st = replace(OcpReducedSettings(), N=4, substeps=1, coarse_N=None, warm_start=None, singularity_bound=False,
                  gjm_bound=False, compiled=False, expand=False)
     shared = [ReducedOcp(st).run(v) for v in variants]
-    assert not shared[0].stats["template_reused"] and shared[1].stats["template_reused"]
+    assert not shared[0].stats.template_reused and shared[1].stats.template_reused
     for v, plan in zip(variants, shared):
         clear_templates()
         alone = ReducedOcp(st).run(v)
         assert plan.success and alone.success, (plan.message, alone.message)
-        np.testing.assert_allclose(plan.stats["objective"], alone.stats["objective"], rtol=1e-6)
+        np.testing.assert_allclose(plan.stats.objective, alone.stats.objective, rtol=1e-6)
         np.testing.assert_allclose(plan.q, alone.q, atol=1e-6)
-    assert abs(shared[0].stats["objective"] - shared[1].stats["objective"]) > 1e-3 * shared[0].stats["objective"]
+    assert abs(shared[0].stats.objective - shared[1].stats.objective) > 1e-3 * shared[0].stats.objective
 
 
 def test_the_template_cache_drops_the_least_recently_used(spinning, monkeypatch):

@@ -32,7 +32,7 @@ def test_refinement_shrinks(spinning):
         # each grid starts from the coarser solution (continuation), so all follow one local optimum
         plan = ReducedOcp(OcpReducedSettings(N=N)).run(spinning, initial_plan=plan)
         assert plan.success, plan.message
-        costs.append(plan.stats["objective"])
+        costs.append(plan.stats.objective)
         finals.append(np.concatenate([plan.q[-1], plan.v[-1]]))
     dc = [abs(costs[1] - costs[0]), abs(costs[2] - costs[1])]
     dx = [np.linalg.norm(finals[1] - finals[0]), np.linalg.norm(finals[2] - finals[1])]

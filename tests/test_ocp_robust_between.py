@@ -57,11 +57,11 @@ def test_singularity_bound_holds_between_the_nodes(spinning_coarse):
     """The plan's S at every sample, not only at the nodes, stays at or above the bound, and the
     re-solves that achieved it are recorded; the plan without them dips below."""
     p, plan, old, m = spinning_coarse
-    thr = plan.stats["singularity_threshold"]
+    thr = plan.stats.singularity_threshold
     assert old.singularity_index.min() < thr  # the nodes alone let it dip
     assert plan.singularity_index.min() >= thr * (1 - 1e-6), (plan.singularity_index.min(), thr)
-    assert plan.stats["between_node_rounds"], plan.stats
-    assert all(r["iterations"] > 0 for r in plan.stats["between_node_rounds"])
+    assert plan.stats.between_node_rounds, plan.stats
+    assert all(r["iterations"] > 0 for r in plan.stats.between_node_rounds)
     assert m["min_singularity_index"] >= thr * (1 - 1e-3), (m["min_singularity_index"], thr)
 
 
@@ -92,4 +92,4 @@ def test_spatial_base_holds_between_the_nodes_in_simulation():
     m = compute_metrics(p, plan, simulate(p, plan, p.simulation), wall_time=0.0)
     clear_templates()
     assert m["max_base_angular_velocity"] <= 1e-6, m["max_base_angular_velocity"]
-    assert m["min_singularity_index"] >= plan.stats["singularity_threshold"]
+    assert m["min_singularity_index"] >= plan.stats.singularity_threshold

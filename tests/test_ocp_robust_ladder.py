@@ -40,10 +40,10 @@ def test_a_cell_failing_from_the_interpolation_succeeds_from_a_neighbour(cells, 
     _, cell, neighbour, tight = cells
     assert neighbour.success, neighbour.message
     alone = ReducedOcp(replace(tight, retry=False)).run(cell)
-    assert not alone.success and alone.stats["return_status"] == "Maximum_Iterations_Exceeded"
+    assert not alone.success and alone.stats.return_status == "Maximum_Iterations_Exceeded"
     plan = ReducedOcp(tight).run(cell, fallback_plans=(neighbour,))
     assert plan.success, plan.message
-    att = plan.stats["attempts"]
+    att = plan.stats.attempts
     assert [a["guess"] for a in att] == ["interpolation", "ocp-reduced"], att
     assert att[0]["return_status"] == "Maximum_Iterations_Exceeded" and att[0]["iterations"] == MAX_ITER
     assert att[1]["return_status"] == "Solve_Succeeded" and 0 < att[1]["iterations"] <= MAX_ITER
@@ -63,7 +63,7 @@ def test_no_attempt_solves_it_the_message_says_which_block_and_when(cells):
     short = replace(base, T=5.0)
     plan = ReducedOcp(replace(tight, time_budget=60.0)).run(short)
     assert not plan.success
-    att = plan.stats["attempts"]
+    att = plan.stats.attempts
     assert len(att) == 2 and att[-1]["mu_strategy"] == "adaptive", att  # interpolation, then adaptive
     assert all(a["iterations"] <= MAX_ITER for a in att)
     assert "no attempt of the retry ladder solved it" in plan.message

@@ -73,16 +73,16 @@ def test_spatial_iterations_stay_close_to_planar(spatial):
     same old code, 42–49 with today's code; docs/notes/ocp-measurements.md,
     "Derivatives that scale, continued")."""
     _, red, full, _ = spatial
-    assert full.stats["iterations"] <= 60, full.message
-    assert red.stats["iterations"] <= 100, red.message
+    assert full.stats.iterations <= 60, full.message
+    assert red.stats.iterations <= 100, red.message
 
 
 def test_the_barrier_starts_by_the_kind_of_guess(spatial):
     """μ₀: Ipopt's default from the interpolation, ``WARM_START_IPOPT_OPTIONS`` (1e-4) from another
     method's plan (the planar refinement case is in test_method_contract.py)."""
     _, red, full, _ = spatial
-    assert red.stats["warm_start"] == "interpolation" and red.stats["mu_init"] is None
-    assert full.stats["warm_start"] == "ocp-reduced" and full.stats["mu_init"] == 1e-4
+    assert red.stats.warm_start == "interpolation" and red.stats.mu_init is None
+    assert full.stats.warm_start == "ocp-reduced" and full.stats.mu_init == 1e-4
 
 
 def test_joints_riding_their_rate_bounds_are_named(spatial):
@@ -92,7 +92,7 @@ def test_joints_riding_their_rate_bounds_are_named(spatial):
     from rlocp.ocp.base import RATE_BOUND_SHARE
     _, red, full, _ = spatial
     for plan in (red, full):
-        for name, share in plan.stats["rate_bound_share"].items():
+        for name, share in plan.stats.rate_bound_share.items():
             assert (f"{name} {100 * share:.0f} %" in plan.message) == (share > RATE_BOUND_SHARE), plan.message
 
 
@@ -197,7 +197,7 @@ def test_xarm7_pair_simulation_is_not_stiff():
     plan = null_space_joint_plan(p, 1.0, 11, scale=0.05)
     sim = simulate(p, plan, p.simulation)
     assert sim.success, sim.message
-    assert sim.stats["n_steps"] <= 2000, sim.stats
+    assert sim.stats.n_steps <= 2000, sim.stats
     assert np.abs(sim.phi_ref - sim.q[:, p.robot.nqb:]).max() < 1e-3
 
 
@@ -230,7 +230,7 @@ def test_an_active_joint_limit_holds_in_the_plan():
     p = load_problem(PROBLEMS / "spinning.py")
     st = OcpReducedSettings(N=10, compiled=False, between_node_rounds=0, midpoint_reactionless=False)
     free = ReducedOcp(replace(st, joint_limit_margin=0.0)).run(p)
-    assert free.stats["return_status"] == "Solve_Succeeded", free.message
+    assert free.stats.return_status == "Solve_Succeeded", free.message
     phi = free.q[:, p.robot.nqb:]
     over = phi.max(axis=0) - np.maximum(phi[0], phi[-1])  # how far each joint goes above both its ends
     j = int(np.argmax(over))
@@ -241,7 +241,7 @@ def test_an_active_joint_limit_holds_in_the_plan():
     bound = (len(free.t) - 1) // (st.N * st.substeps)  # samples per piece: the bounds hold every `bound`
     for margin in (0.0, st.joint_limit_margin):
         plan = ReducedOcp(replace(st, joint_limit_margin=margin)).run(q)
-        assert plan.stats["return_status"] == "Solve_Succeeded", plan.message
+        assert plan.stats.return_status == "Solve_Succeeded", plan.message
         top = plan.q[::bound, q.robot.nqb + j].max()
         assert top <= limit - margin + 1e-7, (margin, top, limit)
         assert top >= limit - margin - 1e-4, (margin, top, limit)  # active

@@ -161,7 +161,7 @@ def test_inaccurate_integration_is_reported_as_missed_not_success(problems):
     plan = StrategyAPlanner(StrategyASettings(step=20.0, sample_dt=20.0)).run(p)
     assert not plan.success and plan.status == STATUS_MISSED
     assert "inaccurate integration" in plan.message and "\n" not in plan.message
-    assert plan.stats["segment_end_errors"][0] > 1e-3
+    assert plan.stats.segment_end_errors[0] > 1e-3
     assert plan.t[-1] == pytest.approx(p.T)
 
 

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rlocp import runner, store
+from rlocp import SolverStats, runner, store
 from rlocp.ocp.settings import OcpReducedSettings, OcpSettings
 from rlocp.problem import load_problem
 from rlocp.report import figures
@@ -172,7 +172,7 @@ def test_a_failed_method_is_clipped_not_squashing_the_others(spinning, monkeypat
     problem = load_problem(PROBLEMS / "spinning.py")
     sims = {n: SimpleNamespace(**store.read_arrays(spinning, n, "sim"), success=True) for n in ("ocp", "ocp-reduced")}
     bad = SimpleNamespace(**{**vars(sims["ocp"]), "tau": sims["ocp"].tau * 1000.0})
-    ok_plan = SimpleNamespace(success=True, failure_time=None, singularity_index=None, t=np.zeros(0), stats={})
+    ok_plan = SimpleNamespace(success=True, failure_time=None, singularity_index=None, t=np.zeros(0), stats=SolverStats())
     bad_plan = SimpleNamespace(**{**vars(ok_plan), "success": False})
     drawn = []
     monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig) or path)

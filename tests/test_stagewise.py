@@ -154,13 +154,13 @@ def test_planar_spinning_solves_with_stagewise_derivatives_compiled(tmp_path, mo
     spinning = load_problem(PROBLEMS / "spinning.py")
     red_st = OcpReducedSettings(N=50, derivatives="stagewise", compiled=True)
     red = ReducedOcp(red_st).run(spinning)
-    assert red.stats["derivatives"] == "stagewise" and red.stats["compiled"] is True
+    assert red.stats.derivatives == "stagewise" and red.stats.compiled is True
     check(spinning, red, red_st)
     full_st = OcpSettings(N=50, substeps=4, derivatives="stagewise", compiled=True)
     full = FullOcp(full_st).run(spinning, initial_plan=red)
-    assert full.stats["derivatives"] == "stagewise"
+    assert full.stats.derivatives == "stagewise"
     check(spinning, full, full_st)
     clear_templates()
     ref = ReducedOcp(replace(red_st, derivatives="graph", compiled=False)).run(spinning)
-    assert ref.stats["derivatives"] == "graph"
-    assert abs(red.stats["objective"] - ref.stats["objective"]) <= 1e-6 * ref.stats["objective"]
+    assert ref.stats.derivatives == "graph"
+    assert abs(red.stats.objective - ref.stats.objective) <= 1e-6 * ref.stats.objective

@@ -20,7 +20,7 @@ from rlocp.simulation.metrics import METRIC_KEYS
 from rlocp.sweep.driver import plan_sweep, run_sweep
 from rlocp.sweep.engine import Cell, ProblemSource, run_cell, run_cells
 from rlocp.sweep.spec import grid, parse_all, parse_vary
-from rlocp.sweep.table import read_rows, write_row
+from rlocp.store import read_rows, write_row
 from rlocp.sweep.variants import STATUS_UNREACHABLE, VariantError, make_variant
 
 SPINNING = PROBLEMS / "spinning.py"

@@ -84,7 +84,7 @@ def test_spatial_energy_converges_under_refinement():
     for N in (25, 50):
         plan = ReducedOcp(replace(base, N=N)).run(p)
         assert plan.success, plan.message
-        J.append(plan.stats["objective"])
+        J.append(plan.stats.objective)
     assert abs(J[1] - J[0]) <= 0.02 * J[0], J
 
 

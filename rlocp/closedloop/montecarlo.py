@@ -2,7 +2,7 @@
 
 Each run (one seed) executes the problem's plan open loop and closed loop on the same draws
 (:func:`rlocp.closedloop.execute`) and gives two rows of the sweep engine's Parquet table
-(:mod:`rlocp.sweep.table`), keyed by the seed and the mode. The guarantees are the sweep's
+(:mod:`rlocp.store.table`), keyed by the seed and the mode. The guarantees are the sweep's
 (docs/sweep.md): a row is written atomically as soon as its run finishes; a run whose worker dies
 is run once more on another worker, and if that one dies too it is recorded as
 ``worker-lost``; a bug in a run is retried once, then recorded as ``error``; a resumed run skips
@@ -30,7 +30,7 @@ from rlocp.closedloop.execute import execute
 from rlocp.closedloop.settings import ClosedLoopSettings, EstimateErrors, PlantErrors
 from rlocp.errors import InputError
 from rlocp.sweep.engine import OUTCOME_ERROR, OUTCOME_WORKER_LOST, ProblemSource, empty_row, open_client, outcome_of
-from rlocp.sweep.table import cell_id, cell_key, done_keys, write_row
+from rlocp.store.table import cell_id, cell_key, done_keys, write_row
 from rlocp.sweep.variants import load_base
 
 #: The execution modes, one row each per seed.

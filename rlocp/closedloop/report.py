@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from rlocp.closedloop.montecarlo import MODES
-from rlocp.sweep.table import read_rows
+from rlocp.store.table import read_rows
 
 #: The issue's base-rate bound, rad/s: a run "keeps the base" when its max |ω_base| is at most this.
 BASE_RATE_BOUND = 1e-4

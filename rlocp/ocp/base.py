@@ -290,9 +290,9 @@ class OcpMethod(Method):
             trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None, between_node_rounds=0,
                                                retry=False)).run(
                 problem, initial_plan=plan)
-            record.append({"N": grid, "return_status": trial.stats["return_status"],
-                           "iterations": trial.stats["iterations"], "t_solve": trial.stats["t_solve"],
-                           "t_solver_build": trial.stats["t_solver_build"], "t_template": trial.stats["t_template"]})
+            record.append({"N": grid, "return_status": trial.stats.return_status,
+                           "iterations": trial.stats.iterations, "t_solve": trial.stats.t_solve,
+                           "t_solver_build": trial.stats.t_solver_build, "t_template": trial.stats.t_template})
             if not trial.success:
                 break
             plan, grid = trial, 2 * grid

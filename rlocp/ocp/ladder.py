@@ -8,7 +8,7 @@
    a sweep cell: its finished neighbours' plans), in the order given;
 3. the first guess again with Ipopt's adaptive barrier (``mu_strategy = adaptive``).
 
-Each attempt is one record of ``plan.stats["attempts"]`` (``rlocp solve`` writes it to
+Each attempt is one record of ``plan.stats.attempts`` (``rlocp solve`` writes it to
 ``solver.json``). If none succeeds, :func:`diagnosis` names the constraint blocks that stay
 violated at the best iterate (the one of least violation) and where in time.
 """
@@ -39,7 +39,7 @@ ADVICE = {
 
 
 def attempt_record(guess: str, options: dict, out) -> dict:
-    """One attempt of the ladder for ``plan.stats["attempts"]``: the guess's source, the barrier
+    """One attempt of the ladder for ``plan.stats.attempts``: the guess's source, the barrier
     strategy, Ipopt's status, iterations, wall time (s) and constraint violation."""
     return {"guess": guess, "mu_strategy": options.get("mu_strategy", "monotone"),
             "return_status": out.return_status, "iterations": out.stats["iterations"],

@@ -442,12 +442,11 @@ def _ocp_bounds(runs) -> dict:
     """The singularity bounds (S and the smallest GJM bound) that an OCP among ``runs`` imposed,
     from its solver statistics, for the S figure."""
     for label, problem, plan, sim in runs:
-        stats = plan.stats or {}
-        # only an OCP's (its Ipopt status is in its stats): a planner's threshold is on the
-        # normalized index, not on S
-        if "singularity_threshold" in stats and "return_status" in stats:
-            g = stats.get("gjm_thresholds")
-            return {"s_bound": stats["singularity_threshold"],
+        stats = plan.stats
+        # only an OCP's (an NLP solve): a planner's threshold is on the normalized index, not on S
+        if stats.nlp:
+            g = stats.gjm_thresholds
+            return {"s_bound": stats.singularity_threshold,
                     "gjm_bound": min(g) if g else None}
     return {}
 

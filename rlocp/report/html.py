@@ -217,11 +217,11 @@ def render_html(results: dict) -> str:
     verdict = verdict_of(results)
     view = view_html(Path(folder) / store.COMPARISON_FOLDER / store.VIEW_FILE if folder else None,
                      verdict.get("recommended"))
-    ocps = [m for m in methods if m["solver"] and "return_status" in m["solver"]]
+    ocps = [m for m in methods if m["solver"] and m["solver"].nlp]
     solvers = _table(("method", *(h for h, _ in SOLVER_COLUMNS)),
                      [[m["name"], *(f(m["solver"]) for _, f in SOLVER_COLUMNS)] for m in ocps], "solvers") if ocps else ""
     solvers += "".join(
-        f"<details><summary>{e(m['name'])}: all statistics</summary><pre>{e(json.dumps(m['solver'], indent=2))}</pre></details>"
+        f"<details><summary>{e(m['name'])}: all statistics</summary><pre>{e(json.dumps(m['solver'].to_dict(), indent=2, sort_keys=True))}</pre></details>"
         for m in methods if m["solver"])
     params, env = _params(run)
     return f"""<!DOCTYPE html>

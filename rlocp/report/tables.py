@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 from typing import Mapping, Sequence
 
+from rlocp.results import SolverStats
+
 #: Table columns: (metrics key, header, format).
 COLUMNS = (
     ("success", "success", None),
@@ -63,43 +65,49 @@ def table_cells(metrics: dict) -> list[str]:
 TIME_HEADERS = ("build and compile (s)", "solve (s)", "guess and other (s)", "plan total (s)", "simulate (s)")
 
 
-def time_cells(metrics: Mapping, solver: Mapping | None) -> list[str]:
+def time_cells(metrics: Mapping, solver: SolverStats | None) -> list[str]:
     """A method's time split into build (the NLP's template and its C compile: one-off, cached),
     Ipopt's solve, the rest of its planning (the guess, a warm start or grid continuation run
     for it, the heuristics' planning) and the simulation, s.
 
-    The build is ``t_solver_build`` + ``t_template`` of an OCP's ``solver.json`` (its final grid)
-    and of each coarser solve of its grid continuation (the ``continuation`` records); those
-    solves' Ipopt time counts as "other". A heuristic has no build and no Ipopt solve: its whole
-    planning time is "other".
+    The build is ``t_solver_build`` + ``t_template`` of an OCP's statistics (its final grid) and
+    of each coarser solve of its grid continuation (the ``continuation`` records); those solves'
+    Ipopt time counts as "other". A heuristic has no build and no Ipopt solve: its whole planning
+    time is "other".
     """
     wall = metrics.get("wall_time")
-    st = solver if solver and "return_status" in solver else {}
-    build = sum((r.get("t_solver_build") or 0.0) + (r.get("t_template") or 0.0)
-                for r in [st, *(st.get("continuation") or [])]) if st else None
-    solve = st.get("t_solve") if st else None
+    st = solver if solver is not None and solver.nlp else None
+    build = solve = None
+    if st is not None:
+        build = sum((r.get("t_solver_build") or 0.0) + (r.get("t_template") or 0.0) for r in st.continuation or [])
+        build += (st.t_solver_build or 0.0) + (st.t_template or 0.0)
+        solve = st.t_solve
     other = wall - (build or 0.0) - (solve or 0.0) if wall is not None else None
     fmt = lambda x: "—" if x is None else f"{x:.2f}"  # noqa: E731
     return [fmt(build), fmt(solve), fmt(other), fmt(wall), fmt(metrics.get("sim_wall_time"))]
 
 
-def _share(st: dict) -> str:
-    t = st.get("t_solve") or 0.0
-    return f"{100 * st.get('t_wall_nlp_hess_l', 0.0) / t:.0f} %" if t > 0 else "—"
+def _share(st: SolverStats) -> str:
+    t = st.t_solve or 0.0
+    return f"{100 * (st.evaluations or {}).get('t_wall_nlp_hess_l', 0.0) / t:.0f} %" if t > 0 else "—"
 
 
-#: Columns of the OCP solver table: header and a formatter of ``solver.json``.
+def _or(value, default):
+    return default if value is None else value
+
+
+#: Columns of the OCP solver table: header and a formatter of a :class:`SolverStats`.
 SOLVER_COLUMNS = (
-    ("Ipopt status", lambda st: str(st.get("return_status"))),
-    ("N", lambda st: str(st.get("N", "—"))),
-    ("iterations", lambda st: str(st.get("iterations"))),
-    ("solve (s)", lambda st: f"{st.get('t_solve', 0.0):.2f}"),
-    ("s / iteration", lambda st: f"{st.get('t_solve', 0.0) / max(st.get('iterations') or 1, 1):.3f}"),
+    ("Ipopt status", lambda st: str(st.return_status)),
+    ("N", lambda st: str(_or(st.N, "—"))),
+    ("iterations", lambda st: str(st.iterations)),
+    ("solve (s)", lambda st: f"{_or(st.t_solve, 0.0):.2f}"),
+    ("s / iteration", lambda st: f"{_or(st.t_solve, 0.0) / max(st.iterations or 1, 1):.3f}"),
     ("Hessian share", _share),
-    ("guess (s)", lambda st: f"{st.get('t_guess', 0.0):.2f}"),
-    ("max constraint violation", lambda st: f"{st.get('constraint_violation', float('nan')):.1e}"),
-    ("objective", lambda st: f"{st.get('objective', float('nan')):.6g}"),
-    ("started from", lambda st: str(st.get("warm_start")) + (f" ({st['warm_start_note']})" if st.get("warm_start_note") else "")),
+    ("guess (s)", lambda st: f"{_or(st.t_guess, 0.0):.2f}"),
+    ("max constraint violation", lambda st: f"{_or(st.constraint_violation, float('nan')):.1e}"),
+    ("objective", lambda st: f"{_or(st.objective, float('nan')):.6g}"),
+    ("started from", lambda st: str(st.warm_start) + (f" ({st.warm_start_note})" if st.warm_start_note else "")),
 )
 
 

@@ -29,6 +29,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from rlocp.results import SolverStats
+
 #: Relative slack on a bound before it counts as broken (the OCP holds it to Ipopt's tolerance).
 BOUND_RTOL = 1e-3
 
@@ -43,9 +45,10 @@ RULE = ("Plans are ranked by class, then by energy ∫‖τ‖² dt of the simul
 CLASS_NAMES = ("meets every criterion", "a bound broken in simulation", "collision", "not captured")
 
 
-def run_bounds(solvers: Sequence[Mapping | None]) -> dict:
+def run_bounds(solvers: Sequence[SolverStats | Mapping | None]) -> dict:
     """The singularity bounds of a run: the largest S bound and per-arm GJM bounds that an OCP
-    among the methods imposed (a method is an OCP when its statistics hold an Ipopt status).
+    among the methods imposed (an OCP's statistics are those of an NLP solve, :attr:`SolverStats.nlp`;
+    a mapping is read by :meth:`SolverStats.from_mapping`).
 
     Returns
     -------
@@ -53,13 +56,13 @@ def run_bounds(solvers: Sequence[Mapping | None]) -> dict:
         ``singularity`` (float or None, the bound on S), ``gjm`` (list of float per arm, or None).
     """
     s, g = None, None
-    for st in solvers:
-        if not st or "return_status" not in st:
+    for st in map(SolverStats.from_mapping, solvers):
+        if not st.nlp:
             continue
-        if st.get("singularity_threshold") is not None:
-            s = max(s or 0.0, float(st["singularity_threshold"]))
-        if st.get("gjm_thresholds"):
-            new = [float(x) for x in st["gjm_thresholds"]]
+        if st.singularity_threshold is not None:
+            s = max(s or 0.0, float(st.singularity_threshold))
+        if st.gjm_thresholds:
+            new = [float(x) for x in st.gjm_thresholds]
             g = new if g is None else [max(a, b) for a, b in zip(g, new)]
     return {"singularity": s, "gjm": g}
 
@@ -74,7 +77,7 @@ def _lowest(t: np.ndarray, values: np.ndarray) -> tuple[float, float] | None:
     return float(values[i]), float(t[i])
 
 
-def node_minimum(plan: Mapping | None, solver: Mapping | None) -> float | None:
+def node_minimum(plan: Mapping | None, solver: SolverStats | Mapping | None) -> float | None:
     """The smallest planned S at an OCP's N + 1 grid nodes (where its bound is imposed), or None
     for a method that is not an OCP or a plan without samples.
 
@@ -82,16 +85,17 @@ def node_minimum(plan: Mapping | None, solver: Mapping | None) -> float | None:
     ----------
     plan : mapping or None
         ``t`` (K,) in s and ``singularity_index`` (K,), as in ``plan.npz``.
-    solver : mapping or None
+    solver : SolverStats, mapping or None
         The method's solver statistics (an OCP's hold ``N``).
     """
-    if not plan or not solver or "return_status" not in solver or not solver.get("N"):
+    solver = SolverStats.from_mapping(solver)
+    if not plan or not solver.nlp or not solver.N:
         return None
     t = np.asarray(plan.get("t", []), dtype=float)
     S = np.asarray(plan.get("singularity_index", []), dtype=float).ravel()
     if t.size < 2 or S.size != t.size:
         return None
-    nodes = np.linspace(t[0], t[-1], int(solver["N"]) + 1)
+    nodes = np.linspace(t[0], t[-1], int(solver.N) + 1)
     return float(np.min(np.interp(nodes, t, S)))
 
 
@@ -182,8 +186,8 @@ def judge(entries: Sequence[Mapping]) -> dict:
     Parameters
     ----------
     entries : sequence of mapping
-        One per method: ``name``, ``metrics`` (``metrics.json``), ``solver`` (``solver.json`` or
-        None), ``sim`` (mapping with the arrays ``t``, ``singularity_index``, ``gjm_index`` and
+        One per method: ``name``, ``metrics`` (``metrics.json``), ``solver`` (its
+        :class:`~rlocp.results.SolverStats`, a mapping of ``solver.json``, or None), ``sim`` (mapping with the arrays ``t``, ``singularity_index``, ``gjm_index`` and
         ``target_clearance`` of ``sim.npz``) and optionally ``plan`` (``t`` and
         ``singularity_index`` of ``plan.npz``, for :func:`node_minimum`).
 
@@ -261,7 +265,7 @@ def evidence(arrays: Mapping | None, keys: Sequence[str] = SIM_KEYS) -> dict:
 def judge_runs(runs: Sequence) -> dict:
     """:func:`judge` of a run's methods in memory (the runner's :class:`~rlocp.runner.MethodRun`
     objects: ``name``, ``plan``, ``sim``, ``metrics``), as ``run.json`` records it."""
-    return judge([{"name": r.name, "metrics": r.metrics, "solver": r.plan.stats or None,
+    return judge([{"name": r.name, "metrics": r.metrics, "solver": r.plan.stats,
                    "sim": evidence(r.sim.arrays()), "plan": evidence(r.plan.arrays(), PLAN_KEYS)} for r in runs])
 
 

@@ -42,7 +42,7 @@ def table_note(out) -> str:
     """Where the sweep's table is, or that there is none yet (no cell ever finished)."""
     from pathlib import Path  # noqa: PLC0415
 
-    from rlocp.sweep.driver import TABLE_DIR  # noqa: PLC0415
+    from rlocp.store.table import TABLE_DIR  # noqa: PLC0415
     table = Path(out) / TABLE_DIR
     return f"table in {table}/" if table.is_dir() else f"no table yet in {out}/ (no cell finished)"
 

@@ -1,17 +1,11 @@
 """``rlocp sweep`` as a function: plan the grid, skip what is done, run the rest, write the report.
 
-Layout of a sweep folder ``DIR``::
-
-    DIR/sweep.json               problem file and hash, the --vary specs, methods, one record per run
-    DIR/table/<cell id>.parquet  one row per finished cell (rlocp.sweep.table)
-    DIR/report.html              the envelope report (rlocp.sweep.report), rebuilt by `rlocp report DIR`
-    DIR/sweep-*.png              its figures
+The sweep folder's layout (``sweep.json``, ``table/``) is :mod:`rlocp.store.table`'s; the envelope
+report (``report.html``, ``sweep-*.png``) is :mod:`rlocp.sweep.report`'s, rebuilt by ``rlocp report DIR``.
 """
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -22,16 +16,8 @@ from typing import Any, Callable, Mapping, Sequence
 from rlocp.errors import InputError, RlocpError
 from rlocp.sweep.engine import Cell, ProblemSource, open_client, run_cells
 from rlocp.sweep.spec import VarySpec, grid, parse_all
-from rlocp.sweep.table import done_keys
+from rlocp.store.table import SWEEP_FILE, TABLE_DIR, done_keys, is_sweep_folder, read_sweep_file, write_sweep_file
 from rlocp.sweep.variants import BaseProblem, check_supported, load_base
-
-SWEEP_FILE = "sweep.json"
-TABLE_DIR = "table"
-
-
-def is_sweep_folder(folder: str | Path) -> bool:
-    """True if ``folder`` was written by ``rlocp sweep`` (it has ``sweep.json``)."""
-    return (Path(folder) / SWEEP_FILE).is_file()
 
 
 @dataclass(frozen=True)
@@ -99,20 +85,6 @@ def plan_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | Non
     source = ProblemSource(path=base.path, sha256=base.sha256, text=Path(base.path).read_text(),
                            with_poses=with_poses)
     return SweepPlan(source=source, base=base, specs=specs, methods=names, cells=cells)
-
-
-def _write_json_atomic(path: Path, obj: dict) -> None:
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, path)
-
-
-def read_sweep_file(folder: str | Path) -> dict:
-    """``DIR/sweep.json`` as a dict; :class:`InputError` if ``folder`` is not a sweep folder."""
-    f = Path(folder) / SWEEP_FILE
-    if not f.is_file():
-        raise InputError(f"{folder} is not an rlocp sweep folder (no {SWEEP_FILE})")
-    return json.loads(f.read_text())
 
 
 def _sweep_record(out: Path, plan: SweepPlan, argv: Sequence[str] | None) -> dict:
@@ -207,7 +179,7 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
     run_info: dict[str, Any] = {"started": datetime.now(timezone.utc).isoformat(), "cells": len(todo),
                                 "skipped": skipped, "scheduler": scheduler}
     record["runs"].append(run_info)
-    _write_json_atomic(out / SWEEP_FILE, record)
+    write_sweep_file(out, record)
     written = failed = 0
     outcomes: dict[str, int] = {}
     interrupted = False
@@ -223,11 +195,11 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
             interrupted = True
         except RlocpError as exc:  # no scheduler at --scheduler ADDRESS
             run_info.update(finished=datetime.now(timezone.utc).isoformat(), written=0, error=str(exc))
-            _write_json_atomic(out / SWEEP_FILE, record)
+            write_sweep_file(out, record)
             raise
     run_info.update(finished=datetime.now(timezone.utc).isoformat(), written=written, failed=failed,
                     outcomes=dict(outcomes), interrupted=interrupted, wall_time=time.perf_counter() - t0)
-    _write_json_atomic(out / SWEEP_FILE, record)
+    write_sweep_file(out, record)
     if interrupted:
         if table_dir.is_dir():
             log(f"interrupted: {written} cells finished in this run and are kept in {table_dir}/; "

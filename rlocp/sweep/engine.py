@@ -4,7 +4,7 @@ A cell is one variant of the problem (one value per varied parameter) and one me
 runs :func:`run_cell` on a worker: the base problem file is loaded once per worker process
 (:func:`rlocp.sweep.variants.load_base`), the variant is built from it, and the method is planned,
 simulated and scored by :func:`rlocp.runner.run_method`, exactly as ``rlocp solve`` does. The
-client writes each row as soon as its future completes (:mod:`rlocp.sweep.table`), so nothing
+client writes each row as soon as its future completes (:mod:`rlocp.store.table`), so nothing
 finished is lost when a worker dies, the client is interrupted or the cluster goes away.
 
 Failure semantics (docs/sweep.md):
@@ -33,7 +33,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from rlocp.errors import RlocpError
 from rlocp.ocp.settings import available_cpus
-from rlocp.sweep.table import cell_id, cell_key, write_row
+from rlocp.store.table import cell_id, cell_key, write_row
 from rlocp.sweep.variants import VariantError, load_base, make_variant
 
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
@@ -126,7 +126,7 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
     Returns
     -------
     dict
-        A table row (:mod:`rlocp.sweep.table`): ``param.*``, every metrics key, the outcome,
+        A table row (:mod:`rlocp.store.table`): ``param.*``, every metrics key, the outcome,
         the plan's and solver's status, ``cell_time`` and ``cell_cpu_time`` in s and the worker's name.
     """
     from rlocp.runner import run_method  # noqa: PLC0415
@@ -140,13 +140,13 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
         row.update(cell_time=time.perf_counter() - t0, cell_cpu_time=time.process_time() - c0, worker=_worker_name())
         return row
     run = run_method(problem, method, log=lambda _line: None)
-    stats = run.plan.stats or {}
+    stats = run.plan.stats
     row = dict(run.metrics)
     row.update({f"param.{k}": v for k, v in params.items()})
-    iters = stats.get("iterations")
+    iters = stats.iterations
     row.update(key=cell_key(params, method), outcome=outcome_of(run.metrics), plan_status=str(run.plan.status),
                plan_message=str(run.plan.message),
-               solver_return_status=None if stats.get("return_status") is None else str(stats["return_status"]),
+               solver_return_status=None if stats.return_status is None else str(stats.return_status),
                solver_iterations=None if iters is None else float(iters),
                cell_time=time.perf_counter() - t0, cell_cpu_time=time.process_time() - c0, worker=_worker_name(),
                finished=datetime.now(timezone.utc).isoformat())
@@ -226,7 +226,7 @@ def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, p
     source : ProblemSource
     cells : sequence of Cell
     table_dir : str or Path
-        The table folder (:func:`rlocp.sweep.table.write_row`).
+        The table folder (:func:`rlocp.store.table.write_row`).
     progress : bool
         Show one updating tqdm line: cells done of the total, failures so far, time left.
     on_row : callable, optional

@@ -13,9 +13,8 @@ import os
 from collections import Counter
 from pathlib import Path
 
-from rlocp.sweep.driver import TABLE_DIR, read_sweep_file
+from rlocp.store.table import TABLE_DIR, read_rows, read_sweep_file
 from rlocp.sweep.figures import OUTCOME_COLORS, boundary, grid_of, plot_boundary, plot_method
-from rlocp.sweep.table import read_rows
 
 #: Columns of the report's row table: (column, header, format).
 ROW_COLUMNS = (("outcome", "outcome", None), ("failure_time", "failure t (s)", "{:.2f}"),

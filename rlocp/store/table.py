@@ -1,4 +1,11 @@
-"""The results table of a sweep: one Parquet file per finished cell, written atomically.
+"""The sweep folder: its record ``sweep.json`` and its results table, one Parquet file per
+finished cell, written atomically (``rlocp sweep`` and ``rlocp montecarlo`` write it).
+
+Layout of a sweep folder ``DIR``::
+
+    DIR/sweep.json               problem file and hash, the --vary specs, methods, one record per run
+    DIR/table/<cell id>.parquet  one row per finished cell
+    DIR/report.html, sweep-*.png the envelope report (:mod:`rlocp.sweep.report`)
 
 ``DIR/table/<cell id>.parquet`` holds one row. It is written to a hidden temporary file in the
 same folder and renamed into place with :func:`os.replace`, so a reader (or a resumed sweep) sees
@@ -20,6 +27,12 @@ import json
 import os
 from pathlib import Path
 from typing import Any, Mapping
+
+from rlocp.errors import InputError
+
+#: The sweep's record and the table's folder in a sweep folder.
+SWEEP_FILE = "sweep.json"
+TABLE_DIR = "table"
 
 #: Columns a sweep adds to the metrics, with their Arrow types.
 EXTRA_TYPES = {
@@ -137,3 +150,24 @@ def done_keys(table_dir: str | Path) -> set[str]:
     """The keys of the cells already in the table (read from the ``key`` column only)."""
     import pyarrow.parquet as pq  # noqa: PLC0415
     return {k for f in _files(Path(table_dir)) for k in pq.read_table(f, columns=["key"]).column("key").to_pylist()}
+
+
+def is_sweep_folder(folder: str | Path) -> bool:
+    """True if ``folder`` was written by ``rlocp sweep`` (it has ``sweep.json``)."""
+    return (Path(folder) / SWEEP_FILE).is_file()
+
+
+def read_sweep_file(folder: str | Path) -> dict:
+    """``DIR/sweep.json`` as a dict; :class:`InputError` if ``folder`` is not a sweep folder."""
+    f = Path(folder) / SWEEP_FILE
+    if not f.is_file():
+        raise InputError(f"{folder} is not an rlocp sweep folder (no {SWEEP_FILE})")
+    return json.loads(f.read_text())
+
+
+def write_sweep_file(folder: str | Path, record: Mapping) -> None:
+    """Write ``record`` as ``DIR/sweep.json``, atomically (temporary file, then rename)."""
+    path = Path(folder) / SWEEP_FILE
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    tmp.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    os.replace(tmp, path)

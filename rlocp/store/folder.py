@@ -6,8 +6,8 @@ Layout of a results folder ``DIR``::
     DIR/<method>/plan.npz        the planned trajectory (``PlanResult.arrays()``)
     DIR/<method>/sim.npz         the forward simulation (``SimResult.arrays()``)
     DIR/<method>/metrics.json    the scores (docs/metrics.md)
-    DIR/<method>/solver.json     the solver statistics (``PlanResult.stats``, when there are any)
-    DIR/<method>/*.png           figures (DIR/<method>/capture.gif the animation of older runs)
+    DIR/<method>/solver.json     the solver statistics (``PlanResult.stats.to_dict()``, when there are any)
+    DIR/<method>/*.png           figures
     DIR/comparison/*.png         the methods overlaid
     DIR/comparison/view3d.json   the 3-D view of every plan (:mod:`rlocp.report.view3d`)
     DIR/report.html, report.md   the report (:mod:`rlocp.report.html`)
@@ -31,6 +31,7 @@ from typing import Any, Callable
 import numpy as np
 
 from rlocp.errors import InputError
+from rlocp.results import SolverStats
 
 RUN_FILE = "run.json"
 PLAN_FILE = "plan.npz"
@@ -144,8 +145,8 @@ def write_method(folder: str | Path, plan, sim, metrics: dict) -> Path:
     np.savez(folder / PLAN_FILE, **plan.arrays())
     np.savez(folder / SIM_FILE, **sim.arrays())
     write_json(folder / METRICS_FILE, metrics)
-    if plan.stats:
-        write_json(folder / SOLVER_FILE, plan.stats)
+    if not plan.stats.empty:
+        write_json(folder / SOLVER_FILE, plan.stats.to_dict())
     return folder
 
 
@@ -199,8 +200,8 @@ def read_method(folder: str | Path, name: str, figure_key: Callable[[Path], Any]
     Returns
     -------
     dict
-        ``name``, ``metrics`` (dict), ``solver`` (dict or None), ``figures`` (PNG paths),
-        ``animation`` (the GIF's path or None), ``folder`` (Path).
+        ``name``, ``metrics`` (dict), ``solver`` (:class:`~rlocp.results.SolverStats` of
+        ``solver.json``, or None without one), ``figures`` (PNG paths), ``folder`` (Path).
 
     Raises
     ------
@@ -213,9 +214,8 @@ def read_method(folder: str | Path, name: str, figure_key: Callable[[Path], Any]
         raise InputError(f"{folder}: method {name!r} has no {METRICS_FILE}")
     solver = sub / SOLVER_FILE
     return {"name": name, "metrics": json.loads(metrics.read_text()),
-            "solver": json.loads(solver.read_text()) if solver.is_file() else None,
-            "figures": sorted(sub.glob("*.png"), key=figure_key),
-            "animation": next(iter(sorted(sub.glob("*.gif"))), None), "folder": sub}
+            "solver": SolverStats.from_mapping(json.loads(solver.read_text())) if solver.is_file() else None,
+            "figures": sorted(sub.glob("*.png"), key=figure_key), "folder": sub}
 
 
 def read_arrays(folder: str | Path, name: str, which: str = "plan") -> dict[str, np.ndarray]:
