@@ -46,7 +46,7 @@ def test_the_planner_stops_on_the_same_index():
     t = nm.terms(plan.q[-1])
     H = np.asarray(t["H_bh_tilde"])
     s = normalized_index(float(np.ravel(t["S"])[0]), float(np.sqrt(np.linalg.det(H @ H.T))), 1)
-    assert plan.stats["min_normalized_singularity_index"] == pytest.approx(s, rel=1e-6)
+    assert plan.stats.min_normalized_singularity_index == pytest.approx(s, rel=1e-6)
 
 
 def test_one_start_check_for_the_problem_and_the_ocp():
