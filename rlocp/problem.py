@@ -17,8 +17,7 @@ import numpy as np
 from rlocp.errors import InputError
 from rlocp.models.robot import Robot
 from rlocp.models.shapes import Sphere
-from rlocp.models.target import Target
-from rlocp.models.tumbling import TumblingTarget
+from rlocp.models.target import MovingTarget
 
 
 @dataclass(frozen=True)
@@ -52,9 +51,10 @@ class Problem:
     ----------
     robot : Robot
         The free-floating dual-arm system.
-    target : Target or TumblingTarget
-        The tumbling object and its grapple points (constant spin, or the torque-free rigid
-        body of docs/targets.md).
+    target : MovingTarget
+        The tumbling object and its grapple points (a :class:`Target`, constant spin, or a
+        :class:`TumblingTarget`, the torque-free rigid body of docs/targets.md), bound to T after
+        construction (``target.at_epoch(T)``), so its queries take the time alone.
     phi0 : tuple of float
         Arm joint angles at t = 0, rad (base at the origin, zero attitude, zero momentum).
     T : float
@@ -75,7 +75,7 @@ class Problem:
     """
 
     robot: Robot
-    target: Target | TumblingTarget
+    target: MovingTarget
     phi0: tuple[float, ...]
     T: float
     independent: tuple[str, ...] | None = None
@@ -91,6 +91,10 @@ class Problem:
         elif isinstance(ind, (list, tuple)):
             ind = tuple(ind)
         object.__setattr__(self, "independent", ind)
+        T = self.T
+        if (isinstance(self.target, MovingTarget) and not isinstance(T, bool) and isinstance(T, (int, float))
+                and np.isfinite(T)):
+            object.__setattr__(self, "target", self.target.at_epoch(T))  # bound to this problem's T
 
     def validate(self, check_start: bool = True) -> None:
         """Check every field; raise :class:`InputError` with a one-line message naming it.
@@ -105,8 +109,8 @@ class Problem:
         """
         if not isinstance(self.robot, Robot):
             raise InputError(f"problem.robot must be an rlocp Robot, got {type(self.robot).__name__}")
-        if not isinstance(self.target, (Target, TumblingTarget)):
-            raise InputError("problem.target must be an rlocp Target or TumblingTarget, "
+        if not isinstance(self.target, MovingTarget):
+            raise InputError("problem.target must be an rlocp Target or TumblingTarget (a MovingTarget), "
                              f"got {type(self.target).__name__}")
         if isinstance(self.T, bool) or not isinstance(self.T, (int, float)):
             raise InputError(f"problem.T must be a number of seconds, got {type(self.T).__name__}")
@@ -175,7 +179,7 @@ class Problem:
         None); link i of an arm is the capsule between its ``link_frames[i]`` and
         ``link_frames[i + 1]`` at ``q0``, radius ``Arm.link_radius``. The target is its shape
         (``target.shape``; the disc of a planar problem lies in the x–y plane) at its pose at
-        t = 0 (``target.pose(0, T)``).
+        t = 0 (``target.pose(0)``).
 
         Returns
         -------
@@ -188,7 +192,7 @@ class Problem:
         from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
         from rlocp.dynamics.clearance import box_clearance, capsule_clearance  # noqa: PLC0415
         robot, dim = self.robot, self.target.dim
-        center, R = self.target.pose(0.0, float(self.T))
+        center, R = self.target.pose(0.0)
         shape = self.target.shape
         model, data = robot.model, robot.model.createData()
         pin.framesForwardKinematics(model, data, self.q0)
@@ -214,7 +218,7 @@ class Problem:
                 shape = self.target.shape
                 size = (f"radius {shape.radius:g} m" if isinstance(shape, Sphere) else
                         f"{type(shape).__name__.lower()} {np.round(shape.size_vector(), 4).tolist()} m")
-                center = self.target.pose(0.0, float(self.T))[0]
+                center = self.target.pose(0.0)[0]
                 raise InputError(f"the target (centre {np.round(center, 4).tolist()} m, {size}) intersects "
                                  f"the robot's {what} at t = 0 (overlap {-clearance:.3g} m)")
 
@@ -245,7 +249,7 @@ class Problem:
         from rlocp.dynamics.numeric import NumericModel  # noqa: PLC0415
         nm = NumericModel(self.robot)
         reach = self.arm_reach()
-        goals = self.target.grapple_positions(self.T, self.T) if points is None else np.asarray(points, float)
+        goals = self.target.grapple_positions(self.T) if points is None else np.asarray(points, float)
         for k, arm in enumerate(self.robot.arms):
             shoulder = nm.frame_positions(self.q0, arm.link_frames[:1])[0][: self.target.dim]
             dist = float(np.linalg.norm(goals[k] - shoulder))

@@ -168,10 +168,10 @@ def _rows_numeric_and_symbolic(problem, q, t, final, margin=0.01):
     bridge's SX placements (CasadiOps) evaluated at the same ``q``."""
     robot, target = problem.robot, problem.target
     T = float(problem.T)
-    centers, rotations = target.poses(np.array([t]), T)
+    centers, rotations = target.poses(np.array([t]))
     c3 = np.zeros(3)
     c3[:centers.shape[1]] = centers[0]
-    grapple = [np.pad(g, (0, 3 - len(g))) for g in np.asarray(target.grapple_positions(t, T), float)]
+    grapple = [np.pad(g, (0, 3 - len(g))) for g in np.asarray(target.grapple_positions(t), float)]
     dim, size = target.dim, target.shape.size_vector()
     nm = NumericModel(robot)
     lengths = [np.linalg.norm(np.diff(nm.frame_positions(problem.q0, a.link_frames), axis=0), axis=1).tolist()
@@ -210,7 +210,7 @@ def test_ocp_rows_and_the_metric_agree_on_a_disc():
     problem = load_problem(PROBLEMS / "spinning.py")
     robot, target = problem.robot, problem.target
     nm = NumericModel(robot)
-    centers, rotations = target.poses(np.array([0.0]), float(problem.T))
+    centers, rotations = target.poses(np.array([0.0]))
     c3 = np.append(centers[0], 0.0)
     margin, seen = 0.05, 0
     for q in random_configurations(robot, 20, seed=7):

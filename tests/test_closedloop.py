@@ -93,7 +93,7 @@ def test_estimate_model_reproduces_the_issues_figures():
     draw = draw_errors(problem.robot, st, 0)
     draw.estimate["omega"] = np.ones(3)  # +5 % on every component: the issue's error
     T = problem.T
-    true = problem.target.grapple_positions(T, T)
+    true = problem.target.grapple_positions(T)
     miss = {t: np.linalg.norm(predicted_grapple(problem.target, st.estimate_errors, draw, t, T, False)[0] - true,
                               axis=1).max() for t in (0.0, T - 5.0, T - 1.0)}
     print(f"\n5 % spin error: misses at T of the estimates at t = 0, T − 5, T − 1 s: {miss} m")
@@ -102,7 +102,7 @@ def test_estimate_model_reproduces_the_issues_figures():
     assert miss[T - 1.0] == pytest.approx(0.00029, rel=0.1)
     zero = predicted_grapple(problem.target, EstimateErrors(), draw, 10.0, T, False)
     assert np.allclose(zero[0], true, atol=1e-9)
-    assert np.allclose(zero[1], problem.target.grapple_velocities(T, T), atol=1e-12)
+    assert np.allclose(zero[1], problem.target.grapple_velocities(T), atol=1e-12)
 
 
 # --- computed torque -------------------------------------------------------------------------------

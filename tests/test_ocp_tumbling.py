@@ -33,7 +33,7 @@ def test_node_clearance_uses_the_pose_at_the_node_time(tumbling):
     out = []
     for t in (0.0, 0.5 * p.T):
         _, _, clear = fns.node_constraints(False, t)(q, np.zeros(p.robot.nv))
-        c, R = p.target.pose(t, p.T)
+        c, R = p.target.pose(t)
         want = []
         for arm, lengths in zip(p.robot.arms, fns.link_lengths):
             P = [R.T @ (np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel() - c) for f in arm.link_frames]

@@ -104,8 +104,8 @@ def assert_captures(problem, plan, pos_tol=1e-6, vel_tol=1e-6):
     assert plan.failure_time is None
     assert plan.t[-1] == pytest.approx(problem.T)
     P, V = ee_state(problem, plan.q[-1], plan.v[-1])
-    goal_p = problem.target.grapple_positions(problem.T, problem.T)
-    goal_v = problem.target.grapple_velocities(problem.T, problem.T)
+    goal_p = problem.target.grapple_positions(problem.T)
+    goal_v = problem.target.grapple_velocities(problem.T)
     assert np.abs(P - goal_p).max() < pos_tol, P - goal_p
     assert np.abs(V[:, :2] - goal_v).max() < vel_tol, V[:, :2] - goal_v
     return P, V
@@ -176,7 +176,7 @@ def test_III_B_stationary_task_level_reaches_grapple_points_with_zero_velocity(p
     assert np.arctan2(R[1][1, 0], R[1][0, 0]) == pytest.approx(1.0472, abs=1e-4)
     assert plan.singularity_index.min() > 1.0
     assert_reactionless_plan(p, plan)
-    print(f"III-B: planned EE error {np.abs(P - p.target.grapple_positions(p.T, p.T)).max():.2e} m, "
+    print(f"III-B: planned EE error {np.abs(P - p.target.grapple_positions(p.T)).max():.2e} m, "
           f"min S {plan.singularity_index.min():.3g}")
 
 
@@ -220,7 +220,7 @@ def test_IV_A_strategy_a_reaches_moving_grapple_points_but_arm1_crosses_the_obje
     np.testing.assert_allclose(V[:, :2], [[-0.01, 0.0], [0.01, 0.0]], atol=1e-3)
     assert_reactionless_plan(p, plan)
     clear = arm_clearance(p, plan, arm=0)
-    print(f"IV-A: EE error {np.abs(P - p.target.grapple_positions(p.T, p.T)).max():.2e} m; arm 1 min clearance "
+    print(f"IV-A: EE error {np.abs(P - p.target.grapple_positions(p.T)).max():.2e} m; arm 1 min clearance "
           f"{clear.min():+.4f} m at t = {plan.t[clear.argmin()]:.1f} s")
     assert clear.min() < 0.0  # Fig. 11: arm 1 passes through the object
     assert plan.singularity_index.min() > 1.0

@@ -254,7 +254,7 @@ def test_the_spatial_view_draws_the_urdf_meshes_at_their_frames(spatial_view):
         pin.framesForwardKinematics(model, data, sim.q[i])
         for j, (_, frame, _, _) in enumerate(meshes):
             np.testing.assert_allclose(poses[i, 4 + j, :3], data.oMf[model.getFrameId(frame)].translation, atol=atol)
-        c, _ = problem.target.pose(sim.t[i], problem.T)
+        c, _ = problem.target.pose(sim.t[i])
         np.testing.assert_allclose(poses[i, 0, :3], c, atol=atol)
 
 

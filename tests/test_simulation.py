@@ -373,7 +373,7 @@ def test_metrics_keys_and_values(stationary, tmp_path):
     json.loads(json.dumps(m, allow_nan=False))  # strict JSON
     np.savez(tmp_path / "sim.npz", **sim.arrays())
     T = stationary.T
-    goals = stationary.target.grapple_positions(T, T)
+    goals = stationary.target.grapple_positions(T)
     assert m["terminal_position_error"] == pytest.approx(np.max(np.linalg.norm(sim.ee_positions[-1] - goals, axis=1)))
     assert m["terminal_velocity_error"] == pytest.approx(np.max(np.linalg.norm(sim.ee_velocities[-1, :, :2], axis=1)))
     assert m["energy"] == pytest.approx(np.trapezoid(np.sum(sim.tau ** 2, axis=1), sim.t))

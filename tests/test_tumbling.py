@@ -36,7 +36,7 @@ def _target(inertia, omega, propagation="closed-form", attitude=None, frame="bod
 
 
 def _momentum_energy(target, ts):
-    _, R, w_world = target.states(ts, 10.0)
+    _, R, w_world = target.states(ts)
     I_world = R @ target.inertia_matrix() @ np.swapaxes(R, 1, 2)
     L = np.einsum("kij,kj->ki", I_world, w_world)
     return L, 0.5 * np.einsum("ki,ki->k", L, w_world)
@@ -60,8 +60,8 @@ def test_closed_form_equals_numerical_integration(case):
     inertia, omega, kind = case
     a, b = _target(inertia, omega), _target(inertia, omega, "integrate")
     assert a.motion.kind == kind and b.motion.kind == "integrated"
-    ca_, Ra, wa = a.states(TIMES, 10.0)
-    _, Rb, wb = b.states(TIMES, 10.0)
+    ca_, Ra, wa = a.states(TIMES)
+    _, Rb, wb = b.states(TIMES)
     assert np.abs(Ra - Rb).max() < 1e-9
     assert np.abs(wa - wb).max() < 1e-9 * np.linalg.norm(omega)
     # and it tumbles: the world angular velocity turns by more than 10 degrees over the times
@@ -76,12 +76,12 @@ def test_closed_form_satisfies_euler_and_attitude_kinematics(case):
     tg = _target(inertia, omega)
     I = tg.inertia_matrix()
     ts, h = np.linspace(0.0, 300.0, 13), 1e-3
-    wb = tg.omega_body(ts, 10.0)
-    dw = (tg.omega_body(ts + h, 10.0) - tg.omega_body(ts - h, 10.0)) / (2 * h)
+    wb = tg.omega_body(ts)
+    dw = (tg.omega_body(ts + h) - tg.omega_body(ts - h)) / (2 * h)
     euler = np.linalg.solve(I, np.cross(wb @ I.T, wb).T).T
     assert np.abs(dw - euler).max() < 1e-9 * np.linalg.norm(omega) ** 2
-    R = tg.poses(ts, 10.0)[1]
-    dR = (tg.poses(ts + h, 10.0)[1] - tg.poses(ts - h, 10.0)[1]) / (2 * h)
+    R = tg.poses(ts)[1]
+    dR = (tg.poses(ts + h)[1] - tg.poses(ts - h)[1]) / (2 * h)
     hat = np.zeros((len(ts), 3, 3))
     hat[:, 0, 1], hat[:, 0, 2], hat[:, 1, 2] = -wb[:, 2], wb[:, 1], -wb[:, 0]
     hat -= np.swapaxes(hat, 1, 2)
@@ -99,17 +99,17 @@ def test_principal_spin_reproduces_the_constant_spin_target(axis, points_at):
     c = np.array([1.0, 0.2, -0.3])
     r = np.array([[0.0, 0.2, 0.0], [0.0, -0.2, 0.05]])
     state_at = "start" if points_at == "start" else "capture"
+    T = 25.0  # both bound to the capture time
     tg = replace(_target(inertia, w_body, attitude=q), state_at=state_at,
-                 normals=tuple(map(tuple, r / np.linalg.norm(r, axis=1, keepdims=True))))
+                 normals=tuple(map(tuple, r / np.linalg.norm(r, axis=1, keepdims=True)))).at_epoch(T)
     ref = Target(center=tuple(c), radius=0.3, spin=tuple(R0 @ w_body),
-                 grapple_points=tuple(map(tuple, c + r @ R0.T)), points_at=points_at)
+                 grapple_points=tuple(map(tuple, c + r @ R0.T)), points_at=points_at).at_epoch(T)
     assert tg.motion.kind == "principal spin"
-    T = 25.0
     for t in (0.0, 3.7, 25.0, 61.0):
         for name in ("grapple_positions", "grapple_velocities", "grapple_normals"):
-            assert np.abs(getattr(tg, name)(t, T) - getattr(ref, name)(t, T)).max() < 1e-14, name
-        assert np.abs(tg.pose(t, T)[1] - ref.pose(t, T)[1] @ R0).max() < 1e-14
-        assert np.abs(tg.angular_velocity(t, T) - ref.angular_velocity(t, T)).max() < 1e-17
+            assert np.abs(getattr(tg, name)(t) - getattr(ref, name)(t)).max() < 1e-14, name
+        assert np.abs(tg.pose(t)[1] - ref.pose(t)[1] @ R0).max() < 1e-14
+        assert np.abs(tg.angular_velocity(t) - ref.angular_velocity(t)).max() < 1e-17
 
 
 def test_frames_epochs_and_linear_velocity():
@@ -118,18 +118,21 @@ def test_frames_epochs_and_linear_velocity():
     R0 = tg.initial_rotation()
     world = _target(inertia, R0 @ w, frame="world")
     ts = np.linspace(0.0, 50.0, 6)
-    assert np.abs(world.poses(ts, 9.0)[1] - tg.poses(ts, 9.0)[1]).max() < 1e-14
+    assert np.abs(world.poses(ts)[1] - tg.poses(ts)[1]).max() < 1e-14
     moving = replace(tg, velocity=(0.01, 0.0, -0.02), state_at="capture")
-    c, R = moving.pose(9.0, 9.0)
+    with pytest.raises(InputError, match="at_epoch"):  # stated at T, but no T given
+        moving.pose(9.0)
+    moving = moving.at_epoch(9.0)
+    c, R = moving.pose(9.0)
     assert np.allclose(c, tg.center, atol=1e-15) and np.allclose(R, R0, atol=1e-15)
-    assert np.allclose(moving.pose(0.0, 9.0)[0], np.array(tg.center) - 9.0 * np.array([0.01, 0.0, -0.02]))
+    assert np.allclose(moving.pose(0.0)[0], np.array(tg.center) - 9.0 * np.array([0.01, 0.0, -0.02]))
     # grapple velocities: v_c + ω × (p − c), against central differences of the positions
     h = 1e-4
-    fd = (moving.grapple_positions(4.0 + h, 9.0) - moving.grapple_positions(4.0 - h, 9.0)) / (2 * h)
-    assert np.abs(moving.grapple_velocities(4.0, 9.0) - fd).max() < 1e-9
-    n = moving.grapple_normals(4.0, 9.0)
+    fd = (moving.grapple_positions(4.0 + h) - moving.grapple_positions(4.0 - h)) / (2 * h)
+    assert np.abs(moving.grapple_velocities(4.0) - fd).max() < 1e-9
+    n = moving.grapple_normals(4.0)
     assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
-    assert np.allclose(n, np.array(tg.normals) @ moving.pose(4.0, 9.0)[1].T)
+    assert np.allclose(n, np.array(tg.normals) @ moving.pose(4.0)[1].T)
 
 
 def _bad(**changes):
@@ -188,12 +191,12 @@ def test_tumbling_problem_nutates_and_starts_clear(tumbling_problem):
     assert isinstance(tg, TumblingTarget) and isinstance(tg.shape, Box) and tg.motion.kind == "elliptic"
     J = np.linalg.eigvalsh(tg.inertia_matrix())
     assert 1.3 < J[1] / J[0] < 1.5 and 1.8 < J[2] / J[0] < 2.0  # small-satellite-bus ratios
-    w = tg.states(np.linspace(0.0, p.T, 31), p.T)[2]
+    w = tg.states(np.linspace(0.0, p.T, 31))[2]
     assert np.degrees(np.abs(w).max()) < 5.0  # a few deg/s at most
     assert np.abs(w - w[0]).max() > 0.2 * np.linalg.norm(w[0])  # ω is not constant: it nutates
     assert min(p.start_clearances().values()) > 0.05
     # grapple points on opposite faces, outward normals opposite
-    n = tg.grapple_normals(p.T, p.T)
+    n = tg.grapple_normals(p.T)
     assert n[0] @ n[1] == pytest.approx(-1.0)
 
 
@@ -203,7 +206,7 @@ def test_simulator_clearance_uses_the_moving_shape(tumbling_problem):
     p = tumbling_problem
     tg = p.target
     ts = np.linspace(0.0, p.T, 7)
-    c, R = tg.poses(ts, p.T)
+    c, R = tg.poses(ts)
     corner = c[0] + R[0] @ np.array([0.25, 0.2, 0.12])  # a corner of the box at t = 0
     link = np.tile(np.stack([corner + [0.0, 0.0, 0.3], corner + [0.0, 0.0, 0.5]]), (len(ts), 1, 1))
     got = arms_clearance([link], [0.0], tg.shape, c, R)[:, 0]
@@ -227,8 +230,8 @@ def test_heuristics_run_on_the_tumbling_problem_through_the_runner(tumbling_prob
     assert task.metrics["status"] == task.plan.status and np.isfinite(task.metrics["min_target_clearance"])
     run = run_method(p, "strategy-b", log=logs.append)
     assert run.plan.success and run.metrics["captured"], run.metrics["message"]
-    goal = p.target.grapple_positions(p.T, p.T)
+    goal = p.target.grapple_positions(p.T)
     assert np.abs(run.sim.ee_positions[-1] - goal).max() < p.tolerances.position
-    v_goal = p.target.grapple_velocities(p.T, p.T)
+    v_goal = p.target.grapple_velocities(p.T)
     assert np.abs(run.sim.ee_velocities[-1][:, :3] - v_goal).max() < p.tolerances.velocity
     assert run.metrics["min_target_clearance"] > 0

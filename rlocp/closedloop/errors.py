@@ -94,7 +94,7 @@ def estimate_target(target, errors, draw: ErrorDraw, t: float, T: float, planar:
         e["center"] = np.array([e["center"][0], e["center"][1], 0.0])
     if isinstance(target, Target):
         c = _embed(target.center)
-        pts = np.array([_embed(p) for p in target.grapple_positions(t, T)])
+        pts = np.array([_embed(p) for p in target.grapple_positions(t)])
         dR = _small_rotation(e["attitude"])
         c_est = c + e["center"]
         pts = c_est + (pts - c) @ dR.T
@@ -104,7 +104,7 @@ def estimate_target(target, errors, draw: ErrorDraw, t: float, T: float, planar:
         est = Target(center=tuple(c_est[:dim]), radius=target.radius, spin=spin,
                      grapple_points=tuple(tuple(p[:dim]) for p in pts), points_at="start")
         return est, float(T - t)
-    c, R, w = (x[0] for x in target.states([t], T))
+    c, R, w = (x[0] for x in target.states([t]))
     R_est = R @ _small_rotation(e["attitude"])
     moments, axes = np.linalg.eigh(target.inertia_matrix())
     I_est = axes @ np.diag(moments * (1 + e["inertia_ratios"])) @ axes.T
@@ -119,4 +119,4 @@ def predicted_grapple(target, errors, draw: ErrorDraw, t: float, T: float, plana
     """Grapple positions (n_arms, dim), m, and velocities (n_arms, dim), m/s, at T as predicted by
     the estimate issued at ``t``."""
     est, H = estimate_target(target, errors, draw, t, T, planar)
-    return est.grapple_positions(H, H), est.grapple_velocities(H, H)
+    return est.grapple_positions(H), est.grapple_velocities(H)

@@ -1,12 +1,14 @@
-"""The constant-spin target: a disc (planar) or sphere (spatial) spinning about its fixed centre.
+"""The target contract and the constant-spin target, a disc (planar) or sphere (spatial) spinning
+about its fixed centre.
 
-:class:`rlocp.models.tumbling.TumblingTarget` is the torque-free rigid body with an inertia tensor
-and a shape; both classes give the same interface (docs/targets.md).
+:class:`MovingTarget` is the protocol of every target: :class:`Target` here and the torque-free
+rigid body :class:`rlocp.models.tumbling.TumblingTarget` implement it (docs/targets.md).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -23,6 +25,67 @@ def _rotation(omega: np.ndarray, angle_time: float) -> np.ndarray:
     k = theta_vec / theta
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
+
+
+@runtime_checkable
+class MovingTarget(Protocol):
+    """The contract of a target: its motion bound to its epoch.
+
+    A target's data may be stated at the capture time T (``Target.points_at``,
+    ``TumblingTarget.state_at``), so its motion depends on T. :meth:`at_epoch` binds it to T once
+    (a :class:`rlocp.problem.Problem` binds its target to its T); after that every query takes
+    the time t alone. A target whose data are stated at t = 0 needs no binding.
+
+    Attributes and methods (times in s, world coordinates, m):
+
+    * ``epoch``: the capture time T it is bound to, s, or None;
+    * ``dim`` (2 planar, 3 spatial), ``shape`` (:class:`rlocp.models.shapes.Shape`, body frame);
+    * ``validate(planar, n_arms)``, ``parameters()`` (the fields as JSON, without the epoch);
+    * ``at_epoch(T)``: a copy bound to T;
+    * ``pose(t)`` → centre (dim,), rotation body → world (3, 3); ``poses(ts)`` → (K, dim), (K, 3, 3);
+    * ``angular_velocity(t)`` → (3,) rad/s, world axes;
+    * ``grapple_positions(t)``, ``grapple_velocities(t)`` (m/s), ``grapple_normals(t)`` (unit,
+      outward) → (n_arms, dim).
+    """
+
+    epoch: float | None
+
+    @property
+    def dim(self) -> int: ...
+
+    @property
+    def shape(self): ...
+
+    def validate(self, planar: bool, n_arms: int) -> None: ...
+
+    def parameters(self) -> dict: ...
+
+    def at_epoch(self, T: float) -> "MovingTarget": ...
+
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def poses(self, ts) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def angular_velocity(self, t: float) -> np.ndarray: ...
+
+    def grapple_positions(self, t: float) -> np.ndarray: ...
+
+    def grapple_velocities(self, t: float) -> np.ndarray: ...
+
+    def grapple_normals(self, t: float) -> np.ndarray: ...
+
+
+def check_epoch(epoch) -> None:
+    """Raise :class:`InputError` unless ``epoch`` is None or a finite time in s."""
+    if epoch is not None and (isinstance(epoch, bool) or not isinstance(epoch, (int, float))
+                              or not np.isfinite(epoch)):
+        raise InputError(f"target.epoch must be None or a finite time in s, got {epoch!r}")
+
+
+def unbound(target) -> InputError:
+    """The one-line error of a target stated at T that was never bound to it."""
+    return InputError(f"this {type(target).__name__} is stated at the capture time but not bound to one: "
+                      "use target.at_epoch(T) (a Problem binds its target to its T)")
 
 
 @dataclass(frozen=True)
@@ -43,6 +106,8 @@ class Target:
     points_at : {"capture", "start"}
         Whether ``grapple_points`` are the positions at the capture time T (the paper's
         reading, the default) or at t = 0.
+    epoch : float or None
+        The capture time T the target is bound to, s (:meth:`at_epoch`; a Problem sets it).
     """
 
     center: tuple[float, ...]
@@ -50,6 +115,7 @@ class Target:
     spin: float | tuple[float, ...]
     grapple_points: tuple[tuple[float, ...], ...]
     points_at: str = "capture"
+    epoch: float | None = None
 
     def validate(self, planar: bool, n_arms: int) -> None:
         """Check shapes and values; raise :class:`InputError` naming the bad field."""
@@ -74,6 +140,11 @@ class Target:
             raise InputError("target.grapple_points contain NaN or inf")
         if self.points_at not in ("capture", "start"):
             raise InputError(f"target.points_at must be 'capture' or 'start', not {self.points_at!r}")
+        check_epoch(self.epoch)
+
+    def at_epoch(self, T: float) -> "Target":
+        """A copy bound to the capture time ``T``, s (:class:`MovingTarget`)."""
+        return replace(self, epoch=float(T))
 
     @property
     def dim(self) -> int:
@@ -90,10 +161,15 @@ class Target:
         """The disc/sphere ``Sphere(radius)`` about the body origin (the centre)."""
         return Sphere(float(self.radius))
 
-    def _epoch(self, T: float) -> float:
-        return float(T) if self.points_at == "capture" else 0.0
+    def _epoch(self) -> float:
+        """The epoch of the grapple points, s: T when ``points_at == "capture"``, else 0."""
+        if self.points_at != "capture":
+            return 0.0
+        if self.epoch is None:
+            raise unbound(self)
+        return float(self.epoch)
 
-    def pose(self, t: float, T: float) -> tuple[np.ndarray, np.ndarray]:
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Centre and attitude at time t.
 
         The body frame is the world frame at the epoch of the grapple points (T when
@@ -103,8 +179,6 @@ class Target:
         ----------
         t : float
             Time in s.
-        T : float
-            Capture time in s.
 
         Returns
         -------
@@ -113,17 +187,15 @@ class Target:
         R : ndarray, shape (3, 3)
             Rotation body → world (planar: about z).
         """
-        return np.asarray(self.center, dtype=float).copy(), _rotation(self.omega_vector(), t - self._epoch(T))
+        return np.asarray(self.center, dtype=float).copy(), _rotation(self.omega_vector(), t - self._epoch())
 
-    def poses(self, ts, T: float) -> tuple[np.ndarray, np.ndarray]:
+    def poses(self, ts) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`pose` at every time of ``ts``.
 
         Parameters
         ----------
         ts : array_like, shape (K,)
             Times in s.
-        T : float
-            Capture time in s.
 
         Returns
         -------
@@ -134,10 +206,11 @@ class Target:
         """
         ts = np.atleast_1d(np.asarray(ts, dtype=float))
         c = np.asarray(self.center, dtype=float)
-        R = np.array([_rotation(self.omega_vector(), t - self._epoch(T)) for t in ts]).reshape(len(ts), 3, 3)
+        epoch = self._epoch()
+        R = np.array([_rotation(self.omega_vector(), t - epoch) for t in ts]).reshape(len(ts), 3, 3)
         return np.tile(c, (len(ts), 1)), R
 
-    def angular_velocity(self, t: float, T: float) -> np.ndarray:
+    def angular_velocity(self, t: float) -> np.ndarray:
         """Angular velocity in world axes, rad/s, shape (3,) (constant)."""
         return self.omega_vector().copy()
 
@@ -151,34 +224,31 @@ class Target:
         x = np.asarray(x, dtype=float)
         return np.concatenate([x, np.zeros(3 - x.shape[-1])]) if x.shape[-1] < 3 else x
 
-    def grapple_positions(self, t: float, T: float) -> np.ndarray:
+    def grapple_positions(self, t: float) -> np.ndarray:
         """Grapple point positions at time t.
 
         Parameters
         ----------
         t : float
             Time in s.
-        T : float
-            Capture time in s (the epoch of the points when ``points_at == "capture"``).
 
         Returns
         -------
         ndarray, shape (n_arms, dim)
             World positions in m.
         """
-        t_ref = T if self.points_at == "capture" else 0.0
-        R = _rotation(self.omega_vector(), t - t_ref)
+        R = _rotation(self.omega_vector(), t - self._epoch())
         c = self._embed(self.center)
         out = [(c + R @ (self._embed(p) - c))[: self.dim] for p in self.grapple_points]
         return np.array(out)
 
-    def grapple_velocities(self, t: float, T: float) -> np.ndarray:
+    def grapple_velocities(self, t: float) -> np.ndarray:
         """Grapple point velocities ω × (p − c) at time t, shape (n_arms, dim), m/s."""
         c = self._embed(self.center)
         w = self.omega_vector()
-        return np.array([np.cross(w, self._embed(p) - c)[: self.dim] for p in self.grapple_positions(t, T)])
+        return np.array([np.cross(w, self._embed(p) - c)[: self.dim] for p in self.grapple_positions(t)])
 
-    def grapple_normals(self, t: float, T: float) -> np.ndarray:
+    def grapple_normals(self, t: float) -> np.ndarray:
         """Outward unit normals (p − c)/|p − c| at the grapple points, shape (n_arms, dim)."""
-        d = self.grapple_positions(t, T) - np.asarray(self.center, dtype=float)
+        d = self.grapple_positions(t) - np.asarray(self.center, dtype=float)
         return d / np.linalg.norm(d, axis=1, keepdims=True)

@@ -1,8 +1,9 @@
 """A torque-free tumbling rigid body: Euler's equations, attitude on SO(3), closed forms.
 
-:class:`TumblingTarget` gives the interface of :class:`rlocp.models.target.Target` (grapple
-kinematics, ``pose``, ``angular_velocity``, ``shape``) for a body with an inertia tensor, so its
-angular velocity precesses and nutates unless it spins about a principal axis.
+:class:`TumblingTarget` implements the target contract :class:`rlocp.models.target.MovingTarget`
+(grapple kinematics, ``pose``, ``angular_velocity``, ``shape``, bound to its epoch) for a body with
+an inertia tensor, so its angular velocity precesses and nutates unless it spins about a principal
+axis.
 
 The motion (docs/targets.md, with the derivations and references) is, in the principal frame,
 
@@ -19,7 +20,7 @@ The motion (docs/targets.md, with the derivations and references) is, in the pri
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -27,7 +28,7 @@ from scipy.special import ellipj, ellipk, ellipkinc
 
 from rlocp.errors import InputError
 from rlocp.models.shapes import Shape
-from rlocp.models.target import _rotation
+from rlocp.models.target import _rotation, check_epoch, unbound
 
 #: Tolerance on a unit quaternion's norm and on a rotation matrix's orthonormality.
 UNIT_TOL = 1e-6
@@ -272,6 +273,8 @@ class TumblingTarget:
         The closed forms (default) or DOP853 integration of Euler's equations.
     surface_tolerance : float
         Largest distance of a grapple point from the shape's surface, m.
+    epoch : float or None
+        The capture time T the target is bound to, s (:meth:`at_epoch`; a Problem sets it).
     """
 
     inertia: tuple
@@ -286,6 +289,7 @@ class TumblingTarget:
     state_at: str = "start"
     propagation: str = "closed-form"
     surface_tolerance: float = 1e-3
+    epoch: float | None = None
 
     # --- checks ------------------------------------------------------------------------
     def validate(self, planar: bool, n_arms: int) -> None:
@@ -302,6 +306,7 @@ class TumblingTarget:
             raise InputError(f"target.omega_frame must be 'body' or 'world', not {self.omega_frame!r}")
         if self.state_at not in ("start", "capture"):
             raise InputError(f"target.state_at must be 'start' or 'capture', not {self.state_at!r}")
+        check_epoch(self.epoch)
         if self.propagation not in PROPAGATIONS:
             raise InputError(f"target.propagation must be one of {', '.join(PROPAGATIONS)}, not {self.propagation!r}")
         if not isinstance(self.shape, Shape):
@@ -409,48 +414,57 @@ class TumblingTarget:
         """Bounding radius of the shape, m (a conservative sphere for code that needs one)."""
         return self.shape.bounding_radius
 
-    def _tau(self, t, T: float):
-        return np.asarray(t, dtype=float) - (float(T) if self.state_at == "capture" else 0.0)
+    def at_epoch(self, T: float) -> "TumblingTarget":
+        """A copy bound to the capture time ``T``, s (:class:`~rlocp.models.target.MovingTarget`)."""
+        return replace(self, epoch=float(T))
 
-    def states(self, ts, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _tau(self, t):
+        """Time since the epoch of the state, s: t − T when ``state_at == "capture"``, else t."""
+        if self.state_at != "capture":
+            return np.asarray(t, dtype=float) - 0.0
+        if self.epoch is None:
+            raise unbound(self)
+        return np.asarray(t, dtype=float) - float(self.epoch)
+
+    def states(self, ts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centres (K, 3) m, attitudes body → world (K, 3, 3) and world angular velocities (K, 3)
-        rad/s at the times ``ts`` (K,) s, for capture time T s."""
-        tau = np.atleast_1d(self._tau(ts, T))
+        rad/s at the times ``ts`` (K,) s."""
+        tau = np.atleast_1d(self._tau(ts))
         wb, R = self.motion.state(tau)
         c = np.asarray(self.center, dtype=float) + tau[:, None] * np.asarray(self.velocity, dtype=float)
         return c, R, np.einsum("kij,kj->ki", R, wb)
 
-    def poses(self, ts, T: float) -> tuple[np.ndarray, np.ndarray]:
+    def poses(self, ts) -> tuple[np.ndarray, np.ndarray]:
         """Centres, shape (K, 3), m, and rotations body → world, shape (K, 3, 3), at times ``ts`` (K,) s."""
-        c, R, _ = self.states(ts, T)
+        c, R, _ = self.states(ts)
         return c, R
 
-    def pose(self, t: float, T: float) -> tuple[np.ndarray, np.ndarray]:
-        """Centre (3,), m, and rotation body → world (3, 3) at time t, s (capture time T, s)."""
-        c, R = self.poses([t], T)
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Centre (3,), m, and rotation body → world (3, 3) at time t, s."""
+        c, R = self.poses([t])
         return c[0], R[0]
 
-    def angular_velocity(self, t: float, T: float) -> np.ndarray:
+    def angular_velocity(self, t: float) -> np.ndarray:
         """Angular velocity in world axes at time t, shape (3,), rad/s."""
-        return self.states([t], T)[2][0]
+        return self.states([t])[2][0]
 
-    def omega_body(self, ts, T: float) -> np.ndarray:
+    def omega_body(self, ts) -> np.ndarray:
         """Angular velocity in body axes at times ``ts`` (K,), shape (K, 3), rad/s."""
-        return self.motion.state(np.atleast_1d(self._tau(ts, T)))[0]
+        return self.motion.state(np.atleast_1d(self._tau(ts)))[0]
 
-    def grapple_positions(self, t: float, T: float) -> np.ndarray:
+    def grapple_positions(self, t: float) -> np.ndarray:
         """World positions of the grapple points at time t, shape (n_arms, 3), m."""
-        c, R = self.pose(t, T)
+        c, R = self.pose(t)
         return c + np.asarray(self.grapple_points, dtype=float) @ R.T
 
-    def grapple_velocities(self, t: float, T: float) -> np.ndarray:
+    def grapple_velocities(self, t: float) -> np.ndarray:
         """World velocities ``v_c + ω × (p − c)`` of the grapple points at time t, shape (n_arms, 3), m/s."""
-        c, R, w = (x[0] for x in self.states([t], T))
+        c, R, w = (x[0] for x in self.states([t]))
         r = np.asarray(self.grapple_points, dtype=float) @ R.T
         return np.asarray(self.velocity, dtype=float) + np.cross(w, r)
 
-    def grapple_normals(self, t: float, T: float) -> np.ndarray:
+    def grapple_normals(self, t: float) -> np.ndarray:
         """Outward unit normals at the grapple points in world axes at time t, shape (n_arms, 3)."""
         n = np.asarray(self.normals, dtype=float)
         n = n / np.linalg.norm(n, axis=1, keepdims=True)
-        return n @ self.pose(t, T)[1].T
+        return n @ self.pose(t)[1].T

@@ -140,9 +140,9 @@ class OcpFunctions:
                            n_arms=robot.n_arms, dim=dim, n_segments=nseg)
         self.shape = problem.target.shape
         T = float(problem.T)
-        self.goal_p = problem.target.grapple_positions(T, T)
-        self.goal_v = problem.target.grapple_velocities(T, T)
-        self.goal_n = problem.target.grapple_normals(T, T)
+        self.goal_p = problem.target.grapple_positions(T)
+        self.goal_v = problem.target.grapple_velocities(T)
+        self.goal_n = problem.target.grapple_normals(T)
         self.chart = RootChart(robot)
         self._q = ca.SX.sym("q", robot.nq)
         self._v = ca.SX.sym("v", robot.nv)
@@ -237,7 +237,7 @@ class OcpFunctions:
         of :attr:`node_layout`'s blocks per time."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         T = float(self.problem.T)
-        centers, rots = self.problem.target.poses(t, T)
+        centers, rots = self.problem.target.poses(t)
         c3 = np.zeros((len(t), 3))
         c3[:, :centers.shape[1]] = centers
         tip = self.tip_margins(t)
@@ -247,7 +247,7 @@ class OcpFunctions:
                  "size": self.shape.size_vector()}
         cols = []
         for k in range(len(t)):
-            g = np.asarray(self.problem.target.grapple_positions(float(t[k]), T), dtype=float)
+            g = np.asarray(self.problem.target.grapple_positions(float(t[k])), dtype=float)
             g3 = np.zeros((3, g.shape[0]))
             g3[:g.shape[1]] = g.T
             cols.append(self.node_layout.pack(dict(

@@ -46,8 +46,8 @@ def grapple_errors(problem) -> Callable[[NumericModel, np.ndarray, np.ndarray], 
     def stats(nm: NumericModel, q: np.ndarray, xh: np.ndarray) -> dict:
         dim, k = problem.target.dim, problem.robot.task_dim
         P, _ = nm.ee_poses(q)
-        goal_p = problem.target.grapple_positions(problem.T, problem.T)
-        goal_v = problem.target.grapple_velocities(problem.T, problem.T)
+        goal_p = problem.target.grapple_positions(problem.T)
+        goal_v = problem.target.grapple_velocities(problem.T)
         ep = np.linalg.norm(P[:, :dim] - goal_p, axis=1)
         vel = np.array([xh[a * k: a * k + dim] for a in range(problem.robot.n_arms)])
         ev = np.linalg.norm(vel - goal_v, axis=1)

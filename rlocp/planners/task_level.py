@@ -102,9 +102,9 @@ def task_segment_spec(problem, independent, end_time: float, label: str, exact: 
     robot = problem.robot
     nm = NumericModel(robot, tuple(independent))
     ind = nm.layout.independent
-    P_F = (problem.target.grapple_positions(end_time, problem.T) if end_positions is None
+    P_F = (problem.target.grapple_positions(end_time) if end_positions is None
            else np.asarray(end_positions, dtype=float))
-    V_F = (problem.target.grapple_velocities(end_time, problem.T) if end_velocities is None
+    V_F = (problem.target.grapple_velocities(end_time) if end_velocities is None
            else np.asarray(end_velocities, dtype=float))
     xi = None if xi_dot is None else np.asarray(xi_dot, dtype=float)
 

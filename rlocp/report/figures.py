@@ -108,17 +108,17 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
             return ax.plot(*(pts[:, d] for d in dims), *args, **kw)
 
         ts = np.linspace(0.0, T, 200)
-        moves = np.linalg.norm(np.subtract(target.pose(0.0, T)[0], target.pose(T, T)[0])) > 1e-6
+        moves = np.linalg.norm(np.subtract(target.pose(0.0)[0], target.pose(T)[0])) > 1e-6
         for t, alpha in ((0.0, 0.2), (T, 0.6))[0 if moves or not spatial else 1:]:
             for j, poly in enumerate(target_outline(target, t, T)):  # light: the arms end on it
                 line(poly, color="0.45", lw=0.8 if alpha > 0.5 else 0.6, alpha=alpha, zorder=0,
                      label="target at T" if (t == T and j == 0) else None)
         if not spatial:
             from matplotlib.patches import Circle  # noqa: PLC0415
-            center, _ = target.pose(T, T)
+            center, _ = target.pose(T)
             ax.add_patch(Circle(tuple(center[:2]), target.shape.bounding_radius, fc="0.9", ec="none", zorder=-1))
-        track = np.array([target.grapple_positions(t, T) for t in ts])
-        goals = target.grapple_positions(T, T)
+        track = np.array([target.grapple_positions(t) for t in ts])
+        goals = target.grapple_positions(T)
         for k in range(robot.n_arms):
             if np.ptp(track[:, k], axis=0).sum() > 1e-9:
                 line(track[:, k], color=cols[k], lw=0.6, ls="--", alpha=0.6)
@@ -187,7 +187,7 @@ def plot_ee_velocities(runs: Sequence[tuple], path) -> Path:
     drawn = {}
     for style, (label, problem, plan, sim) in zip(run_styles(len(runs)), runs):
         T = float(problem.T)
-        gv = problem.target.grapple_velocities(T, T)
+        gv = problem.target.grapple_velocities(T)
         for k in range(robot.n_arms):
             for j in range(d):
                 ax = panel(k, j)
@@ -381,7 +381,7 @@ def plot_momenta(runs: Sequence[tuple], path) -> Path:
 
 
 def target_rates(problem, n: int = 300) -> tuple[np.ndarray, np.ndarray]:
-    """The target's angular velocity ``target.angular_velocity(t, T)`` at ``n`` times over [0, T].
+    """The target's angular velocity ``target.angular_velocity(t)`` at ``n`` times over [0, T].
 
     Returns
     -------
@@ -392,7 +392,7 @@ def target_rates(problem, n: int = 300) -> tuple[np.ndarray, np.ndarray]:
     """
     T = float(problem.T)
     t = np.linspace(0.0, T, n)
-    return t, np.array([np.asarray(problem.target.angular_velocity(tk, T), dtype=float) for tk in t])
+    return t, np.array([np.asarray(problem.target.angular_velocity(tk), dtype=float) for tk in t])
 
 
 def plot_target_angular_velocity(problem, path) -> Path:

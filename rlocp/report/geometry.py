@@ -69,7 +69,7 @@ def target_outline(target, t: float, T: float) -> list[np.ndarray]:
     list of ndarray, shape (n_i, 3)
         World polylines, m (planar targets: z = 0 at the centre).
     """
-    center, R = target.pose(t, T)
+    center, R = target.pose(t)
     c = np.zeros(3)
     c[: len(center)] = center
     return [pts @ np.asarray(R).T + c for pts in shape_outline(target.shape)]
@@ -124,7 +124,7 @@ def scene_bounds(problem, qs: Sequence[np.ndarray], ts: Sequence[float], base_si
         pts.append(base_outline(problem, q, base_size))
     for t in ts:
         pts += target_outline(problem.target, t, T)
-        g = np.asarray(problem.target.grapple_positions(t, T), dtype=float)
+        g = np.asarray(problem.target.grapple_positions(t), dtype=float)
         pts.append(np.pad(g, ((0, 0), (0, 3 - g.shape[1]))))
     allp = np.vstack(pts)
     lo, hi = allp.min(axis=0), allp.max(axis=0)

@@ -203,9 +203,9 @@ def _poses(problem, q: np.ndarray, t: float, meshes) -> list[np.ndarray]:
         p3[: len(p)] = p
         return np.concatenate([p3, _quat(R)])
 
-    c, R = target.pose(t, T)
+    c, R = target.pose(t)
     out = [pose(c, R)]
-    for gk in np.asarray(target.grapple_positions(t, T), dtype=float):
+    for gk in np.asarray(target.grapple_positions(t), dtype=float):
         out.append(pose(gk, np.eye(3)))
     M = data.oMf[model.getFrameId(BASE_FRAME)]
     out.append(pose(M.translation, M.rotation))

@@ -95,8 +95,8 @@ def terminal_errors(problem, sim) -> tuple[np.ndarray, np.ndarray]:
         return np.full(n_arms, np.nan), np.full(n_arms, np.nan)
     T = float(problem.T)
     dim = problem.target.dim
-    goals = problem.target.grapple_positions(T, T)
-    goal_v = problem.target.grapple_velocities(T, T)
+    goals = problem.target.grapple_positions(T)
+    goal_v = problem.target.grapple_velocities(T)
     pos = np.linalg.norm(sim.ee_positions[-1, :, :dim] - goals, axis=1)
     vel = np.linalg.norm(sim.ee_velocities[-1, :, :dim] - goal_v, axis=1)
     return pos, vel

@@ -86,9 +86,9 @@ def sample_outputs(problem, t: np.ndarray, Q: np.ndarray, V: np.ndarray) -> dict
     layout = layout_of(robot, problem.independent)
     idx = batch_indices(robot, layout, M, J, R) if K else {"S": np.zeros(0), "gjm_index": np.zeros((0, robot.n_arms))}
     tips = [arm.tip_length for arm in robot.arms]
-    goals = np.array([target.grapple_positions(float(tk), float(problem.T)) for tk in t]).reshape(K, robot.n_arms, dim)
+    goals = np.array([target.grapple_positions(float(tk)) for tk in t]).reshape(K, robot.n_arms, dim)
     if K:
-        centers, rotations = target.poses(t, float(problem.T))
+        centers, rotations = target.poses(t)
         per_arm = arms_clearance(links, [arm.link_radius for arm in robot.arms], target.shape, centers,
                                  rotations, tip_lengths=tips, grasping=grasping_mask(ee_p, goals, tips))
     else:
