@@ -210,16 +210,10 @@ def test_node_parameters_carry_the_target_pose(spinning):
     t = np.linspace(0.0, spinning.T, 5)
     vals = fns.node_values(t)
     for j, tj in enumerate(t):
-<<<<<<< HEAD
         c, R = spinning.target.pose(tj)
         node = fns.node_layout.views(vals[:, j])
         np.testing.assert_allclose(node["centre"][:2, 0], c)
         np.testing.assert_allclose(node["rotation"], R)
-=======
-        c, R = spinning.target.pose(tj)
-        np.testing.assert_allclose(vals[2 * k:2 * k + 2, j], c)
-        np.testing.assert_allclose(vals[2 * k + 3:2 * k + 12, j].reshape(3, 3, order="F"), R)
->>>>>>> bbf1e81 (targets: one protocol, rlocp.models.target.MovingTarget (pose, poses, angular_velocity, grapple_*, shape, dim, validate, parameters, at_epoch), implemented by Target and TumblingTarget, bound to its epoch: the field epoch (the capture time, set by target.at_epoch(T); a Problem binds its target to its T, again after dataclasses.replace); every query takes the time alone (callers stop passing T); a target stated at T and never bound is a one-line InputError; docs/targets.md)
 
 
 def test_spatial_problem_through_the_compiled_path(cache):
