@@ -134,8 +134,9 @@ def main(argv=None) -> int:
     ap.add_argument("--max-iter", type=int, default=1000)
     args = ap.parse_args(argv)
     problem = load_problem(ROOT / "problems" / f"{args.problem}.py")
-    st = replace(problem.settings_for("ocp-reduced") or ReducedOcp.settings_class(), N=args.N,
-                 substeps=args.substeps, coarse_N=None, warm_start=None, lift_singularity=False)
+    base = problem.settings_for("ocp-reduced") or ReducedOcp.settings_class()
+    st = replace(base, N=args.N, substeps=args.substeps, lift_singularity=False,
+                 solver=replace(base.solver, coarse_N=None, warm_start=None))
     method = ReducedOcp(st)
     fns = OcpFunctions(problem, st)
     tpl, _ = method.template(fns)

@@ -40,7 +40,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from rlocp.ocp import FullOcp, OcpReducedSettings, ReducedOcp
+from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.guess import interpolation_guess
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.stages import OcpFunctions
@@ -51,10 +51,13 @@ ROOT = Path(__file__).resolve().parents[1]
 METHODS = {"ocp-reduced": ReducedOcp, "ocp": FullOcp}
 
 
-def settings(problem, method: str, **changes):
+def settings(problem, method: str, solver: dict | None = None, build: dict | None = None, **changes):
+    """The problem's settings of ``method`` with ``changes``, and ``solver`` and ``build`` changes
+    to its nested settings."""
     cls = METHODS[method]
     st = problem.settings_for(method) or cls.settings_class()
-    return replace(st, **changes)
+    return replace(st, solver=replace(st.solver, **(solver or {})), build=replace(st.build, **(build or {})),
+                   **changes)
 
 
 def timed(cls, st, problem) -> dict:
@@ -103,7 +106,8 @@ def table_cold_warm(problems) -> None:
 
 def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
     """The naive baseline of table 2 (module docstring)."""
-    st = OcpReducedSettings(N=N, substeps=substeps, warm_start=None, coarse_N=None, compiled=False)
+    st = OcpReducedSettings(N=N, substeps=substeps, solver=SolverSettings(warm_start=None, coarse_N=None),
+                            build=BuildSettings(compiled=False))
     fns = OcpFunctions(problem, st)
     kin = KinematicReduced(fns)
     n, nb, M = fns.sizes.n, fns.sizes.nb, N * substeps
@@ -178,14 +182,14 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
 def table_naive(N: int, max_iter: int) -> None:
     print(f"\n2. per Ipopt iteration at N = {N} on problems/spinning.py (ocp-reduced's NLP, 2 pieces)")
     problem = load_problem(ROOT / "problems" / "spinning.py")
-    base = settings(problem, "ocp-reduced", N=N, substeps=2, warm_start=None, coarse_N=None)
+    base = settings(problem, "ocp-reduced", N=N, substeps=2, solver=dict(warm_start=None, coarse_N=None))
     rows = []
     with tempfile.TemporaryDirectory() as cache:
         os.environ["RLOCP_CACHE_DIR"] = cache
         for label, comp, der in (("compiled, graph", True, "graph"), ("compiled, stagewise", True, "stagewise"),
                                  ("interp., graph", False, "graph"), ("interp., stagewise", False, "stagewise")):
             clear_templates()
-            st = replace(base, compiled=comp, derivatives=der)
+            st = replace(base, build=replace(base.build, compiled=comp, derivatives=der))
             timed(ReducedOcp, st, problem)  # build (and compile) once
             r = timed(ReducedOcp, st, problem)
             rows.append((label, r["iterations"], r["t_solve"], r["ms_per_it"], r["status"]))
@@ -200,7 +204,7 @@ def capped(st, max_iter: int | None):
     """``st`` with Ipopt's ``max_iter`` set to ``max_iter`` (None: unchanged)."""
     if max_iter is None:
         return st
-    return replace(st, ipopt_options=tuple(dict(st.ipopt_options, max_iter=max_iter).items()))
+    return replace(st, solver=replace(st.solver, ipopt_options=dict(st.solver.ipopt_options, max_iter=max_iter)))
 
 
 def table_n_scaling(Ns, max_iter: int | None = None) -> None:
@@ -210,7 +214,8 @@ def table_n_scaling(Ns, max_iter: int | None = None) -> None:
     print(f"{'N':>5} {'iter':>5} {'solve s':>8} {'ms/iter':>8} {'ms/iter/N':>10} {'hess ms':>8} {'jac ms':>7} "
           f"{'ipopt ms/it':>11} status")
     for N in Ns:
-        st = capped(settings(problem, "ocp-reduced", N=N, substeps=2, warm_start=None, coarse_N=None), max_iter)
+        st = capped(settings(problem, "ocp-reduced", N=N, substeps=2, solver=dict(warm_start=None, coarse_N=None)),
+                    max_iter)
         timed(ReducedOcp, st, problem)
         r = timed(ReducedOcp, st, problem)
         print(f"{N:>5} {r['iterations']:>5} {r['t_solve']:>8.2f} {r['ms_per_it']:>8.1f} {r['ms_per_it'] / N:>10.3f} "
@@ -224,7 +229,7 @@ def table_joint_scaling(names, max_iter: int | None = None) -> None:
           f"{'compiled':<9} status")
     for name in names:
         problem = load_problem(ROOT / "problems" / f"{name}.py")
-        st = capped(settings(problem, "ocp-reduced", N=25, substeps=2, coarse_N=None), max_iter)
+        st = capped(settings(problem, "ocp-reduced", N=25, substeps=2, solver=dict(coarse_N=None)), max_iter)
         timed(ReducedOcp, st, problem)
         r = timed(ReducedOcp, st, problem)
         print(f"{name:<12} {problem.robot.n_phi:>6} {r['iterations']:>5} {r['ms_per_it']:>8.1f} {r['ms_hess']:>8.1f} "
@@ -235,7 +240,7 @@ def derivatives_cell(name: str, method: str, derivatives: str, compiled: bool) -
     """One cell of table 5, run in this (fresh) process."""
     import resource  # noqa: PLC0415
     problem = load_problem(ROOT / "problems" / f"{name}.py")
-    st = settings(problem, method, derivatives=derivatives, compiled=compiled)
+    st = settings(problem, method, build=dict(derivatives=derivatives, compiled=compiled))
     t0 = time.perf_counter()
     plan = METHODS[method](st).run(problem)
     s = plan.stats.to_dict()

@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     problem = load_problem(ROOT / "problems" / f"{a.problem}.py")
     cls = METHODS[a.method]
     st = problem.settings_for(a.method) or cls.settings_class()
-    method = cls(replace(st, coarse_N=None, **({} if a.N is None else {"N": a.N})))
+    method = cls(replace(st, solver=replace(st.solver, coarse_N=None), **({} if a.N is None else {"N": a.N})))
     fns = OcpFunctions(problem, method.resolve_settings(problem))
     tpl, _ = method.template(fns)
     _, calls = tpl.data["stagewise"]

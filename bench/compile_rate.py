@@ -28,8 +28,9 @@ def one(problem_file: str, method: str, N: int, flags: str) -> dict:
     os.environ["RLOCP_CACHE_DIR"] = tempfile.mkdtemp(prefix="rlocp-compile-rate-")
     problem = load_problem(ROOT / "problems" / problem_file)
     cls = get_method(method)
-    settings = replace(cls(None).resolve_settings(problem), N=N, coarse_N=None, compiled=True, compiler_flags=flags,
-                       warm_start=None, ipopt_options=(("max_iter", 1),))
+    base = cls(None).resolve_settings(problem)
+    settings = replace(base, N=N, build=replace(base.build, compiled=True, compiler_flags=flags),
+                       solver=replace(base.solver, coarse_N=None, warm_start=None, ipopt_options=(("max_iter", 1),)))
     load0 = os.getloadavg()[0]
     cls(settings).run(problem)
     (meta_file,) = cache_dir().glob("*/meta.json")

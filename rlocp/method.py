@@ -103,6 +103,21 @@ class Method:
         raise NotImplementedError
 
 
+def warm_start_of(settings) -> str | None:
+    """The registry name a settings object's warm start names, or None: its solver settings'
+    ``warm_start`` (the OCPs: ``settings.solver.warm_start``), else its own ``warm_start`` field."""
+    solver = getattr(settings, "solver", None)
+    return getattr(solver if solver is not None else settings, "warm_start", None)
+
+
+def without_warm_start(settings):
+    """``settings`` with the warm start of :func:`warm_start_of` set to None."""
+    solver = getattr(settings, "solver", None)
+    if solver is not None:
+        return dataclasses.replace(settings, solver=dataclasses.replace(solver, warm_start=None))
+    return dataclasses.replace(settings, warm_start=None)
+
+
 def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None,
                        log: Callable[[str], None] | None = None):
     """The initial plan of method ``name`` from its settings' ``warm_start``, and the settings to run with.
@@ -113,7 +128,7 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
     name : str
         Registry name of the method that starts from the plan.
     settings : settings dataclass
-        Its resolved settings; one without a ``warm_start`` field, or with None, has no warm start.
+        Its resolved settings; one without a warm start (:func:`warm_start_of`) has none.
     earlier : dict of str to PlanResult, optional
         Plans already made in this run (by ``rlocp solve``). The same method with the same
         settings gives the same plan, so a plan found here is used instead of planning again.
@@ -138,7 +153,7 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
         If ``warm_start`` names an unknown method or ``name`` itself, or the warm start's own
         settings fail validation (raised by its ``run``).
     """
-    warm = getattr(settings, "warm_start", None)
+    warm = warm_start_of(settings)
     if warm is None:
         return None, settings
     if log is None:
@@ -152,7 +167,7 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
     if plan is not None:
         log(f"[{name}] this run's {warm} plan failed ({plan.status}), so {name} does not start from it "
             f"and does not run {warm} again: it starts without that warm start")
-        return None, dataclasses.replace(settings, warm_start=None)
+        return None, without_warm_start(settings)
     from rlocp.registry import get_method  # noqa: PLC0415
     method = get_method(warm)(None)
     why = f"{warm} is not among this run's earlier methods; " if earlier is not None else ""

@@ -9,7 +9,7 @@ Settings classes name their method in the class attribute ``method``. As with sc
 from __future__ import annotations
 
 from rlocp.errors import InputError
-from rlocp.method import METHOD_KINDS, Method
+from rlocp.method import METHOD_KINDS, Method, warm_start_of
 
 METHODS: dict[str, type[Method]] = {}
 
@@ -89,7 +89,7 @@ def run_order(names=None) -> list[str]:
     def place(n: str, path: tuple[str, ...]) -> None:
         if n in out:
             return
-        warm = getattr(classes[n].default_settings(), "warm_start", None)
+        warm = warm_start_of(classes[n].default_settings())
         if warm in ocps and warm not in path:  # a loop of warm starts keeps the given order
             place(warm, path + (n,))
         out.append(n)

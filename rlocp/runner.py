@@ -21,7 +21,7 @@ from typing import Callable, Iterator, Sequence
 
 from rlocp import store
 from rlocp.errors import InputError
-from rlocp.method import resolve_warm_start
+from rlocp.method import resolve_warm_start, warm_start_of
 from rlocp.ocp.progress import report_progress
 from rlocp.registry import get_method, kind_of, run_order
 
@@ -79,7 +79,7 @@ def check_methods(problem, methods: Sequence[str]) -> None:
     for name in names:
         settings = get_method(name)(None).resolve_settings(problem)
         settings.validate(problem)
-        warm = getattr(settings, "warm_start", None)
+        warm = warm_start_of(settings)
         if warm is not None and warm not in names:
             names.append(warm)  # run inside by resolve_warm_start: check it now too
 
@@ -171,7 +171,7 @@ def resolved_settings(problem, methods: Sequence[str] = ()) -> dict:
     for name in names:
         settings = get_method(name)(None).resolve_settings(problem)
         out[name] = asdict(settings) if is_dataclass(settings) else repr(settings)
-        warm = getattr(settings, "warm_start", None)
+        warm = warm_start_of(settings)
         if warm is not None and warm not in names:
             names.append(warm)
     return out

@@ -19,13 +19,13 @@ ROOT = Path(__file__).resolve().parents[1]
 # One cache of compiled OCP solvers for the whole session (tests of the cache itself use their
 # own folders): a second test of the same robot and settings loads the library.
 os.environ.setdefault("RLOCP_CACHE_DIR", tempfile.mkdtemp(prefix="rlocp-test-cache-"))
-# the two xdist workers already use both cores: one OCP thread each (OcpSettings.threads; the
+# the two xdist workers already use both cores: one OCP thread each (OcpSettings.build.threads; the
 # threaded maps give the same derivatives bit for bit, tests/test_stagewise.py)
 os.environ.setdefault("RLOCP_THREADS", "1")
-# spatial robots are compiled by default (OcpSettings.compiled), about 2 min of gcc per grid and
+# spatial robots are compiled by default (OcpSettings.build.compiled), about 2 min of gcc per grid and
 # settings: the tests keep them interpreted, except the ones that test the compiled path
 os.environ.setdefault("RLOCP_COMPILE", "planar")
-# the planar libraries would be compiled with -O2 (OcpSettings.compiler_flags): 3× the gcc time
+# the planar libraries would be compiled with -O2 (OcpSettings.build.compiler_flags): 3× the gcc time
 # for the same iterates; the tests compile -O0, except the one of the automatic flags
 os.environ.setdefault("RLOCP_COMPILER_FLAGS", "-O0")
 PROBLEMS = ROOT / "problems"

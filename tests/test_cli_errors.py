@@ -108,7 +108,7 @@ def test_solve_help_lists_the_methods_in_run_order():
     default warm_start names (the method kind and the warm start decide, not a list of names)."""
     from rlocp.registry import METHODS, get_method  # noqa: PLC0415
     get_method("task-level")  # loads the built-in methods
-    assert get_method("ocp").default_settings().warm_start == "ocp-reduced"
+    assert get_method("ocp").default_settings().solver.warm_start == "ocp-reduced"
     expected = [n for n in METHODS if METHODS[n].kind == "heuristic"] + ["ocp-reduced", "ocp"]
     assert sorted(expected) == sorted(METHODS)
     proc = run_cli("solve", "--help")

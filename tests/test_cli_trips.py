@@ -24,10 +24,10 @@ DOCS = ROOT / "docs"
 #: The paper's problem with a small ocp-reduced grid (its compile starts after a few seconds).
 SMALL_OCP = f"""
 from dataclasses import replace
-from rlocp.ocp.settings import OcpReducedSettings
+from rlocp.ocp.settings import OcpReducedSettings, SolverSettings
 from rlocp.problem import load_problem
 problem = replace(load_problem({str(PROBLEMS / 'spinning.py')!r}), name="small",
-                  methods=(OcpReducedSettings(N=8, substeps=1, coarse_N=None),))
+                  methods=(OcpReducedSettings(N=8, substeps=1, solver=SolverSettings(coarse_N=None)),))
 """
 
 
@@ -236,7 +236,7 @@ def test_run_json_holds_the_warm_start_settings_too():
     from rlocp.problem import load_problem
     from rlocp.runner import resolved_settings
     settings = resolved_settings(load_problem(PROBLEMS / "spinning.py"), ["ocp"])
-    assert settings["ocp"]["warm_start"] == "ocp-reduced"
+    assert settings["ocp"]["solver"]["warm_start"] == "ocp-reduced"
     assert "ocp-reduced" in settings and {"task-level", "strategy-a"} <= set(settings)
 
 
@@ -257,7 +257,7 @@ def test_problem_files_doc_lists_every_shipped_problem():
 
 def test_docs_state_the_relative_default_bounds():
     """The OCP's default bounds are relative to the start (bound_fraction), not S ≥ 1."""
-    from rlocp.ocp.settings import OcpReducedSettings
+    from rlocp.ocp.settings import OcpReducedSettings, SolverSettings
     default = OcpReducedSettings()
     assert default.singularity_threshold is None and default.gjm_threshold is None
     text = (DOCS / "robots.md").read_text()

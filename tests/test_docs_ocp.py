@@ -6,12 +6,13 @@ from __future__ import annotations
 import ast
 import dataclasses
 import fnmatch
+import functools
 import re
 
 import pytest
 
 from conftest import ROOT
-from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS, OcpReducedSettings, OcpSettings
+from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS, BuildSettings, OcpReducedSettings, OcpSettings, SolverSettings
 
 DOC = ROOT / "docs" / "ocp.md"
 NOTES = ROOT / "docs" / "notes" / "ocp-measurements.md"
@@ -39,16 +40,68 @@ def _literal(cell: str):
     return ast.literal_eval(cell.strip("`"))
 
 
+def _setting_names() -> list[str]:
+    """Every setting as the docs name it: the formulation's fields, then ``solver.*`` and ``build.*``."""
+    names = []
+    for f in dataclasses.fields(OcpSettings):
+        part = getattr(OcpSettings(), f.name)
+        if dataclasses.is_dataclass(part):
+            names += [f"{f.name}.{g.name}" for g in dataclasses.fields(part)]
+        else:
+            names.append(f.name)
+    return names
+
+
+def _field_docstrings() -> dict[str, set[str]]:
+    """Per settings class in rlocp/ocp/settings.py, the fields followed by a docstring."""
+    tree = ast.parse((ROOT / "rlocp" / "ocp" / "settings.py").read_text())
+    out = {}
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef):
+            body, documented = node.body, set()
+            for stmt, nxt in zip(body, body[1:]):
+                if (isinstance(stmt, ast.AnnAssign) and isinstance(nxt, ast.Expr)
+                        and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)
+                        and nxt.value.value.strip()):
+                    documented.add(stmt.target.id)
+            out[node.name] = documented
+    return out
+
+
+def test_every_settings_field_has_a_docstring():
+    """The docstrings are the settings' one full description: a field added without one fails."""
+    docs = _field_docstrings()
+    for cls in (OcpSettings, OcpReducedSettings, SolverSettings, BuildSettings):
+        own = {f.name for f in dataclasses.fields(cls)}
+        if cls is OcpReducedSettings:  # only the fields it redefines
+            own = {n for n in own if n in cls.__dict__.get("__annotations__", {})}
+        missing = sorted(own - docs[cls.__name__])
+        assert not missing, f"{cls.__name__} fields without a docstring: {missing}"
+
+
 def test_every_setting_is_documented_with_its_defaults():
     rows = _table_rows(_section(DOC.read_text(), "Settings").split("**Ipopt defaults**")[0])
     documented = {r[0].strip("`"): r for r in rows}
-    fields = [f.name for f in dataclasses.fields(OcpSettings)]
-    assert sorted(documented) == sorted(fields), "docs/ocp.md's settings table and OcpSettings' fields differ"
+    names = _setting_names()
+    assert len(documented) == len(rows), "docs/ocp.md's settings table names a field twice"
+    assert sorted(documented) == sorted(names), (
+        f"docs/ocp.md's settings table and the settings' fields differ: rows without a field "
+        f"{sorted(set(documented) - set(names))}, fields without a row {sorted(set(names) - set(documented))}")
     full, reduced = OcpSettings(), OcpReducedSettings()
     for name, row in documented.items():
-        assert _literal(row[1]) == getattr(full, name), f"ocp default of {name}: docs say {row[1]}"
-        assert _literal(row[2]) == getattr(reduced, name), f"ocp-reduced default of {name}: docs say {row[2]}"
+        assert _literal(row[1]) == functools.reduce(getattr, name.split("."), full), \
+            f"ocp default of {name}: docs say {row[1]}"
+        assert _literal(row[2]) == functools.reduce(getattr, name.split("."), reduced), \
+            f"ocp-reduced default of {name}: docs say {row[2]}"
         assert row[3], f"{name} has no meaning in docs/ocp.md"
+
+
+def test_problem_files_doc_has_no_second_settings_table():
+    """docs/problem-files.md links to the one table instead of repeating it."""
+    text = (ROOT / "docs" / "problem-files.md").read_text()
+    section = text[text.index("## OCP settings"):]
+    section = section[:section.index("\n## ", 1)]
+    assert "docs/ocp.md" in section and not _table_rows(section)
 
 
 def test_ipopt_defaults_are_documented():
@@ -69,7 +122,7 @@ def small_stats():
     from rlocp import load_problem
     from rlocp.ocp import FullOcp, ReducedOcp
     problem = load_problem(ROOT / "problems" / "spinning.py")
-    common = dict(N=6, substeps=2, coarse_N=None, compiled=False)
+    common = dict(N=6, substeps=2, solver=SolverSettings(coarse_N=None), build=BuildSettings(compiled=False))
     reduced = ReducedOcp(OcpReducedSettings(normalize_rows=True, **common)).run(problem)
     assert reduced.success, reduced.message
     full = FullOcp(OcpSettings(**common)).run(problem, initial_plan=reduced)

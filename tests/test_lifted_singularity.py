@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
+from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.problem import load_problem
 
@@ -54,7 +54,7 @@ def test_lift_switch_and_the_rows_it_adds():
     p = load_problem(PROBLEMS / "spinning.py")
     counts = {}
     for lift in (True, False):
-        st = OcpReducedSettings(N=4, substeps=2, lift_singularity=lift, compiled=False)
+        st = OcpReducedSettings(N=4, substeps=2, lift_singularity=lift, build=BuildSettings(compiled=False))
         fns = OcpFunctions(p, st)
         tpl = ReducedOcp(st).build(fns)
         counts[lift] = (tpl.x.numel(), dict(tpl.info["constraints"]))
@@ -80,8 +80,9 @@ def test_the_direct_optimum_is_an_optimum_of_the_lifted_form(cls):
     p = load_problem(PROBLEMS / "spinning.py")
 
     def settings(method, lift):
-        return replace(p.settings_for(method.name) or method.settings_class(), N=10, substeps=2,
-                       lift_singularity=lift, compiled=False, coarse_N=None, warm_start=None,
+        base = p.settings_for(method.name) or method.settings_class()
+        return replace(base, N=10, substeps=2, lift_singularity=lift, build=replace(base.build, compiled=False),
+                       solver=replace(base.solver, coarse_N=None, warm_start=None),
                        between_node_rounds=0, midpoint_reactionless=False)
     # the two NLPs as they are: no re-solve with raised bounds, and no midpoint jerk, whose directions
     # are taken at each solve's own guess (so the two solves would not be of the same NLP)
@@ -104,7 +105,7 @@ def test_lifted_rows_are_in_the_stagewise_derivatives():
     them (their premises are checked when they are built)."""
     from rlocp.ocp.solve import stagewise_functions
     p = load_problem(PROBLEMS / "spinning.py")
-    st = OcpReducedSettings(N=4, substeps=2, compiled=False)
+    st = OcpReducedSettings(N=4, substeps=2, build=BuildSettings(compiled=False))
     tpl = ReducedOcp(st).build(OcpFunctions(p, st))
     sw = stagewise_functions(tpl)
     x = ca.DM.ones(tpl.x.numel())

@@ -17,7 +17,7 @@ import pytest
 from rlocp import registry
 from rlocp.errors import InputError, WarmStartUnavailable
 from rlocp.method import Method, resolve_warm_start
-from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
+from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.progress import report_progress
 from rlocp.problem import load_problem
 from rlocp.registry import get_method
@@ -26,7 +26,8 @@ from rlocp.results import PlanResult
 from conftest import PROBLEMS, run_cli
 
 #: Small, fast OCP settings: the test checks which settings ran, not the optimum.
-TINY_OCP = dict(N=4, substeps=1, coarse_N=None, compiled=False, ipopt_options={"max_iter": 2}, retry=False)
+TINY_SOLVER = SolverSettings(coarse_N=None, ipopt_options={"max_iter": 2}, retry=False)
+TINY_OCP = dict(N=4, substeps=1, solver=TINY_SOLVER, build=BuildSettings(compiled=False))
 
 #: Coarse planner settings (a fast plan; its accuracy does not matter here).
 COARSE = dict(sample_dt=0.5, step=0.5)
@@ -39,7 +40,7 @@ CONFIGURED = {
     "strategy-b": ("intermediate.py", COARSE),
     "strategy-c": ("hybrid.py", COARSE),
     "ocp-reduced": ("stationary.py", TINY_OCP),
-    "ocp": ("stationary.py", dict(TINY_OCP, warm_start=None)),
+    "ocp": ("stationary.py", dict(TINY_OCP, solver=dataclasses.replace(TINY_SOLVER, warm_start=None))),
 }
 
 
@@ -118,7 +119,7 @@ def test_a_wrong_settings_type_is_one_line(name):
 def test_an_unknown_or_self_warm_start_is_one_line(warm, needle):
     problem = load_problem(PROBLEMS / "stationary.py")
     with pytest.raises(InputError) as exc:
-        OcpSettings(warm_start=warm).validate(problem)
+        OcpSettings(solver=SolverSettings(warm_start=warm)).validate(problem)
     msg = str(exc.value)
     assert "\n" not in msg and "warm_start" in msg and needle in msg
 
@@ -140,7 +141,8 @@ def test_an_unusable_initial_plan_falls_back_to_the_interpolation():
 
 def test_a_warm_start_the_ocp_runs_itself_is_announced_once():
     problem = load_problem(PROBLEMS / "stationary.py")
-    reduced = OcpReducedSettings(N=4, substeps=1, coarse_N=None, compiled=False)  # converges: a usable plan
+    reduced = OcpReducedSettings(N=4, substeps=1, solver=SolverSettings(coarse_N=None),  # converges: a usable plan
+                                 build=BuildSettings(compiled=False))
     problem = _configure(_configure(problem, reduced), OcpSettings(**TINY_OCP))
     lines: list[str] = []
     with report_progress(lines.append, every=1e9):
@@ -153,12 +155,13 @@ def test_a_warm_start_the_ocp_runs_itself_is_announced_once():
 def test_resolve_warm_start_uses_this_runs_plan_without_running_again(monkeypatch):
     problem = load_problem(PROBLEMS / "stationary.py")
     earlier = _rest_plan(problem, "task-level")
-    st = OcpSettings(warm_start="task-level")
+    st = OcpSettings(solver=SolverSettings(warm_start="task-level"))
     monkeypatch.setattr(get_method("task-level"), "run", lambda *a, **k: pytest.fail("ran task-level again"))
     lines: list[str] = []
     plan, out = resolve_warm_start(problem, "ocp", st, {"task-level": earlier}, lines.append)
     assert plan is earlier and out is st and lines == ["[ocp] warm start from this run's task-level plan"]
-    assert resolve_warm_start(problem, "ocp", OcpSettings(warm_start=None), {}, lines.append) == (None, OcpSettings(warm_start=None))
+    none = OcpSettings(solver=SolverSettings(warm_start=None))
+    assert resolve_warm_start(problem, "ocp", none, {}, lines.append) == (None, none)
 
 
 def test_solve_announces_the_warm_start_once(tmp_path):
@@ -167,11 +170,11 @@ def test_solve_announces_the_warm_start_once(tmp_path):
     problem_file = tmp_path / "warm.py"
     problem_file.write_text(textwrap.dedent(f"""\
         import dataclasses
-        from rlocp.ocp import OcpReducedSettings, OcpSettings
+        from rlocp.ocp import OcpReducedSettings, OcpSettings, SolverSettings
         from rlocp.problem import load_problem
 
         base = load_problem({str(PROBLEMS / "stationary.py")!r})
-        small = dict(N=6, substeps=2, coarse_N=None)
+        small = dict(N=6, substeps=2, solver=SolverSettings(coarse_N=None))
         problem = dataclasses.replace(base, name="warm-once",
                                       methods=(OcpReducedSettings(**small), OcpSettings(**small)))
         """))
@@ -192,8 +195,8 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
     import rlocp.ocp.guess as guess_module
     problem = load_problem(PROBLEMS / problem_file)
     iterations = {} if first_grid_converges else {"max_iter": 2}
-    st = OcpReducedSettings(N=8, substeps=1, coarse_N=4, compiled=False, warm_start=None, ipopt_options=iterations,
-                            retry=False)
+    st = OcpReducedSettings(N=8, substeps=1, build=BuildSettings(compiled=False),
+                            solver=SolverSettings(coarse_N=4, warm_start=None, ipopt_options=iterations, retry=False))
     calls = []
     real = guess_module.terminal_joint_angles
     monkeypatch.setattr(guess_module, "terminal_joint_angles", lambda fns: calls.append(fns.settings.N) or real(fns))
@@ -209,12 +212,14 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
         assert plan.success and calls == [4], calls
         assert plan.stats.warm_start == "grid-continuation"
         assert plan.stats.mu_init == 1e-5  # from its own optimum on the coarser grid (REFINE_IPOPT_OPTIONS)
-        again = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None)).run(problem, initial_plan=plan)
+        again = ReducedOcp(dataclasses.replace(st, N=12, solver=dataclasses.replace(st.solver, coarse_N=None))).run(
+            problem, initial_plan=plan)
         assert again.stats.warm_start == "ocp-reduced" and again.stats.mu_init == 1e-5
-        mine = ReducedOcp(dataclasses.replace(st, N=12, coarse_N=None, ipopt_options={"mu_init": 1e-3}))
+        mine = ReducedOcp(dataclasses.replace(st, N=12, solver=dataclasses.replace(
+            st.solver, coarse_N=None, ipopt_options={"mu_init": 1e-3})))
         assert mine.run(problem, initial_plan=plan).stats.mu_init == 1e-3  # the settings win
-        full = FullOcp(OcpSettings(N=8, substeps=1, compiled=False, warm_start=None, ipopt_options={"max_iter": 2},
-                                   retry=False))
+        full = FullOcp(OcpSettings(N=8, substeps=1, build=BuildSettings(compiled=False),
+                                   solver=SolverSettings(warm_start=None, ipopt_options={"max_iter": 2}, retry=False)))
         assert full.run(problem, initial_plan=plan).stats.mu_init == 1e-4  # another method's plan
     else:
         assert calls == [4, 8], calls

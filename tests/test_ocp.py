@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from rlocp.errors import InputError
-from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
+from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.problem import load_problem
 from rlocp.registry import get_method
@@ -150,7 +150,7 @@ def test_registered_methods():
     (dict(torque_bounds=(float("nan"), 1.0)), "torque_bounds lower bound"),
     (dict(objective=(("energy", float("nan")),)), "objective weight"),
     (dict(objective="snap"), "unknown objective term"),
-    (dict(ipopt_options={"tol": float("nan")}), "NaN"),
+    (dict(solver=SolverSettings(ipopt_options={"tol": float("nan")})), "NaN"),
 ])
 def test_bad_settings_one_line(spinning, kwargs, needle):
     with pytest.raises(InputError) as exc:
@@ -172,10 +172,10 @@ def test_settings_in_problem_are_validated(spinning):
 
 
 def test_settings_are_frozen_without_mutable_defaults():
-    s = OcpSettings(ipopt_options={"max_iter": 3}, objective={"energy": 1.0, "jerk": 2.0})
-    assert s.ipopt_options == (("max_iter", 3),)
+    s = OcpSettings(solver=SolverSettings(ipopt_options={"max_iter": 3}), objective={"energy": 1.0, "jerk": 2.0})
+    assert s.solver.ipopt_options == (("max_iter", 3),)
     assert s.objective_weights() == {"energy": 1.0, "jerk": 2.0}
-    assert s.ipopt()["max_iter"] == 3
+    assert s.solver.ipopt()["max_iter"] == 3
     with pytest.raises(Exception):
         s.N = 3  # frozen
     assert hash(OcpSettings()) == hash(OcpSettings())
@@ -183,7 +183,7 @@ def test_settings_are_frozen_without_mutable_defaults():
 
 def test_failed_solve_is_a_failed_result(spinning):
     """An iteration limit (or infeasibility) is a failed result with Ipopt's reason, not an exception."""
-    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 2}, retry=False)  # one solve
+    st = OcpReducedSettings(N=5, solver=SolverSettings(ipopt_options={"max_iter": 2}, retry=False))  # one solve
     plan = ReducedOcp(st).run(spinning)
     assert not plan.success
     assert plan.status == STATUS_SOLVER_FAILED
@@ -198,7 +198,7 @@ def test_progress_lines_from_the_iterations(spinning):
     reporter are reused by the second run)."""
     import re
     from rlocp.ocp.progress import report_progress
-    st = OcpReducedSettings(N=5, ipopt_options={"max_iter": 3}, retry=False)
+    st = OcpReducedSettings(N=5, solver=SolverSettings(ipopt_options={"max_iter": 3}, retry=False))
     lines = []
     with report_progress(lines.append, every=0.0):
         ReducedOcp(st).run(spinning)
@@ -212,7 +212,7 @@ def test_progress_lines_from_the_iterations(spinning):
 
 def test_infeasible_torque_bound_is_reported(stationary):
     """No motion reaches the grapple points with |τ| ≤ 1e-9 N·m in 120 s: Ipopt says so."""
-    st = OcpReducedSettings(N=5, torque_bounds=(-1e-9, 1e-9), ipopt_options={"max_iter": 300})
+    st = OcpReducedSettings(N=5, torque_bounds=(-1e-9, 1e-9), solver=SolverSettings(ipopt_options={"max_iter": 300}))
     plan = ReducedOcp(st).run(stationary)
     assert not plan.success and plan.status == STATUS_SOLVER_FAILED
     assert "Ipopt:" in plan.message

@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rlocp.ocp import OcpReducedSettings, OcpSettings, FullOcp, ReducedOcp
+from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings, FullOcp, ReducedOcp, SolverSettings
 from rlocp.ocp.compiled import OPTIMIZE_UP_TO, CompileWarning, cache_dir, resolve_flags, stage_instructions
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.ocp.template import clear_templates
@@ -27,9 +27,10 @@ from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
 
-SMALL = dict(N=8, substeps=2, coarse_N=None, warm_start=None)
+NO_GUESS = SolverSettings(coarse_N=None, warm_start=None)
+SMALL = dict(N=8, substeps=2, solver=NO_GUESS)
 #: A smaller structure still (no singularity bounds), for the test that compiles in two processes.
-TINY = dict(N=4, substeps=1, coarse_N=None, warm_start=None, singularity_bound=False, gjm_bound=False)
+TINY = dict(N=4, substeps=1, solver=NO_GUESS, singularity_bound=False, gjm_bound=False)
 
 
 def solve_and_print_cache(settings: dict) -> str:
@@ -37,9 +38,9 @@ def solve_and_print_cache(settings: dict) -> str:
     which prints how the solver was obtained."""
     return ("from dataclasses import replace\n"
             "from rlocp.problem import load_problem\n"
-            "from rlocp.ocp import ReducedOcp, OcpReducedSettings\n"
+            "from rlocp.ocp import BuildSettings, ReducedOcp, OcpReducedSettings, SolverSettings\n"
             f"p = load_problem({str(PROBLEMS / 'spinning.py')!r})\n"
-            f"s = replace(OcpReducedSettings(), compiled=True, **{settings!r})\n"
+            f"s = replace(OcpReducedSettings(), build=BuildSettings(compiled=True), **{settings!r})\n"
             "print(ReducedOcp(s).run(p).stats.solver_cache)\n")
 
 
@@ -92,8 +93,9 @@ def rotated_target(problem, angle: float, spin: float, T: float):
     return replace(problem, target=replace(problem.target, grapple_points=pts, spin=spin), T=T)
 
 
-def solve(problem, cls=ReducedOcp, **changes):
-    settings = replace(cls.settings_class(), **{**SMALL, **changes})
+def solve(problem, cls=ReducedOcp, **build):
+    """``cls`` on ``problem`` at :data:`SMALL` with the build settings ``build``."""
+    settings = replace(cls.settings_class(), **SMALL, build=BuildSettings(**build))
     return cls(settings).run(problem)
 
 
@@ -187,7 +189,7 @@ def test_one_built_solver_serves_two_targets(warm_cache, spinning, cls):
     starts = [solve(v, ReducedOcp, compiled=True) if cls is FullOcp else None for v in variants]
 
     def run(v, start, **kw):
-        st = replace(cls.settings_class(), **{**SMALL, **kw})
+        st = replace(cls.settings_class(), **SMALL, build=BuildSettings(**kw))
         return cls(st).run(v, initial_plan=start)
 
     shared = [run(v, s0, compiled=True) for v, s0 in zip(variants, starts)]
@@ -223,17 +225,16 @@ def test_spatial_problem_through_the_compiled_path(cache):
     equals the interpreted solve of the same stage-wise derivatives, iteration for iteration, and a
     second template loads the library from the cache."""
     p = load_problem(PROBLEMS / "ur5_pair.py")
-    st = replace(OcpReducedSettings(), N=4, substeps=1, coarse_N=None, warm_start=None,
-                 singularity_bound=False, gjm_bound=False)
-    a = ReducedOcp(replace(st, compiled=True)).run(p)
+    st = replace(OcpReducedSettings(), N=4, substeps=1, solver=NO_GUESS, singularity_bound=False, gjm_bound=False)
+    a = ReducedOcp(replace(st, build=BuildSettings(compiled=True))).run(p)
     assert a.stats.compiled and a.stats.solver_cache == "miss"
     assert a.stats.compiler_flags == "-O0"  # the automatic flags: a spatial arm's stages are large
-    b = ReducedOcp(replace(st, compiled=False, expand=False)).run(p)
+    b = ReducedOcp(replace(st, build=BuildSettings(compiled=False, expand=False))).run(p)
     assert a.success and b.success, (a.message, b.message)
     assert a.stats.iterations == b.stats.iterations
     np.testing.assert_allclose(a.q, b.q, atol=1e-7)
     clear_templates()
-    c = ReducedOcp(replace(st, compiled=True)).run(p)
+    c = ReducedOcp(replace(st, build=BuildSettings(compiled=True))).run(p)
     assert c.stats.solver_cache == "hit"
     np.testing.assert_array_equal(c.q, a.q)
 
@@ -258,8 +259,8 @@ def test_one_built_solver_serves_two_spatial_targets(cache):
     p = load_problem(PROBLEMS / "ur5_pair.py")
     spin = np.asarray(p.target.spin)
     variants = [p, replace(p, target=replace(p.target, spin=tuple(1.5 * spin)), T=50.0)]
-    st = replace(OcpReducedSettings(), N=4, substeps=1, coarse_N=None, warm_start=None, singularity_bound=False,
-                 gjm_bound=False, compiled=False, expand=False)
+    st = replace(OcpReducedSettings(), N=4, substeps=1, solver=NO_GUESS, singularity_bound=False,
+                 gjm_bound=False, build=BuildSettings(compiled=False, expand=False))
     shared = [ReducedOcp(st).run(v) for v in variants]
     assert not shared[0].stats.template_reused and shared[1].stats.template_reused
     for v, plan in zip(variants, shared):
@@ -280,7 +281,7 @@ def test_the_template_cache_drops_the_least_recently_used(spinning, monkeypatch)
     ur5 = load_problem(PROBLEMS / "ur5_pair.py")
 
     def get(problem, N):
-        st = OcpReducedSettings(N=N, coarse_N=None)
+        st = OcpReducedSettings(N=N, solver=SolverSettings(coarse_N=None))
         return ReducedOcp(st).template(OcpFunctions(problem, st))
 
     a, reused = get(spinning, 3)
@@ -303,11 +304,12 @@ def test_the_default_compiles_every_robot_as_the_environment_allows(monkeypatch,
     planar ones); an explicit setting wins, and an unknown value is a one-line input error."""
     from rlocp.errors import InputError
     ur5 = load_problem(PROBLEMS / "ur5_pair.py")
-    st = OcpReducedSettings()
+    st = BuildSettings()
     for env, want in (("", (True, True)), ("1", (True, True)), ("planar", (True, False)), ("0", (False, False))):
         monkeypatch.setenv("RLOCP_COMPILE", env)
         assert (st.use_compiled(spinning), st.use_compiled(ur5)) == want, env
-        assert replace(st, compiled=True).use_compiled(ur5) and not replace(st, compiled=False).use_compiled(spinning)
+        assert BuildSettings(compiled=True).use_compiled(ur5)
+        assert not BuildSettings(compiled=False).use_compiled(spinning)
     monkeypatch.setenv("RLOCP_COMPILE", "sometimes")
     with pytest.raises(InputError, match="RLOCP_COMPILE must be 0, planar or 1"):
         st.use_compiled(ur5)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.ocp import OcpReducedSettings
+from rlocp.ocp import BuildSettings, OcpReducedSettings, SolverSettings
 from rlocp.ocp.between import interval_minima, raised_thresholds
 from rlocp.ocp.reduced import ReducedOcp
 from rlocp.ocp.stages import OcpFunctions
@@ -35,7 +35,7 @@ def zero_momentum_base_rate(problem, plan) -> np.ndarray:
 @pytest.fixture(scope="module")
 def spinning_coarse():
     p = load_problem(PROBLEMS / "spinning.py")
-    st = OcpReducedSettings(N=20, compiled=False, coarse_N=None)
+    st = OcpReducedSettings(N=20, solver=SolverSettings(coarse_N=None), build=BuildSettings(compiled=False))
     plan = ReducedOcp(st).run(p)
     old = ReducedOcp(replace(st, midpoint_reactionless=False, between_node_rounds=0)).run(p)
     m = compute_metrics(p, plan, simulate(p, plan, p.simulation), wall_time=0.0)
@@ -87,7 +87,9 @@ def test_spatial_base_holds_between_the_nodes_in_simulation():
     """The dual UR5 at N = 8 × 4 (1.9 s pieces): simulated max |ω_b| ≤ 1e-6 rad/s and S above its bound."""
     clear_templates()
     p = load_problem(PROBLEMS / "ur5_pair.py")
-    plan = ReducedOcp(replace(p.settings_for("ocp-reduced"), N=8, compiled=False, coarse_N=None)).run(p)
+    st = p.settings_for("ocp-reduced")
+    st = replace(st, N=8, solver=replace(st.solver, coarse_N=None), build=BuildSettings(compiled=False))
+    plan = ReducedOcp(st).run(p)
     assert plan.success, plan.message
     m = compute_metrics(p, plan, simulate(p, plan, p.simulation), wall_time=0.0)
     clear_templates()

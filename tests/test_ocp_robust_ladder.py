@@ -13,7 +13,7 @@ import pytest
 
 from rlocp import store
 from rlocp.errors import InputError
-from rlocp.ocp import OcpReducedSettings
+from rlocp.ocp import BuildSettings, OcpReducedSettings, SolverSettings
 from rlocp.ocp.reduced import ReducedOcp
 from rlocp.problem import load_problem
 from rlocp.simulation import compute_metrics, simulate
@@ -29,17 +29,18 @@ def cells():
     """A neighbour (spin 0.012 rad/s, solved as usual) and the cell (0.0125 rad/s) with an
     iteration limit that the interpolation cannot meet."""
     base = load_problem(PROBLEMS / "spinning.py")
-    st = OcpReducedSettings(N=10, compiled=False, coarse_N=None, between_node_rounds=0)
+    st = OcpReducedSettings(N=10, solver=SolverSettings(coarse_N=None), build=BuildSettings(compiled=False),
+                            between_node_rounds=0)
     neighbour = ReducedOcp(st).run(base)
     cell = replace(base, target=replace(base.target, spin=0.0125))
-    tight = replace(st, ipopt_options={"max_iter": MAX_ITER})
+    tight = replace(st, solver=replace(st.solver, ipopt_options={"max_iter": MAX_ITER}))
     return base, cell, neighbour, tight
 
 
 def test_a_cell_failing_from_the_interpolation_succeeds_from_a_neighbour(cells, tmp_path):
     _, cell, neighbour, tight = cells
     assert neighbour.success, neighbour.message
-    alone = ReducedOcp(replace(tight, retry=False)).run(cell)
+    alone = ReducedOcp(replace(tight, solver=replace(tight.solver, retry=False))).run(cell)
     assert not alone.success and alone.stats.return_status == "Maximum_Iterations_Exceeded"
     plan = ReducedOcp(tight).run(cell, fallback_plans=(neighbour,))
     assert plan.success, plan.message
@@ -61,7 +62,7 @@ def test_no_attempt_solves_it_the_message_says_which_block_and_when(cells):
     limit, the result names the violated block with a time, and its failure time is set."""
     base, _, _, tight = cells
     short = replace(base, T=5.0)
-    plan = ReducedOcp(replace(tight, time_budget=60.0)).run(short)
+    plan = ReducedOcp(replace(tight, solver=replace(tight.solver, time_budget=60.0))).run(short)
     assert not plan.success
     att = plan.stats.attempts
     assert len(att) == 2 and att[-1]["mu_strategy"] == "adaptive", att  # interpolation, then adaptive
@@ -72,18 +73,18 @@ def test_no_attempt_solves_it_the_message_says_which_block_and_when(cells):
 
 def test_time_budget_must_be_positive():
     with pytest.raises(InputError, match="time_budget"):
-        OcpReducedSettings(time_budget=0.0).validate()
+        OcpReducedSettings(solver=SolverSettings(time_budget=0.0)).validate()
     with pytest.raises(InputError, match="retry"):
-        OcpReducedSettings(retry=1).validate()
+        OcpReducedSettings(solver=SolverSettings(retry=1)).validate()
 
 
 def test_bad_time_budget_is_one_line_and_exit_code_2_through_the_cli(tmp_path):
     src = tmp_path / "bad.py"
     src.write_text("from dataclasses import replace\n"
                    "from rlocp import load_problem\n"
-                   "from rlocp.ocp import OcpReducedSettings\n"
+                   "from rlocp.ocp import OcpReducedSettings, SolverSettings\n"
                    f"problem = replace(load_problem({str(PROBLEMS / 'spinning.py')!r}),\n"
-                   "                  methods=(OcpReducedSettings(time_budget=-1.0),))\n")
+                   "                  methods=(OcpReducedSettings(solver=SolverSettings(time_budget=-1.0)),))\n")
     r = run_cli("solve", str(src), "--methods", "ocp-reduced", "--out", str(tmp_path / "out"))
     assert_one_line_error(r, "time_budget")
     assert not (tmp_path / "out").exists()

@@ -15,7 +15,7 @@ import pytest
 from rlocp.dynamics.clearance import capsule_clearance, tip_cut_fraction
 from rlocp.errors import InputError
 from rlocp.models.shapes import Sphere
-from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
+from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.ocp.template import clear_templates
 from rlocp.problem import load_problem
@@ -228,7 +228,8 @@ def test_an_active_joint_limit_holds_in_the_plan():
     21 December, 457da59) whose joint stays 0.77 rad inside the limit, so the limit is not active
     there: an open finding of issue 26 (docs/ocp.md, "Between the nodes")."""
     p = load_problem(PROBLEMS / "spinning.py")
-    st = OcpReducedSettings(N=10, compiled=False, between_node_rounds=0, midpoint_reactionless=False)
+    st = OcpReducedSettings(N=10, build=BuildSettings(compiled=False), between_node_rounds=0,
+                            midpoint_reactionless=False)
     free = ReducedOcp(replace(st, joint_limit_margin=0.0)).run(p)
     assert free.stats.return_status == "Solve_Succeeded", free.message
     phi = free.q[:, p.robot.nqb:]

@@ -9,7 +9,7 @@ import pytest
 
 from rlocp.dynamics.clearance import tip_cut_fraction
 from rlocp.dynamics.quantities import NumpyOps
-from rlocp.ocp import OcpReducedSettings, ReducedOcp
+from rlocp.ocp import OcpReducedSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.stages import OcpFunctions
 from rlocp.problem import load_problem
 from rlocp.simulation import simulate
@@ -56,7 +56,7 @@ def test_node_clearance_uses_the_pose_at_the_node_time(tumbling):
 def test_ocp_reduced_captures_the_tumbling_box_on_a_small_grid(tumbling):
     """ocp-reduced (N = 8, two pieces) captures the nutating box in the forward simulation with
     the simulator's own box clearance (docs/targets.md has the full-grid run)."""
-    st = replace(OcpReducedSettings(), N=8, substeps=2, coarse_N=None)
+    st = replace(OcpReducedSettings(), N=8, substeps=2, solver=SolverSettings(coarse_N=None))
     plan = ReducedOcp(st).run(tumbling)
     assert plan.success, plan.message
     sim = simulate(tumbling, plan)

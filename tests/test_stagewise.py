@@ -27,8 +27,9 @@ def _dense(m) -> np.ndarray:
 
 def _template_at_random_point(name: str, cls, N: int, substeps: int, seed: int = 0):
     problem = load_problem(PROBLEMS / f"{name}.py")
-    st = replace(problem.settings_for(cls.name) or cls.settings_class(), N=N, substeps=substeps,
-                 compiled=False, coarse_N=None, warm_start=None)
+    base = problem.settings_for(cls.name) or cls.settings_class()
+    st = replace(base, N=N, substeps=substeps, build=replace(base.build, compiled=False),
+                 solver=replace(base.solver, coarse_N=None, warm_start=None))
     method = cls(st)
     fns = OcpFunctions(problem, st)
     tpl = method.build(fns)
@@ -62,7 +63,7 @@ def test_stagewise_derivatives_equal_the_whole_graphs(name, cls, N, substeps):
 
 
 def test_threaded_maps_give_the_same_derivatives():
-    """``threads`` (OcpSettings.threads) maps the stage derivatives on threads: the same numbers as
+    """``threads`` (OcpSettings.build.threads) maps the stage derivatives on threads: the same numbers as
     the serial maps, to the last bit, on the dual UR5; the solver key and the stats carry it."""
     tpl, vals, x, lam_g = _template_at_random_point("ur5_pair", ReducedOcp, 3, 2)
     one, two = stagewise_functions(tpl, 1), stagewise_functions(tpl, 2)
@@ -78,19 +79,19 @@ def test_threaded_maps_give_the_same_derivatives():
 
 def test_threads_setting_resolves_and_is_validated(monkeypatch):
     from rlocp.errors import InputError
-    from rlocp.ocp import OcpSettings
-    from rlocp.ocp.settings import MAX_THREADS
+    from rlocp.ocp import BuildSettings, OcpSettings
+    from rlocp.runtime import MAX_THREADS
     monkeypatch.delenv("RLOCP_THREADS", raising=False)
-    assert 1 <= OcpSettings().use_threads() <= MAX_THREADS
-    assert OcpSettings(threads=3).use_threads() == 3
+    assert 1 <= BuildSettings().use_threads() <= MAX_THREADS
+    assert BuildSettings(threads=3).use_threads() == 3
     monkeypatch.setenv("RLOCP_THREADS", "1")
-    assert OcpSettings().use_threads() == 1
+    assert BuildSettings().use_threads() == 1
     monkeypatch.setenv("RLOCP_THREADS", "two")
     with pytest.raises(InputError, match="RLOCP_THREADS"):
-        OcpSettings().use_threads()
+        BuildSettings().use_threads()
     for bad in (0, -1, 1.5, True, "2"):
-        with pytest.raises(InputError, match="threads"):
-            OcpSettings(threads=bad).validate()
+        with pytest.raises(InputError, match="build.threads"):
+            OcpSettings(build=BuildSettings(threads=bad)).validate()
 
 
 def test_derivatives_setting_chooses_the_solver_derivatives():
@@ -147,20 +148,20 @@ def test_planar_spinning_solves_with_stagewise_derivatives_compiled(tmp_path, mo
     """Both transcriptions on problems/spinning.py with ``derivatives="stagewise"`` through the
     compiled path: accepted in the forward simulation, and the objectives equal those of the
     whole-graph derivatives (the same optimum, by another round-off path)."""
-    from rlocp.ocp import OcpReducedSettings, OcpSettings
+    from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings
     from rlocp.ocp.template import clear_templates
     from ocp_checks import check
     monkeypatch.setenv("RLOCP_CACHE_DIR", str(tmp_path))
     spinning = load_problem(PROBLEMS / "spinning.py")
-    red_st = OcpReducedSettings(N=50, derivatives="stagewise", compiled=True)
+    red_st = OcpReducedSettings(N=50, build=BuildSettings(derivatives="stagewise", compiled=True))
     red = ReducedOcp(red_st).run(spinning)
     assert red.stats.derivatives == "stagewise" and red.stats.compiled is True
     check(spinning, red, red_st)
-    full_st = OcpSettings(N=50, substeps=4, derivatives="stagewise", compiled=True)
+    full_st = OcpSettings(N=50, substeps=4, build=BuildSettings(derivatives="stagewise", compiled=True))
     full = FullOcp(full_st).run(spinning, initial_plan=red)
     assert full.stats.derivatives == "stagewise"
     check(spinning, full, full_st)
     clear_templates()
-    ref = ReducedOcp(replace(red_st, derivatives="graph", compiled=False)).run(spinning)
+    ref = ReducedOcp(replace(red_st, build=BuildSettings(derivatives="graph", compiled=False))).run(spinning)
     assert ref.stats.derivatives == "graph"
     assert abs(red.stats.objective - ref.stats.objective) <= 1e-6 * ref.stats.objective

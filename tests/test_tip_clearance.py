@@ -79,7 +79,8 @@ def test_spatial_energy_converges_under_refinement():
 
     from rlocp.ocp import ReducedOcp
     p = load_problem(PROBLEMS / "ur5_pair.py")
-    base = replace(p.settings_for("ocp-reduced"), coarse_N=None)
+    st = p.settings_for("ocp-reduced")
+    base = replace(st, solver=replace(st.solver, coarse_N=None))
     J = []
     for N in (25, 50):
         plan = ReducedOcp(replace(base, N=N)).run(p)

@@ -6,8 +6,8 @@ Importing this package registers both methods (:mod:`rlocp.registry`). Layers:
 docs/ocp.md describes the formulations.
 """
 
-from rlocp.ocp.settings import OcpReducedSettings, OcpSettings
+from rlocp.ocp.settings import BuildSettings, OcpReducedSettings, OcpSettings, SolverSettings
 from rlocp.ocp.full import FullOcp
 from rlocp.ocp.reduced import ReducedOcp
 
-__all__ = ["OcpSettings", "OcpReducedSettings", "FullOcp", "ReducedOcp"]
+__all__ = ["OcpSettings", "OcpReducedSettings", "SolverSettings", "BuildSettings", "FullOcp", "ReducedOcp"]

@@ -141,7 +141,7 @@ class OcpMethod(Method):
         t_g = time.perf_counter()
         continuation = []
         guess, unusable = usable_plan_guess(fns, self.guess_times(st, float(problem.T)), initial_plan)
-        if guess is None and st.coarse_N is not None and st.N > st.coarse_N:
+        if guess is None and st.solver.coarse_N is not None and st.N > st.solver.coarse_N:
             guess, continuation = self._continuation(problem, fns, t)
             guess.note = "; ".join(n for n in (unusable, guess.note) if n)
         elif guess is None:
@@ -151,11 +151,11 @@ class OcpMethod(Method):
         values = self.values(fns, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
         refine = guess.source in ("grid-continuation", self.name)  # this method's optimum, another grid
-        ipopt = cpu_limit(st.ipopt(warm=guess.source != "interpolation", refine=refine), st.time_budget)
+        ipopt = cpu_limit(st.solver.ipopt(warm=guess.source != "interpolation", refine=refine), st.solver.time_budget)
         t_ladder = time.perf_counter()
         out = self._solve(tpl, values, ipopt, problem, st)
         attempts = [attempt_record(guess.source, ipopt, out)]
-        if not out.success and st.retry:
+        if not out.success and st.solver.retry:
             out, values, guess, attempts = self._ladder(problem, fns, tpl, values, guess, ipopt, out, attempts,
                                                         fallback_plans, t_ladder)
         plan = values.decode(out.x)
@@ -200,9 +200,9 @@ class OcpMethod(Method):
 
     def _solve(self, tpl, values, ipopt: dict, problem, st):
         """One Ipopt solve of ``tpl`` at ``values`` with the settings ``st``'s solver choices."""
-        return solve_template(tpl, values, ipopt, compiled=st.use_compiled(problem), expand=st.expand,
-                              flags=st.compiler_flags, label=solve_label(self.name, st.N),
-                              derivatives=st.use_derivatives(problem), threads=st.use_threads())
+        return solve_template(tpl, values, ipopt, compiled=st.build.use_compiled(problem), expand=st.build.expand,
+                              flags=st.build.use_flags(), label=solve_label(self.name, st.N),
+                              derivatives=st.build.use_derivatives(), threads=st.build.use_threads())
 
     def _ladder(self, problem, fns, tpl, values, guess, ipopt, out, attempts, fallback_plans, t_ladder):
         """The retry ladder after a failed first solve (:mod:`rlocp.ocp.ladder`); returns
@@ -214,24 +214,24 @@ class OcpMethod(Method):
         steps += [(p.method, p) for p in fallback_plans if p is not None and p.success]
         steps.append(("adaptive", None))
         for label, plan in steps:
-            remaining = st.time_budget - (time.perf_counter() - t_ladder)
+            remaining = st.solver.time_budget - (time.perf_counter() - t_ladder)
             if remaining <= 0:
                 attempts.append({"guess": label, "return_status": "skipped: time budget spent", "iterations": 0,
                                  "t_solve": 0.0})
                 break
             if label == "adaptive":
                 g, vals = guess, values
-                opts = dict(st.ipopt(warm=guess.source != "interpolation"), mu_strategy="adaptive")
+                opts = dict(st.solver.ipopt(warm=guess.source != "interpolation"), mu_strategy="adaptive")
             elif label == "interpolation":
                 g = interpolation_guess(fns, np.linspace(0.0, T, st.N + 1))
-                vals, opts = self.values(fns, tpl, g), st.ipopt()
+                vals, opts = self.values(fns, tpl, g), st.solver.ipopt()
             else:
                 g, why = usable_plan_guess(fns, self.guess_times(st, T), plan)
                 if g is None:
                     attempts.append({"guess": label, "return_status": f"skipped: {why}", "iterations": 0,
                                      "t_solve": 0.0})
                     continue
-                vals, opts = self.values(fns, tpl, g), st.ipopt(warm=True)
+                vals, opts = self.values(fns, tpl, g), st.solver.ipopt(warm=True)
             opts = cpu_limit(opts, remaining)
             note(f"[{self.name}] Ipopt failed ({attempts[-1]['return_status']}): trying again from "
                  f"{'the first guess with the adaptive barrier' if label == 'adaptive' else label}")
@@ -261,9 +261,7 @@ class OcpMethod(Method):
             values = replace(values, x0=out.x, p=tpl.layout.pack(pv))
             note(f"[{self.name}] the plan dips {100 * dip:.1f} % below a singularity bound between the nodes: "
                  "raising the nodes' bounds and solving again")
-            again = solve_template(tpl, values, st.ipopt(warm=True, refine=True), compiled=st.use_compiled(problem),
-                                   expand=st.expand, flags=st.compiler_flags, label=solve_label(self.name, st.N),
-                                   derivatives=st.use_derivatives(problem), threads=st.use_threads())
+            again = self._solve(tpl, values, st.solver.ipopt(warm=True, refine=True), problem, st)
             rounds.append({"dip": dip, "return_status": again.return_status,
                            "iterations": again.stats["iterations"], "t_solve": again.stats["t_solve"],
                            "t_solver_build": again.stats["t_solver_build"],
@@ -283,13 +281,12 @@ class OcpMethod(Method):
         solve. The interpolation at N is only built in that case: its IK is the first grid's."""
         from dataclasses import replace  # noqa: PLC0415
         st, plan, record = fns.settings, None, []
-        grid = st.coarse_N
+        grid = st.solver.coarse_N
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
             # warm_start=None: the first grid starts from the interpolation, as this run does
-            trial = type(self)(replace(st, N=grid, coarse_N=None, warm_start=None, between_node_rounds=0,
-                                               retry=False)).run(
-                problem, initial_plan=plan)
+            trial = type(self)(replace(st, N=grid, between_node_rounds=0, solver=replace(
+                st.solver, coarse_N=None, warm_start=None, retry=False))).run(problem, initial_plan=plan)
             record.append({"N": grid, "return_status": trial.stats.return_status,
                            "iterations": trial.stats.iterations, "t_solve": trial.stats.t_solve,
                            "t_solver_build": trial.stats.t_solver_build, "t_template": trial.stats.t_template})

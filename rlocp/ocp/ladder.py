@@ -1,7 +1,7 @@
 """The retry ladder of a failed OCP solve, and the diagnosis of one that no attempt solves.
 
 :meth:`rlocp.ocp.base.OcpMethod.run` solves from its guess; if Ipopt fails, it tries in turn
-(while ``OcpSettings.time_budget`` lasts, each attempt within its own iteration limit):
+(while ``OcpSettings.solver.time_budget`` lasts, each attempt within its own iteration limit):
 
 1. the interpolation guess, when the first guess was a plan;
 2. each fallback plan the caller has (``rlocp solve``: this run's successful heuristic plans;

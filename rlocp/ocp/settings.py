@@ -1,31 +1,36 @@
 """Settings of the reactionless capture OCPs (`ocp` and `ocp-reduced`).
 
 Both transcriptions share :class:`OcpSettings`; :class:`OcpReducedSettings` only changes the
-registry name and a few defaults. Every field has a default, so a problem that does not configure
-an OCP still runs. The settings are frozen; mappings given by the user (objective weights, Ipopt
-options) are stored as sorted tuples of pairs, so nothing mutable hides in a default.
+registry name and a few defaults. :class:`OcpSettings` holds the formulation (the transcription's
+grid, the physics' bounds, margins and clearance: what the plan must satisfy); two nested objects
+hold how it is solved and built, and change no optimum:
+``OcpSettings(N=25, solver=SolverSettings(ipopt_options=...), build=BuildSettings(compiled=False))``.
+
+- :class:`SolverSettings` (``.solver``): Ipopt's options, the initial guess (warm start, grid
+  continuation), the retry ladder and its time budget.
+- :class:`BuildSettings` (``.build``): how the NLP's derivatives are built, compiled to C and
+  evaluated (threads); the environment fills what they leave open (:mod:`rlocp.runtime`).
+
+``between_node_rounds`` stays with the formulation: its re-solves raise the nodes' singularity
+thresholds, so it decides which bounds the plan satisfies between the nodes. ``normalize_rows``
+stays too: it scales the NLP's constraint rows, a part of the template that is built once.
+
+Every field has a default, so a problem that does not configure an OCP still runs. The settings
+are frozen; mappings given by the user (objective weights, Ipopt options) are stored as sorted
+tuples of pairs, so nothing mutable hides in a default. A field given at the old flat place
+(``OcpSettings(ipopt_options=...)``) is refused in one line that names its new place.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 from typing import Any, ClassVar, Mapping
 
 from rlocp.errors import InputError
-
-#: Most threads :meth:`OcpSettings.use_threads` picks by itself.
-MAX_THREADS = 4
-
-
-def available_cpus() -> int:
-    """The number of CPUs this process may use (its affinity where the OS has one)."""
-    import os  # noqa: PLC0415
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+from rlocp.runtime import RuntimeConfig
 
 #: Objective terms and what they integrate over [0, T]: ‖τ‖² (N²·m²·s), ‖φ̈‖² (rad²/s³), ‖φ⃛‖² (rad²/s⁵),
 #: ‖φ̇‖² (rad²/s).
@@ -81,14 +86,226 @@ def _finite(value, name: str, positive: bool = False, nonneg: bool = False) -> N
         raise InputError(f"{name} must be non-negative, got {value!r}")
 
 
+def _moved_fields() -> dict[str, str]:
+    """The fields that moved from :class:`OcpSettings` into its nested settings: name → new place."""
+    return {**{f.name: f"solver.{f.name}" for f in fields(SolverSettings)},
+            **{f.name: f"build.{f.name}" for f in fields(BuildSettings)}}
+
+
+def _keywords_checked(cls):
+    """Make ``cls(...)`` (and ``dataclasses.replace``) refuse an unknown keyword in one line, naming
+    the new place of a field that moved out of :class:`OcpSettings`."""
+    init = cls.__init__
+
+    @functools.wraps(init)
+    def __init__(self, *args, **kwargs):
+        known = {f.name for f in fields(cls)}
+        for key in kwargs:
+            if key not in known:
+                moved = _moved_fields().get(key) if "solver" in known else None
+                where = f": it is {cls.__name__}.{moved} now" if moved else ""
+                raise InputError(f"{cls.__name__} has no field {key!r}{where}")
+        init(self, *args, **kwargs)
+
+    cls.__init__ = __init__
+    return cls
+
+
+def _int_or_none(value, name: str, least: int) -> None:
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < least):
+        raise InputError(f"{name} must be None or an integer of at least {least}, got {value!r}")
+
+
+@_keywords_checked
+@dataclass(frozen=True)
+class SolverSettings:
+    """How Ipopt solves an OCP (``OcpSettings.solver``): its options, the initial guess, the retry
+    ladder and the time budget. None of them changes the NLP; they choose the path to its optimum."""
+
+    ipopt_options: tuple = ()
+    """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
+    warm_start: str | None = "default"
+    """Registry name of a method whose plan is the initial guess (run with the problem's settings
+    for it, or its defaults): a heuristic such as ``"strategy-a"``, or ``"ocp-reduced"`` (the
+    default of ``ocp``: the full dynamics then start from the reduced optimum, torques included).
+    ``"default"`` (the default) is the method's own, set when the :class:`OcpSettings` is built:
+    ``"ocp-reduced"`` for ``ocp``, None for ``ocp-reduced``.
+    It is resolved once, by :func:`rlocp.method.resolve_warm_start`. An unknown name is an input
+    error. If it is None, or its plan fails or does not cover [0, T], the guess is the
+    interpolation of :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves
+    the feasible side of a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0
+    on the paper's problems) makes a poor guess: Ipopt may then report local infeasibility."""
+    coarse_N: int | None = 25
+    """Grid continuation: when the guess is the interpolation and N > ``coarse_N``, solve first at
+    ``coarse_N``, then at twice that and so on below N, each grid starting from the previous
+    solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
+    it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
+    did not converge in 150 s (docs/notes/ocp-measurements.md, "Warm start and guesses")."""
+    retry: bool = True
+    """On a failed solve, try again from other guesses and with the adaptive barrier (the retry
+    ladder of :mod:`rlocp.ocp.ladder`: the interpolation, the caller's fallback plans, then
+    ``mu_strategy = adaptive``), each attempt recorded in the statistics' ``attempts``."""
+    time_budget: float = 600.0
+    """Wall time for all the attempts of one solve, s: no attempt starts after it, and each gets
+    at most the time left (Ipopt's ``max_cpu_time``, rounded up to 10 s). The grid continuation's
+    coarse solves and the warm start's method come before it."""
+
+    def __post_init__(self):
+        object.__setattr__(self, "ipopt_options", _pairs(self.ipopt_options, "ipopt_options"))
+
+    def ipopt(self, warm: bool = False, refine: bool = False) -> dict[str, Any]:
+        """The Ipopt options to pass: defaults (and, for a ``warm`` start,
+        ``WARM_START_IPOPT_OPTIONS``; for a ``refine`` start, from the same method's optimum on
+        another grid, ``REFINE_IPOPT_OPTIONS``) updated by ``ipopt_options``."""
+        out = dict(DEFAULT_IPOPT_OPTIONS)
+        if warm or refine:
+            out.update(dict(WARM_START_IPOPT_OPTIONS))
+        if refine:
+            out.update(dict(REFINE_IPOPT_OPTIONS))
+        out.update(dict(self.ipopt_options))
+        return out
+
+    def validate(self, method: str | None = None) -> None:
+        """Check every field; raise :class:`InputError` with a one-line message naming it.
+
+        Parameters
+        ----------
+        method : str, optional
+            Registry name of the method these settings belong to (a warm start may not name it).
+        """
+        tag = f"{method or 'ocp'} settings: solver"
+        for k, v in self.ipopt_options:
+            if isinstance(v, float) and math.isnan(v):
+                raise InputError(f"{tag}: Ipopt option {k} is NaN")
+        _finite(self.time_budget, f"{tag}.time_budget", positive=True)
+        if not isinstance(self.retry, bool):
+            raise InputError(f"{tag}.retry must be True or False")
+        _int_or_none(self.coarse_N, f"{tag}.coarse_N", 2)
+        if self.warm_start is not None:
+            if not isinstance(self.warm_start, str):
+                raise InputError(f"{tag}.warm_start must be a method name or None")
+            if self.warm_start == "default":
+                return  # the method's own, set by OcpSettings
+            if self.warm_start == method:
+                raise InputError(f"{tag}.warm_start names {method} itself")
+            from rlocp.registry import get_method  # noqa: PLC0415
+            try:
+                get_method(self.warm_start)
+            except InputError as exc:
+                raise InputError(f"{tag}.warm_start: {exc}") from None
+
+
+@_keywords_checked
+@dataclass(frozen=True)
+class BuildSettings:
+    """How an OCP's NLP is built and evaluated (``OcpSettings.build``): its derivatives, the C
+    compilation and the threads. What they leave open (None) the process's runtime configuration
+    fills (:mod:`rlocp.runtime`). All of them reach the same optimum, to round-off."""
+
+    derivatives: str | None = None
+    """How the constraint Jacobian and the Hessian of the Lagrangian are built: ``"stagewise"``,
+    one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
+    the NLP itself is not expanded), or ``"graph"``, CasADi's derivatives of the whole NLP (expanded
+    to one SX graph with ``expand``). Both are exact, to round-off. None (the default): stage-wise
+    for every robot. On the dual UR5 ``ocp-reduced`` took 17 s and 0.34 GB from scratch against
+    93 s and 5.1 GB; on the compiled planar spinning problem at N = 100 an iteration cost 65
+    against 91 ms (docs/notes/ocp-measurements.md, "Stage-wise derivatives"). Until the lifted S bound,
+    planar robots kept the graph, because the stationary problem's ``ocp`` at N = 50 stalled with
+    stage-wise derivatives; with the lifted bound it converges at N = 40, 50 and 60."""
+    expand: bool = True
+    """Interpreted solver with ``derivatives="graph"``: expand the MX NLP into one SX graph before solving.
+    Slower to build, faster per iteration; both reach the same optimum by different round-off
+    paths (docs/notes/ocp-measurements.md, "The MX graph and the SX expansion")."""
+
+    compiled: bool | None = None
+    """Generate C for the NLP and its derivatives, compile it and cache the library on disk
+    (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
+    compiles every robot, once per robot, grid and structural settings; the environment's
+    ``RLOCP_COMPILE`` narrows that: ``0`` never compiles, ``planar`` only planar robots. A
+    spatial robot's first solve then takes the compile (the dual xArm7's ``ocp-reduced``: 2 min
+    on this 2-core machine), and every later one a third of the interpreted time per iteration
+    (docs/notes/ocp-measurements.md, "Derivatives that scale, continued"). Without a working compiler the
+    interpreted solver is used after one warning."""
+    compiler_flags: str | None = None
+    """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). None (the default):
+    ``$RLOCP_COMPILER_FLAGS`` if set, else -O2 for small stage Functions (the planar paper model)
+    and -O0 for large ones (the spatial dual arms), by
+    :func:`rlocp.ocp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
+    evaluations about 4× faster (N = 50 × 4: 0.39 → 0.10 s in 19 iterations) for 13 s more of gcc;
+    on a spatial arm pair it would add minutes to the first solve (docs/notes/ocp-measurements.md,
+    "Compiler flags by size")."""
+    threads: int | None = None
+    """Threads that evaluate the mapped stage-wise Jacobians and Hessians of an interpreted solver
+    (CasADi's ``map(K, "thread", threads)``); the compiled path evaluates them in one thread. None
+    (the default): ``$RLOCP_THREADS``, else the CPUs this process may use, at most
+    :data:`MAX_THREADS`. On the dual xArm7 at N = 25 × 4, two threads took Ipopt from 40.8 to 25.3 s
+    (the Hessian 27.6 → 14.6 s) on the idle 2-core machine, to the same iterates
+    (docs/notes/ocp-measurements.md, "The grasping tip's radius").
+    A sweep's workers run with one thread each."""
+
+
+    def use_derivatives(self) -> str:
+        """``derivatives``, or ``"stagewise"`` for None (see ``derivatives``)."""
+        return self.derivatives if self.derivatives is not None else "stagewise"
+
+    def use_compiled(self, problem=None, runtime: RuntimeConfig | None = None) -> bool:
+        """Whether to compile: ``compiled``; for None, any ``problem``'s robot, as the runtime
+        configuration (default :func:`rlocp.runtime.current`, ``$RLOCP_COMPILE``) allows."""
+        if self.compiled is not None:
+            return bool(self.compiled)
+        runtime = runtime or RuntimeConfig.from_environment()
+        return problem is not None and runtime.compiles(problem.robot.planar)
+
+    def use_threads(self, runtime: RuntimeConfig | None = None) -> int:
+        """``threads``, or for None the runtime configuration's (default :func:`rlocp.runtime.current`:
+        ``$RLOCP_THREADS``, else the CPUs this process may use, at most
+        :data:`rlocp.runtime.MAX_THREADS`)."""
+        if self.threads is not None:
+            return int(self.threads)
+        return (runtime or RuntimeConfig.from_environment()).default_threads()
+
+    def use_flags(self, runtime: RuntimeConfig | None = None) -> str | None:
+        """``compiler_flags``, or for None the runtime configuration's (``$RLOCP_COMPILER_FLAGS``);
+        None still: chosen by the NLP's size (:func:`rlocp.ocp.compiled.resolve_flags`)."""
+        if self.compiler_flags is not None:
+            return self.compiler_flags
+        return (runtime or RuntimeConfig.from_environment()).compiler_flags
+
+    def validate(self, method: str | None = None) -> None:
+        """Check every field; raise :class:`InputError` with a one-line message naming it.
+
+        Parameters
+        ----------
+        method : str, optional
+            Registry name of the method these settings belong to (named in the message).
+        """
+        tag = f"{method or 'ocp'} settings: build"
+        if self.compiled is not None and not isinstance(self.compiled, bool):
+            raise InputError(f"{tag}.compiled must be True, False or None, got {self.compiled!r}")
+        if self.derivatives not in (None, "stagewise", "graph"):
+            raise InputError(f"{tag}.derivatives must be None, 'stagewise' or 'graph', got {self.derivatives!r}")
+        if not isinstance(self.expand, bool):
+            raise InputError(f"{tag}.expand must be True or False, got {self.expand!r}")
+        if self.compiler_flags is not None and not isinstance(self.compiler_flags, str):
+            raise InputError(f"{tag}.compiler_flags must be None or a string such as '-O1', "
+                             f"got {self.compiler_flags!r}")
+        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
+                                         or self.threads < 1):
+            raise InputError(f"{tag}.threads must be None or a positive integer, got {self.threads!r}")
+
+
+@_keywords_checked
 @dataclass(frozen=True)
 class OcpSettings:
     """Settings of the full-dynamics transcription ``ocp`` (also the base of ``ocp-reduced``).
 
-    Bounds are given as ``(lower, upper)`` pairs; ``None`` for one side means unbounded.
+    Bounds are given as ``(lower, upper)`` pairs; ``None`` for one side means unbounded. The
+    solver's and the build's settings are the nested ``solver`` and ``build`` (module docstring).
     """
 
     method: ClassVar[str] = "ocp"
+    #: The warm start that ``SolverSettings(warm_start="default")`` stands for.
+    default_warm_start: ClassVar[str | None] = "ocp-reduced"
 
     N: int = 50
     """Number of shooting intervals (nodes carry the singularity and clearance bounds) on [0, T].
@@ -141,14 +358,6 @@ class OcpSettings:
     bound_fraction: float = 0.01
     """Scale-free default of both singularity bounds: this fraction of the start pose's index
     (on the paper's problems S ≥ 0.59 and GJM ≥ 0.0065; docs/ocp.md, "The problem")."""
-    retry: bool = True
-    """On a failed solve, try again from other guesses and with the adaptive barrier (the retry
-    ladder of :mod:`rlocp.ocp.ladder`: the interpolation, the caller's fallback plans, then
-    ``mu_strategy = adaptive``), each attempt recorded in the statistics' ``attempts``."""
-    time_budget: float = 600.0
-    """Wall time for all the attempts of one solve, s: no attempt starts after it, and each gets
-    at most the time left (Ipopt's ``max_cpu_time``, rounded up to 10 s). The grid continuation's
-    coarse solves and the warm start's method come before it."""
     between_node_rounds: int = 3
     """Most re-solves that hold the singularity bounds between the nodes: where the plan's S or
     a GJM index dips below its bound between two nodes, the two nodes' thresholds rise by 1.25 ×
@@ -182,68 +391,16 @@ class OcpSettings:
     torques move the base's angle and rate through one scalar to first order), the constraint
     Jacobian's smallest singular values fall to 1e-6 and Ipopt stalls
     (docs/notes/ocp-measurements.md, "Why the full transcription did not converge before")."""
-    ipopt_options: tuple = ()
-    """Ipopt options as (name, value) pairs or a mapping; they override ``DEFAULT_IPOPT_OPTIONS``."""
-    warm_start: str | None = "ocp-reduced"
-    """Registry name of a method whose plan is the initial guess (run with the problem's settings
-    for it, or its defaults): a heuristic such as ``"strategy-a"``, or ``"ocp-reduced"`` (the
-    default of ``ocp``: the full dynamics then start from the reduced optimum, torques included).
-    It is resolved once, by :func:`rlocp.method.resolve_warm_start`. An unknown name is an input
-    error. If it is None, or its plan fails or does not cover [0, T], the guess is the
-    interpolation of :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves
-    the feasible side of a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0
-    on the paper's problems) makes a poor guess: Ipopt may then report local infeasibility."""
-    coarse_N: int | None = 25
-    """Grid continuation: when the guess is the interpolation and N > ``coarse_N``, solve first at
-    ``coarse_N``, then at twice that and so on below N, each grid starting from the previous
-    solution, and start N from the last. None turns it off. On problems/spinning.py (reduced)
-    it took 9 s to N = 50 against 36 s directly, and 25 s to N = 200, where the direct solve
-    did not converge in 150 s (docs/notes/ocp-measurements.md, "Warm start and guesses")."""
-    derivatives: str | None = None
-    """How the constraint Jacobian and the Hessian of the Lagrangian are built: ``"stagewise"``,
-    one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
-    the NLP itself is not expanded), or ``"graph"``, CasADi's derivatives of the whole NLP (expanded
-    to one SX graph with ``expand``). Both are exact, to round-off. None (the default): stage-wise
-    for every robot. On the dual UR5 ``ocp-reduced`` took 17 s and 0.34 GB from scratch against
-    93 s and 5.1 GB; on the compiled planar spinning problem at N = 100 an iteration cost 65
-    against 91 ms (docs/notes/ocp-measurements.md, "Stage-wise derivatives"). Until the lifted S bound,
-    planar robots kept the graph, because the stationary problem's ``ocp`` at N = 50 stalled with
-    stage-wise derivatives; with the lifted bound it converges at N = 40, 50 and 60."""
-    expand: bool = True
-    """Interpreted solver with ``derivatives="graph"``: expand the MX NLP into one SX graph before solving.
-    Slower to build, faster per iteration; both reach the same optimum by different round-off
-    paths (docs/notes/ocp-measurements.md, "The MX graph and the SX expansion")."""
-
-    compiled: bool | None = None
-    """Generate C for the NLP and its derivatives, compile it and cache the library on disk
-    (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
-    compiles every robot, once per robot, grid and structural settings; the environment's
-    ``RLOCP_COMPILE`` narrows that: ``0`` never compiles, ``planar`` only planar robots. A
-    spatial robot's first solve then takes the compile (the dual xArm7's ``ocp-reduced``: 2 min
-    on this 2-core machine), and every later one a third of the interpreted time per iteration
-    (docs/notes/ocp-measurements.md, "Derivatives that scale, continued"). Without a working compiler the
-    interpreted solver is used after one warning."""
-    compiler_flags: str | None = None
-    """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). None (the default):
-    ``$RLOCP_COMPILER_FLAGS`` if set, else -O2 for small stage Functions (the planar paper model)
-    and -O0 for large ones (the spatial dual arms), by
-    :func:`rlocp.ocp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
-    evaluations about 4× faster (N = 50 × 4: 0.39 → 0.10 s in 19 iterations) for 13 s more of gcc;
-    on a spatial arm pair it would add minutes to the first solve (docs/notes/ocp-measurements.md,
-    "Compiler flags by size")."""
-    threads: int | None = None
-    """Threads that evaluate the mapped stage-wise Jacobians and Hessians of an interpreted solver
-    (CasADi's ``map(K, "thread", threads)``); the compiled path evaluates them in one thread. None
-    (the default): ``$RLOCP_THREADS``, else the CPUs this process may use, at most
-    :data:`MAX_THREADS`. On the dual xArm7 at N = 25 × 4, two threads took Ipopt from 40.8 to 25.3 s
-    (the Hessian 27.6 → 14.6 s) on the idle 2-core machine, to the same iterates
-    (docs/notes/ocp-measurements.md, "The grasping tip's radius").
-    A sweep's workers run with one thread each."""
+    solver: SolverSettings = SolverSettings()
+    """How Ipopt solves it: options, initial guess, retries, time budget (:class:`SolverSettings`)."""
+    build: BuildSettings = BuildSettings()
+    """How the NLP is built and evaluated: derivatives, C compilation, threads (:class:`BuildSettings`)."""
 
     def __post_init__(self):
         if not isinstance(self.objective, str):
             object.__setattr__(self, "objective", _pairs(self.objective, "objective"))
-        object.__setattr__(self, "ipopt_options", _pairs(self.ipopt_options, "ipopt_options"))
+        if isinstance(self.solver, SolverSettings) and self.solver.warm_start == "default":
+            object.__setattr__(self, "solver", replace(self.solver, warm_start=self.default_warm_start))
 
     # --- derived --------------------------------------------------------------------
     def objective_weights(self) -> dict[str, float]:
@@ -252,65 +409,11 @@ class OcpSettings:
             return {self.objective: 1.0}
         return dict(self.objective)
 
-    def use_derivatives(self, problem=None) -> str:
-        """``derivatives``, or ``"stagewise"`` for None (see ``derivatives``)."""
-        return self.derivatives if self.derivatives is not None else "stagewise"
-
-    def use_compiled(self, problem=None) -> bool:
-        """Whether to compile: ``compiled``; for None, any ``problem``'s robot, as
-        ``$RLOCP_COMPILE`` allows (see ``compiled``).
-
-        Raises
-        ------
-        InputError
-            ``$RLOCP_COMPILE`` is none of the documented values.
-        """
-        if self.compiled is not None:
-            return bool(self.compiled)
-        import os  # noqa: PLC0415
-        mode = os.environ.get("RLOCP_COMPILE", "1").strip().lower()
-        if mode in ("0", "false", "no", "off"):
-            return False
-        if mode == "planar":
-            return problem is not None and bool(problem.robot.planar)
-        if mode not in ("", "1", "true", "yes", "on", "all"):
-            raise InputError(f"RLOCP_COMPILE must be 0, planar or 1, got {mode!r}")
-        return problem is not None
-
     def use_midpoint(self, robot) -> bool:
         """``midpoint_reactionless``, or for None whether ``robot`` is planar (see there)."""
         if self.midpoint_reactionless is not None:
             return bool(self.midpoint_reactionless)
         return bool(robot.planar)
-
-    def use_threads(self) -> int:
-        """``threads``, or for None ``$RLOCP_THREADS``, else the CPUs this process may use, at
-        most :data:`MAX_THREADS` (see ``threads``)."""
-        if self.threads is not None:
-            return int(self.threads)
-        import os  # noqa: PLC0415
-        env = os.environ.get("RLOCP_THREADS", "").strip()
-        if env:
-            try:
-                n = int(env)
-            except ValueError:
-                raise InputError(f"RLOCP_THREADS must be a positive integer, got {env!r}") from None
-            if n < 1:
-                raise InputError(f"RLOCP_THREADS must be a positive integer, got {env!r}")
-            return n
-        return max(1, min(MAX_THREADS, available_cpus()))
-
-    def ipopt(self, warm: bool = False, refine: bool = False) -> dict[str, Any]:
-        """The Ipopt options to pass: defaults (and, for a ``warm`` start,
-        ``WARM_START_IPOPT_OPTIONS``; for a ``refine`` start, from the same method's optimum on
-        another grid, ``REFINE_IPOPT_OPTIONS``) updated by ``ipopt_options``."""
-        out = dict(DEFAULT_IPOPT_OPTIONS)
-        if warm or refine:
-            out.update(dict(WARM_START_IPOPT_OPTIONS))
-        if refine:
-            out.update(dict(REFINE_IPOPT_OPTIONS))
-        out.update(dict(self.ipopt_options))
-        return out
 
     # --- checks ---------------------------------------------------------------------
     def validate(self, problem=None) -> None:
@@ -367,54 +470,28 @@ class OcpSettings:
         if ax is not None and (len(ax) != 3 or not all(isinstance(a, (int, float)) and math.isfinite(a) for a in ax)
                                or math.hypot(*ax) == 0):
             raise InputError(f"{tag}: approach_axis must be None or a non-zero 3-vector")
-        for k, v in self.ipopt_options:
-            if isinstance(v, float) and math.isnan(v):
-                raise InputError(f"{tag}: Ipopt option {k} is NaN")
-        _finite(self.time_budget, f"{tag}: time_budget", positive=True)
-        if not isinstance(self.retry, bool):
-            raise InputError(f"{tag}: retry must be True or False")
         r = self.between_node_rounds
         if isinstance(r, bool) or not isinstance(r, int) or r < 0:
             raise InputError(f"{tag}: between_node_rounds must be an integer ≥ 0, got {r!r}")
         if self.midpoint_reactionless is not None and not isinstance(self.midpoint_reactionless, bool):
             raise InputError(f"{tag}: midpoint_reactionless must be None, True or False")
-        if self.coarse_N is not None and (isinstance(self.coarse_N, bool) or not isinstance(self.coarse_N, int)
-                                          or self.coarse_N < 2):
-            raise InputError(f"{tag}: coarse_N must be None or an integer of at least 2, got {self.coarse_N!r}")
-        if self.warm_start is not None:
-            if not isinstance(self.warm_start, str):
-                raise InputError(f"{tag}: warm_start must be a method name or None")
-            if self.warm_start == self.method:
-                raise InputError(f"{tag}: warm_start names {self.method} itself")
-            from rlocp.registry import get_method  # noqa: PLC0415
-            try:
-                get_method(self.warm_start)
-            except InputError as exc:
-                raise InputError(f"{tag}: warm_start: {exc}") from None
-        if self.compiled is not None and not isinstance(self.compiled, bool):
-            raise InputError(f"{tag}: compiled must be True, False or None, got {self.compiled!r}")
-        if self.derivatives not in (None, "stagewise", "graph"):
-            raise InputError(f"{tag}: derivatives must be None, 'stagewise' or 'graph', got {self.derivatives!r}")
-        if self.compiler_flags is not None and not isinstance(self.compiler_flags, str):
-            raise InputError(f"{tag}: compiler_flags must be None or a string such as '-O1', "
-                             f"got {self.compiler_flags!r}")
-        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
-                                         or self.threads < 1):
-            raise InputError(f"{tag}: threads must be None or a positive integer, got {self.threads!r}")
+        if not isinstance(self.solver, SolverSettings) or not isinstance(self.build, BuildSettings):
+            raise InputError(f"{tag}: solver must be SolverSettings and build BuildSettings")
+        self.solver.validate(self.method)
+        self.build.validate(self.method)
 
 
+@_keywords_checked
 @dataclass(frozen=True)
 class OcpReducedSettings(OcpSettings):
     """Settings of the momentum-reduced transcription ``ocp-reduced`` (same fields as
     :class:`OcpSettings`, other defaults)."""
 
     method: ClassVar[str] = "ocp-reduced"
+    default_warm_start: ClassVar[str | None] = None
 
     N: int = 50
     """Number of shooting intervals on [0, T] (the nodes of the singularity and clearance bounds)."""
-
     substeps: int = 4
     """Pieces per interval (:mod:`rlocp.ocp.reduced`): (3b) every T/(N·substeps), 0.6 s at
     T = 120 s; with 2 the re-simulated max |ω_base| reached 3.7e-5 rad/s on problems/spinning.py."""
-    warm_start: str | None = None
-    """As for ``ocp``; the default is the interpolation (see the note there on heuristic plans)."""

@@ -148,10 +148,9 @@ class NlpTemplate:
         return self.data["fingerprint"]
 
 
-#: Settings fields that do not change the NLP's structure (solver options and the guess).
-NON_STRUCTURAL = ("ipopt_options", "warm_start", "coarse_N", "expand", "output_dt", "compiled",
-                  "compiler_flags", "derivatives", "threads", "between_node_rounds",
-                  "retry", "time_budget")
+#: Settings fields that do not change the NLP's structure (the solver's and the build's settings,
+#: the output sampling, the between-node re-solves).
+NON_STRUCTURAL = ("solver", "build", "output_dt", "between_node_rounds")
 
 #: Most templates (with their solvers) one process keeps; the least recently used is dropped
 #: first. A spatial template with its solver holds 0.3–1 GB (the dual xArm7's ``ocp``), so a

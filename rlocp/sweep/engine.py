@@ -32,7 +32,7 @@ from datetime import datetime, timezone
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from rlocp.errors import RlocpError
-from rlocp.ocp.settings import available_cpus
+from rlocp.runtime import available_cpus
 from rlocp.store.table import cell_id, cell_key, write_row
 from rlocp.sweep.variants import VariantError, load_base, make_variant
 
