@@ -33,7 +33,7 @@ plans if it is among them, else by running that method once, and it says which i
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, ClassVar
+from typing import ClassVar
 
 from rlocp.errors import InputError
 
@@ -116,60 +116,3 @@ def without_warm_start(settings):
     if solver is not None:
         return dataclasses.replace(settings, solver=dataclasses.replace(solver, warm_start=None))
     return dataclasses.replace(settings, warm_start=None)
-
-
-def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None,
-                       log: Callable[[str], None] | None = None):
-    """The initial plan of method ``name`` from its settings' ``warm_start``, and the settings to run with.
-
-    Parameters
-    ----------
-    problem : Problem
-    name : str
-        Registry name of the method that starts from the plan.
-    settings : settings dataclass
-        Its resolved settings; one without a warm start (:func:`warm_start_of`) has none.
-    earlier : dict of str to PlanResult, optional
-        Plans already made in this run (by ``rlocp solve``). The same method with the same
-        settings gives the same plan, so a plan found here is used instead of planning again.
-    log : callable, optional
-        Sink of the one line that says where the plan comes from; default
-        :func:`rlocp.ocp.progress.note`.
-
-    Returns
-    -------
-    initial_plan : PlanResult or None
-        The warm start's plan: this run's, or one made now with that method's own settings
-        (``Cls(None)``). It may have failed: the method then falls back to its documented guess
-        and says so in its result (:class:`rlocp.errors.WarmStartUnavailable`). None without a
-        warm start, or when this run's plan of it failed.
-    settings : settings dataclass
-        ``settings``, with ``warm_start`` set to None when this run's plan of it failed (that
-        method is not run again inside: it would fail the same way).
-
-    Raises
-    ------
-    InputError
-        If ``warm_start`` names an unknown method or ``name`` itself, or the warm start's own
-        settings fail validation (raised by its ``run``).
-    """
-    warm = warm_start_of(settings)
-    if warm is None:
-        return None, settings
-    if log is None:
-        from rlocp.ocp.progress import note as log  # noqa: PLC0415
-    if warm == name:
-        raise InputError(f"{name}.warm_start names {name} itself")
-    plan = (earlier or {}).get(warm)
-    if plan is not None and plan.success:
-        log(f"[{name}] warm start from this run's {warm} plan")
-        return plan, settings
-    if plan is not None:
-        log(f"[{name}] this run's {warm} plan failed ({plan.status}), so {name} does not start from it "
-            f"and does not run {warm} again: it starts without that warm start")
-        return None, without_warm_start(settings)
-    from rlocp.registry import get_method  # noqa: PLC0415
-    method = get_method(warm)(None)
-    why = f"{warm} is not among this run's earlier methods; " if earlier is not None else ""
-    log(f"[{name}] warm start: running {warm} first ({why}its plan is the initial guess)")
-    return method.run(problem), settings

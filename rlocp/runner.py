@@ -21,9 +21,9 @@ from typing import Callable, Iterator, Sequence
 
 from rlocp import store
 from rlocp.errors import InputError
-from rlocp.method import resolve_warm_start, warm_start_of
+from rlocp.method import warm_start_of
 from rlocp.ocp.progress import report_progress
-from rlocp.registry import get_method, kind_of, run_order
+from rlocp.registry import get_method, kind_of, resolve_warm_start, run_order
 
 
 #: Figure jobs drawn at once beside the planning (:class:`rlocp.report.background.BackgroundJobs`):
@@ -110,7 +110,7 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
         Progress sink.
     earlier : dict of str to PlanResult, optional
         Plans already made in this run. The method's warm start is resolved once, here, by
-        :func:`rlocp.method.resolve_warm_start`: from these plans if its ``warm_start`` is among
+        :func:`rlocp.registry.resolve_warm_start`: from these plans if its ``warm_start`` is among
         them (a failed one is not run again: the method then starts without it), else by
         running that method first; the log says which, in one line. The method's wall time
         includes a warm start run for it.

@@ -16,11 +16,11 @@ import pytest
 
 from rlocp import registry
 from rlocp.errors import InputError, WarmStartUnavailable
-from rlocp.method import Method, resolve_warm_start
+from rlocp.method import Method
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.progress import report_progress
 from rlocp.problem import load_problem
-from rlocp.registry import get_method
+from rlocp.registry import get_method, resolve_warm_start
 from rlocp.results import PlanResult
 
 from conftest import PROBLEMS, run_cli

@@ -7,7 +7,7 @@ A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem, i
    the problem's, else the defaults) and validated (a user error raises
    :class:`rlocp.errors.InputError`, one line);
 2. without ``initial_plan``, the ``warm_start`` setting gives it
-   (:func:`rlocp.method.resolve_warm_start`, which runs that method and says so in one line);
+   (:func:`rlocp.registry.resolve_warm_start`, which runs that method and says so in one line);
 3. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`), and the initial guess
    is made from ``initial_plan`` (:func:`rlocp.ocp.guess.usable_plan_guess`); from the interpolation
    (no plan, or an unusable one) by grid continuation (``coarse_N``: solves at N = 25, 50, ...
@@ -30,7 +30,8 @@ import time
 
 import numpy as np
 
-from rlocp.method import Method, resolve_warm_start
+from rlocp.method import Method
+from rlocp.registry import resolve_warm_start
 from rlocp.ocp.between import raised_thresholds
 from rlocp.ocp.ladder import attempt_record, cpu_limit, diagnosis, earliest_violation
 from rlocp.ocp.guess import interpolation_guess, plan_guess, usable_plan_guess
@@ -133,7 +134,7 @@ class OcpMethod(Method):
         st.validate(problem)
         t0 = time.perf_counter()
         if initial_plan is None:
-            initial_plan, st = resolve_warm_start(problem, self.name, st)
+            initial_plan, st = resolve_warm_start(problem, self.name, st, log=note)
         t_warm = time.perf_counter() - t0
         fns = OcpFunctions(problem, st)
         tpl, reused = self.template(fns)

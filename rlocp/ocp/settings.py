@@ -130,7 +130,7 @@ class SolverSettings:
     default of ``ocp``: the full dynamics then start from the reduced optimum, torques included).
     ``"default"`` (the default) is the method's own, set when the :class:`OcpSettings` is built:
     ``"ocp-reduced"`` for ``ocp``, None for ``ocp-reduced``.
-    It is resolved once, by :func:`rlocp.method.resolve_warm_start`. An unknown name is an input
+    It is resolved once, by :func:`rlocp.registry.resolve_warm_start`. An unknown name is an input
     error. If it is None, or its plan fails or does not cover [0, T], the guess is the
     interpolation of :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves
     the feasible side of a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0
