@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Callable
 
 from rlocp.errors import InputError
-from rlocp.method import METHOD_KINDS, Method, warm_start_of
+from rlocp.method import METHOD_KINDS, Method, warm_start_of, without_warm_start
 
 METHODS: dict[str, type[Method]] = {}
 
