@@ -526,7 +526,7 @@ def test_joint_limits_in_the_summary_line_and_the_report(urdf_robot):
     assert "JOINT LIMIT" in summary_line(m) and "FAILED" in summary_line(m)
     assert "max_joint_limit_violation" in [k for k, _, _ in COLUMNS]
     results = {"run": {"problem": "elbow"}, "methods": [{"name": "elbow", "metrics": m, "solver": None,
-                                                          "figures": [], "animation": None}]}
+                                                          "figures": []}]}
     html = render_html(results)
     assert "⚠ joint limit" in html and "beyond joint limits (rad)" in html
     assert f"{m['max_joint_limit_violation']:.2e}" in render_markdown(results)
