@@ -1,4 +1,4 @@
-"""The contract of every method (heuristic planner or OCP) and the one resolution of warm starts.
+"""The contract of every method (heuristic planner or OCP), its kind and its warm-start setting.
 
 Contract
 --------
@@ -25,9 +25,10 @@ start pose); the OCPs start from it instead of their ``warm_start`` setting.
 
 Warm starts
 -----------
-A setting ``warm_start`` names the method whose plan is another method's initial guess.
-:func:`resolve_warm_start` is the one place that turns it into a plan: from this run's earlier
-plans if it is among them, else by running that method once, and it says which in one line.
+A setting ``warm_start`` names the method whose plan is another method's initial guess
+(:func:`warm_start_of`). :func:`rlocp.registry.resolve_warm_start`, beside the names it looks
+up, is the one place that turns it into a plan: from this run's earlier plans if it is among
+them, else by running that method once, and it says which in one line.
 """
 
 from __future__ import annotations
