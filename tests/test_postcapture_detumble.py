@@ -88,6 +88,10 @@ def test_base_excursion_of_a_planar_turn(planar):
     ("DetumbleSettings(force_max=0.0)", "force_max"),
     ("DetumbleSettings(moment_max=-1.0)", "moment_max"),
     ("DetumbleSettings(wheels=WheelSettings(capacity=0.0))", "capacity"),
+    ("DetumbleSettings(final_spin='minor-axis')", "final_spin"),
+    ("DetumbleSettings(final_spin='major-axis', wheels=WheelSettings())", "without wheels"),
+    ("DetumbleSettings(final_spin='major-axis')", "spatial model"),  # the file's problem is planar
+    ("DetumbleSettings(jacobian='numeric')", "jacobian"),
 ])
 def test_bad_detumble_settings_exit_2_in_one_line(tmp_path, capsys, bad, word):
     path = tmp_path / "bad.py"
@@ -110,3 +114,16 @@ def test_the_planner_refuses_a_point_grasp(planar):
     st = grasp_state(planar, planar.q0, np.zeros(planar.robot.nv), planar.T, PAYLOAD, GraspSettings(kind="point"))
     with pytest.raises(InputError, match="weld"):
         plan_detumble(st, SMALL)
+
+
+def test_major_axis_angle():
+    """The angle to the combined body's major axis: 0 along it, 90° across it, either sign."""
+    from rlocp.postcapture.run import major_axis_angle_deg
+
+    problem = load_problem(PROBLEMS / "tumbling.py")
+    st = grasp_state(problem, problem.q0, np.zeros(problem.robot.nv), problem.T, Payload(mass=80.0))
+    _, axes = np.linalg.eigh(st.chain.combined_inertia(st.q))
+    assert major_axis_angle_deg(st.chain, st.q, -0.01 * axes[:, 2]) == pytest.approx(0.0, abs=1e-6)
+    assert major_axis_angle_deg(st.chain, st.q, axes[:, 0]) == pytest.approx(90.0, abs=1e-6)
+    tilt = np.cos(0.1) * axes[:, 2] + np.sin(0.1) * axes[:, 1]
+    assert major_axis_angle_deg(st.chain, st.q, tilt) == pytest.approx(np.degrees(0.1), rel=1e-9)
