@@ -34,9 +34,11 @@ _WHEEL_PLAN = replace(_PLAN, N=8, substeps=1, base_excursion_deg=0.45, wheels=_W
 
 cases = (
     DetumbleCase("slow-no-wheels", problem, _PAYLOAD, GraspSettings(), _PLAN),
-    # ends spinning about the combined body's major axis (28° from L at the grasp): a longer horizon
+    # ends spinning about the combined body's major axis (28° from L at the grasp): a longer horizon, and
+    # the joint rates bounded at the nodes (without the bound Ipopt's trial steps diverged: NaN, no convergence)
     DetumbleCase("slow-major-axis", problem, _PAYLOAD, GraspSettings(),
-                 replace(_PLAN, horizon=60.0, N=4, substeps=3, final_spin="major-axis")),
+                 replace(_PLAN, horizon=60.0, N=6, substeps=2, final_spin="major-axis", rate_max=0.05,
+                         max_iter=150)),
     DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
     DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),

@@ -72,6 +72,10 @@ class DetumbleSettings:
         How each interval's Jacobian is built (:func:`interval_function`): ``"chain"``, the RK4
         chain rule on an SX Jacobian of the dynamics (5× faster on the dual UR5, 15× planar), or
         ``"ad"``, CasADi's AD through the interval. Both are exact; the NLP is the same.
+    rate_max : float or None
+        Bound of every joint rate at the nodes after the grasp, rad/s (None: none). Ipopt keeps
+        its iterates inside bounds, so this also keeps its trial steps away from the large joint
+        rates where the RK4 intervals diverge.
     final_spin : {"any", "major-axis"}
         ``"major-axis"`` (spatial, no wheels): the system ends spinning about the combined body's
         major axis. L is fixed, so the joints must choose a final configuration whose major axis
@@ -98,6 +102,7 @@ class DetumbleSettings:
     rate_weight: float = 0.0
     final_spin: str = "any"
     jacobian: str = "chain"
+    rate_max: float | None = None
 
     def validate(self) -> None:
         """Check every field; raise :class:`InputError` naming the bad one."""
@@ -113,6 +118,8 @@ class DetumbleSettings:
         if self.hessian not in ("gauss-newton", "exact", "limited-memory"):
             raise InputError(f"detumble hessian must be 'gauss-newton', 'exact' or 'limited-memory', "
                              f"not {self.hessian!r}")
+        if self.rate_max is not None:
+            _positive(self.rate_max, "detumble rate_max (rad/s)")
         if self.jacobian not in ("chain", "ad"):
             raise InputError(f"detumble jacobian must be 'chain' or 'ad', not {self.jacobian!r}")
         if self.final_spin not in FINAL_SPINS:
@@ -289,6 +296,9 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
             g.append(dev), lbg.append([-np.inf]), ubg.append([s])
     lbx = -np.inf * np.ones((nx, N + 1))
     ubx = np.inf * np.ones((nx, N + 1))
+    if settings.rate_max is not None:  # joint rates at the nodes 1..N (node 0 is the grasp state)
+        rows_phi = [nq + red.nb + i for i in range(n)]
+        lbx[rows_phi, 1:], ubx[rows_phi, 1:] = -settings.rate_max, settings.rate_max
     lbu = -settings.tau_max * np.ones((nu, N))
     ubu = settings.tau_max * np.ones((nu, N))
     if nw:
