@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from rlocp.errors import InputError, RlocpError
+from rlocp import InputError, RlocpError
 from rlocp.report.background import BackgroundJobs
 
 from conftest import PROBLEMS

@@ -6,9 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp import bridge
-from rlocp.errors import BridgeVersionError, InputError
-from rlocp.models.robot import BASE_FRAME
+from rlocp import BridgeVersionError, InputError, bridge
+from rlocp.models import BASE_FRAME
 
 from conftest import random_configurations
 

@@ -156,9 +156,7 @@ def test_info_prints_a_singular_start_with_a_warning(tmp_path):
 
 def test_an_error_inside_the_run_leaves_no_folders(tmp_path, monkeypatch):
     """runner.solve removes its temporary folder and the parents it created when a method raises."""
-    from rlocp import runner  # noqa: PLC0415
-    from rlocp.errors import InputError  # noqa: PLC0415
-    from rlocp.problem import load_problem  # noqa: PLC0415
+    from rlocp import InputError, load_problem, runner  # noqa: PLC0415
 
     def broken(*args, **kwargs):
         raise InputError("broken on purpose")
@@ -176,9 +174,7 @@ def test_store_writes_and_reads_the_layout(tmp_path):
     back (arrays bit for bit, metrics and solver statistics as JSON), in run.json's order."""
     import numpy as np  # noqa: PLC0415
 
-    from rlocp import store  # noqa: PLC0415
-    from rlocp.problem import load_problem  # noqa: PLC0415
-    from rlocp.results import PlanResult  # noqa: PLC0415
+    from rlocp import PlanResult, load_problem, store  # noqa: PLC0415
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
     problem = load_problem(STATIONARY)

@@ -10,8 +10,7 @@ import textwrap
 import pytest
 
 import rlocp
-from rlocp.errors import InputError
-from rlocp.models import dual_arm_from_urdf
+from rlocp import InputError, dual_arm_from_urdf
 
 from conftest import PROBLEMS, assert_one_line_error, run_cli, ur5_urdf
 

@@ -15,15 +15,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp import Target
+from rlocp import InputError, Target, load_problem
 from rlocp.closedloop import ClosedLoopSettings, EstimateErrors, PlantErrors, execute
 from rlocp.closedloop.controller import computed_torque, reference_accelerations
 from rlocp.closedloop.errors import draw_errors, predicted_grapple, true_robot
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.errors import InputError
-from rlocp.problem import load_problem
 from rlocp.simulation.joint_plans import null_space_joint_plan
-from rlocp.simulation.reference import JointReference
+from rlocp.simulation import JointReference
 
 from conftest import PROBLEMS
 

@@ -13,8 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rlocp.errors import InputError
-from rlocp.problem import load_problem
+from rlocp import InputError, load_problem
 from rlocp.registry import get_method
 from rlocp.simulation import SimulationSettings, compute_metrics, simulate
 from rlocp.simulation.feedforward import inverse_dynamics_feedforward, joint_accelerations

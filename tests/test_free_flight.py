@@ -23,9 +23,9 @@ import pytest
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.symbolic import SymbolicModel
-from rlocp.models import dual_arm_from_urdf
-from rlocp.simulation.simulator import SimulationSettings, _FreeFloatingPlant
-from rlocp.simulation.reference import JointReference
+from rlocp import dual_arm_from_urdf
+from rlocp.simulation import JointReference, SimulationSettings
+from rlocp.simulation.simulator import _FreeFloatingPlant
 
 from conftest import example_urdf, random_configurations
 

@@ -9,9 +9,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rlocp.errors import InputError
-from rlocp.planners.hybrid import JointStage, blend_weight
-from rlocp.problem import load_problem
+from rlocp import InputError, load_problem
+from rlocp.planners import JointStage
+from rlocp.planners.hybrid import blend_weight
 from rlocp.registry import get_method
 from rlocp.simulation import SimulationSettings, simulate
 

@@ -10,9 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp import bridge
-from rlocp.errors import InputError
-from rlocp.problem import load_problem
+from rlocp import InputError, bridge, load_problem
 
 from conftest import PROBLEMS
 

@@ -13,11 +13,9 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from rlocp.errors import InputError
+from rlocp import InputError, PlanResult, load_problem
 from rlocp.method import Method
 from rlocp.planners import TaskLevelPlanner
-from rlocp.problem import load_problem
-from rlocp.results import PlanResult
 from rlocp.simulation import SimulationSettings, compute_metrics, simulate
 
 from conftest import PROBLEMS, run_cli

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rlocp.problem import load_problem
+from rlocp import load_problem
 from rlocp.registry import get_method
 from rlocp.simulation import compute_metrics, simulate
 

@@ -16,14 +16,13 @@ import pytest
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import NumpyOps, singularity_measure
-from rlocp.errors import InputError
+from rlocp import InputError, load_problem
 from rlocp.planners import (JointStage, StrategyAPlanner, StrategyASettings, StrategyBPlanner, StrategyBSettings,
                             StrategyCPlanner, StrategyCSettings, TaskLevelPlanner, TaskLevelSettings, TaskStage,
                             Waypoint)
 from rlocp.planners.lie_integrator import integrate_plan
 from rlocp.planners.segment import Segment, SegmentSpec
-from rlocp.planners.profile import QuinticProfile
-from rlocp.problem import load_problem
+from rlocp.planners import QuinticProfile
 from rlocp.registry import get_method
 from rlocp.results import STATUS_MISSED, STATUS_SINGULAR, STATUS_SUCCESS
 

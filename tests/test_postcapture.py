@@ -7,10 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp.errors import InputError
+from rlocp import InputError, load_problem
 from rlocp.postcapture import (ClosedChain, GraspSettings, Payload, PostCaptureSettings, brake_state, grasp_state,
                                simulate_post_capture)
-from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
 

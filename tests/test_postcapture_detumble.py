@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rlocp.postcapture import GraspSettings, Payload, PostCaptureSettings, WheelSettings, grasp_state
-from rlocp.postcapture import simulate_post_capture
+from rlocp.postcapture import (GraspSettings, Payload, PostCaptureSettings, WheelSettings, grasp_state,
+                               simulate_post_capture)
 from rlocp.postcapture.detumble import DetumbleSettings, TrackDetumble, plan_detumble
 from rlocp.postcapture.run import base_excursion_deg, braked_metrics, main, post_metrics
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS
 
@@ -109,7 +109,7 @@ def test_bad_detumble_settings_exit_2_in_one_line(tmp_path, capsys, bad, word):
 
 
 def test_the_planner_refuses_a_point_grasp(planar):
-    from rlocp.errors import InputError
+    from rlocp import InputError  # noqa: PLC0415
 
     st = grasp_state(planar, planar.q0, np.zeros(planar.robot.nv), planar.T, PAYLOAD, GraspSettings(kind="point"))
     with pytest.raises(InputError, match="weld"):

@@ -8,7 +8,7 @@ import pytest
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import degree_of_redundancy
 from rlocp.dynamics.symbolic import QUANTITIES, SymbolicModel
-from rlocp.models import PAPER_START_PHI
+from rlocp import PAPER_START_PHI
 
 from conftest import random_configurations
 
@@ -121,7 +121,7 @@ def test_centroidal_form_equals_the_crba_form_numerically(models):
     and singularity measures as the CRBA form, on the planar model and the dual UR5."""
     import pinocchio as pin
     from rlocp.dynamics.quantities import CentroidalInputs, NumpyOps, floating_base_terms
-    from rlocp.models.robot import BASE_FRAME
+    from rlocp.models import BASE_FRAME  # noqa: PLC0415
     robot, num, _ = models
     m, d = robot.model, robot.model.createData()
     base = m.getFrameId(BASE_FRAME)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.problem import load_problem
+from rlocp import load_problem
 from rlocp.report import figures
 from rlocp.report.geometry import arm_points, base_outline, target_outline
 from rlocp.report.html import CONTENT_WIDTH, GAP, MAX_ZOOM, write_report

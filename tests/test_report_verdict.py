@@ -15,9 +15,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rlocp import SolverStats, runner, store
-from rlocp.ocp.settings import OcpReducedSettings, OcpSettings
-from rlocp.problem import load_problem
+from rlocp import SolverStats, load_problem, runner, store
+from rlocp.ocp import OcpReducedSettings, OcpSettings
 from rlocp.report import figures
 from rlocp.report.html import verdict_of
 from rlocp.report.verdict import BOUND_RTOL, judge

@@ -8,8 +8,8 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from rlocp.dynamics.quantities import CasadiOps, NumpyOps
-from rlocp.errors import InputError
-from rlocp.models.shapes import Box, Cylinder, Sphere
+from rlocp import InputError
+from rlocp.models import Box, Cylinder, Sphere
 
 SHAPES = [Sphere(0.45), Box((0.3, 0.5, 0.2)), Cylinder(0.35, 0.55)]
 IDS = ["sphere", "box", "cylinder"]

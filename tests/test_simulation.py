@@ -17,19 +17,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp import Problem, Target
+from rlocp import InputError, PlanResult, Problem, Target, load_problem
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.errors import InputError
-from rlocp.problem import load_problem
-from rlocp.results import PlanResult
-from rlocp.simulation import (STATUS_SIM_FAILED, SimulationSettings, compute_metrics, plan_from_joint_trajectory,
-                              simulate)
+from rlocp.simulation import (STATUS_SIM_FAILED, JointReference, SimulationSettings, compute_metrics,
+                              plan_from_joint_trajectory, simulate)
 from rlocp.dynamics.clearance import capsule_clearance
-from rlocp.models.shapes import Sphere
+from rlocp.models import Sphere
 from rlocp.simulation.integrators import right_jacobian_inverse
 from rlocp.simulation.metrics import JOINT_LIMIT_TOLERANCE, METRIC_KEYS, STATUS_JOINT_LIMIT, joint_limit_violation
 from rlocp.simulation.joint_plans import null_space_joint_plan
-from rlocp.simulation.reference import JointReference
 
 from conftest import PROBLEMS
 

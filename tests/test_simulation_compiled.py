@@ -11,9 +11,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rlocp import Problem, Target
-from rlocp.errors import InputError
-from rlocp.problem import load_problem
+from rlocp import InputError, Problem, Target, load_problem
 from rlocp.simulation import SimulationSettings, compute_metrics, simulate
 from rlocp.simulation.joint_plans import null_space_joint_plan
 

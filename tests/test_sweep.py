@@ -14,14 +14,14 @@ import pytest
 
 from conftest import PROBLEMS, busy_worker_killer
 from rlocp.cli import main
-from rlocp.errors import InputError
-from rlocp.problem import load_problem
+from rlocp import InputError, load_problem
 from rlocp.simulation.metrics import METRIC_KEYS
-from rlocp.sweep.driver import plan_sweep, run_sweep
+from rlocp.sweep.driver import plan_sweep
+from rlocp.sweep import make_variant, run_sweep
 from rlocp.sweep.engine import Cell, ProblemSource, run_cell, run_cells
 from rlocp.sweep.spec import grid, parse_all, parse_vary
 from rlocp.store import read_rows, write_row
-from rlocp.sweep.variants import STATUS_UNREACHABLE, VariantError, make_variant
+from rlocp.sweep.variants import STATUS_UNREACHABLE, VariantError
 
 SPINNING = PROBLEMS / "spinning.py"
 

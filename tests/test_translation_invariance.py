@@ -17,7 +17,7 @@ import pytest
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.ocp.kinematic import KinematicReduced
 from rlocp.ocp.stages import OcpFunctions
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS, random_configurations
 

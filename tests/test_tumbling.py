@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rlocp.errors import InputError
-from rlocp.models import Box, Cylinder, Sphere, Target, TumblingTarget
+from rlocp import InputError, Target
+from rlocp.models import Box, Cylinder, Sphere, TumblingTarget
 from rlocp.models.tumbling import quaternion_to_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,7 +181,7 @@ def test_bad_problem_file_exits_2_with_one_line(tmp_path):
 
 @pytest.fixture(scope="module")
 def tumbling_problem():
-    from rlocp.problem import load_problem  # noqa: PLC0415
+    from rlocp import load_problem  # noqa: PLC0415
     return load_problem(ROOT / "problems" / "tumbling.py")
 
 

@@ -14,10 +14,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp import PAPER_START_PHI, Problem, Target, bridge, load_problem, paper_robot, paper_target
+from rlocp import (InputError, PAPER_START_PHI, Problem, Target, bridge, dual_arm_from_urdf, load_problem, paper_robot,
+                   paper_target)
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.errors import InputError
-from rlocp.models import dual_arm_from_urdf
 from rlocp.models.urdf import default_mounts
 
 from conftest import PROBLEMS, assert_one_line_error, run_cli, ur5_urdf
