@@ -93,7 +93,7 @@ class Problem:
         object.__setattr__(self, "independent", ind)
         T = self.T
         if (isinstance(self.target, MovingTarget) and not isinstance(T, bool) and isinstance(T, (int, float))
-                and np.isfinite(T)):
+                and np.isfinite(T) and self.target.epoch != float(T)):
             object.__setattr__(self, "target", self.target.at_epoch(T))  # bound to this problem's T
 
     def validate(self, check_start: bool = True) -> None:

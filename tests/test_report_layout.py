@@ -165,7 +165,7 @@ def test_spatial_robots_get_a_3d_view(spatial_run, monkeypatch, tmp_path):
     target = [ln for ln in ax.get_lines() if ln.get_zorder() == 0]
     assert target and max(ln.get_alpha() for ln in target) <= 0.6
     # the target is its box: 12 edges, posed by target.pose at T
-    assert len(target_outline(problem.target, problem.T, problem.T)) == 12
+    assert len(target_outline(problem.target, problem.T)) == 12
 
 
 def test_tumbling_target_gets_its_angular_velocity_figure(spatial_run, stationary_run, tmp_path):

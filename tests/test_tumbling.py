@@ -235,3 +235,19 @@ def test_heuristics_run_on_the_tumbling_problem_through_the_runner(tumbling_prob
     v_goal = p.target.grapple_velocities(p.T)
     assert np.abs(run.sim.ee_velocities[-1][:, :3] - v_goal).max() < p.tolerances.velocity
     assert run.metrics["min_target_clearance"] > 0
+
+
+def test_a_problem_binds_its_target_to_its_capture_time():
+    """Both targets implement MovingTarget; a Problem binds its target to its T (again after a
+    replace of T), so the grapple points stated at the capture are there at the new T."""
+    from rlocp.models import MovingTarget  # noqa: PLC0415
+    from rlocp.problem import load_problem  # noqa: PLC0415
+    from conftest import PROBLEMS  # noqa: PLC0415
+    p = load_problem(PROBLEMS / "spinning.py")
+    assert isinstance(p.target, MovingTarget) and p.target.points_at == "capture" and p.target.epoch == p.T
+    later = replace(p, T=p.T + 30.0)
+    assert later.target.epoch == p.T + 30.0 and "epoch" not in later.target.parameters()
+    np.testing.assert_allclose(later.target.grapple_positions(later.T), p.target.grapple_points, atol=1e-12)
+    assert np.abs(later.target.grapple_positions(p.T) - p.target.grapple_positions(p.T)).max() > 1e-3
+    t = load_problem(PROBLEMS / "tumbling.py")
+    assert isinstance(t.target, TumblingTarget) and isinstance(t.target, MovingTarget) and t.target.epoch == t.T

@@ -110,7 +110,7 @@ def plot_xy_motion(runs: Sequence[tuple], path, snapshots: int = 6, arms: Sequen
         ts = np.linspace(0.0, T, 200)
         moves = np.linalg.norm(np.subtract(target.pose(0.0)[0], target.pose(T)[0])) > 1e-6
         for t, alpha in ((0.0, 0.2), (T, 0.6))[0 if moves or not spatial else 1:]:
-            for j, poly in enumerate(target_outline(target, t, T)):  # light: the arms end on it
+            for j, poly in enumerate(target_outline(target, t)):  # light: the arms end on it
                 line(poly, color="0.45", lw=0.8 if alpha > 0.5 else 0.6, alpha=alpha, zorder=0,
                      label="target at T" if (t == T and j == 0) else None)
         if not spatial:

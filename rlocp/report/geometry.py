@@ -55,14 +55,15 @@ def shape_outline(shape) -> list[np.ndarray]:
     raise TypeError(f"no outline for a target shape of type {type(shape).__name__}")
 
 
-def target_outline(target, t: float, T: float) -> list[np.ndarray]:
+def target_outline(target, t: float) -> list[np.ndarray]:
     """The target's outline at time ``t`` in world coordinates (its shape posed by ``target.pose``).
 
     Parameters
     ----------
-    target : Target or TumblingTarget
-    t, T : float
-        Time and capture time, s.
+    target : MovingTarget
+        Bound to its capture time (a problem's target).
+    t : float
+        Time, s.
 
     Returns
     -------
@@ -117,13 +118,12 @@ def scene_bounds(problem, qs: Sequence[np.ndarray], ts: Sequence[float], base_si
     lo, hi : ndarray, shape (3,)
         Corners of the box, m.
     """
-    T = float(problem.T)
     pts = [np.zeros((0, 3))]
     for q in qs:
         pts += arm_points(problem, q)
         pts.append(base_outline(problem, q, base_size))
     for t in ts:
-        pts += target_outline(problem.target, t, T)
+        pts += target_outline(problem.target, t)
         g = np.asarray(problem.target.grapple_positions(t), dtype=float)
         pts.append(np.pad(g, ((0, 0), (0, 3 - g.shape[1]))))
     allp = np.vstack(pts)

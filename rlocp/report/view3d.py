@@ -193,7 +193,7 @@ def _poses(problem, q: np.ndarray, t: float, meshes) -> list[np.ndarray]:
     import pinocchio as pin  # noqa: PLC0415
 
     from rlocp.models.robot import BASE_FRAME  # noqa: PLC0415
-    robot, target, T = problem.robot, problem.target, float(problem.T)
+    robot, target = problem.robot, problem.target
     model = robot.model
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
