@@ -41,6 +41,8 @@ cases = (
                          max_iter=150)),
     DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
+    # the same from the 1.7 deg/s plan's torques times 4/3 (a continuation in the tumble rate): run slow-no-wheels first
+    DetumbleCase("fast-no-wheels-warm", _FAST, _PAYLOAD, GraspSettings(), _PLAN, guess=("slow-no-wheels", 4.0 / 3.0)),
     DetumbleCase("fast-wheels", _FAST, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),
     DetumbleCase("planar-no-wheels", _PLANAR, Payload(mass=80.0, inertia=(5.0, 5.0, 10.0)), GraspSettings(),
                  replace(_PLAN, horizon=20.0, N=4, substeps=1)),

@@ -229,7 +229,8 @@ def _major_axis_rows(state, omega_T):
     return g, np.array([0.0, 0.0, -np.inf]), np.array([0.0, 0.0, 1.0])
 
 
-def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> DetumbleResult:
+def plan_detumble(state, settings: DetumbleSettings | None = None, log=None,
+                  guess_controls: np.ndarray | None = None) -> DetumbleResult:
     """Plan the detumble from a grasp state (:func:`~rlocp.postcapture.simulator.grasp_state`).
 
     Parameters
@@ -239,6 +240,10 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
     settings : DetumbleSettings, optional
     log : callable, optional
         Sink of one-line progress messages.
+    guess_controls : ndarray, shape (N, n + nw), optional
+        Controls ``[τ, u_w]`` (N·m) of the initial guess, rolled out from the grasp state by the
+        transcription itself (e.g. a converged plan of a similar case, scaled); default zero,
+        the torque-free motion.
 
     Returns
     -------
@@ -327,11 +332,14 @@ def plan_detumble(state, settings: DetumbleSettings | None = None, log=None) -> 
         opts["hess_lag"] = ca.Function("nlp_hess_l", [zs, ca.MX.sym("p", 0), lf, lg], [H],
                                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     solver = ca.nlpsol("detumble", "ipopt", nlp, opts)
-    # initial guess: the free motion (no torque) rolled out by the transcription itself
+    # initial guess: the given controls (default none: the free motion) rolled out by the transcription
+    Ug = np.zeros((N, nu)) if guess_controls is None else np.asarray(guess_controls, dtype=float)
+    if Ug.shape != (N, nu) or not np.all(np.isfinite(Ug)):
+        raise InputError(f"detumble guess_controls must be finite with shape ({N}, {nu}), got {Ug.shape}")
     Xg = [x0]
-    for _ in range(N):
-        Xg.append(np.array(step(Xg[-1], np.zeros(nu))).ravel())
-    guess = np.concatenate([np.concatenate(Xg), np.zeros(nu * N)])
+    for k in range(N):
+        Xg.append(np.array(step(Xg[-1], Ug[k])).ravel())
+    guess = np.concatenate([np.concatenate(Xg), Ug.ravel()])
     if log is not None:
         log(f"[detumble] NLP: {nx * (N + 1) + nu * N} variables, built in {time.perf_counter() - wall0:.1f} s")
     t_solve = time.perf_counter()

@@ -49,6 +49,9 @@ class DetumbleCase:
         The grasp constraints.
     detumble : DetumbleSettings
         The detumble OCP (its ``wheels`` also equip the simulation).
+    guess : tuple of (str, float) or None
+        ``(case, scale)``: the OCP's initial guess rolls out that case's planned controls (from
+        ``DIR/<case>/plan.npz`` of the same ``--out``, same N) times ``scale``; None: no torque.
     """
 
     name: str
@@ -56,6 +59,7 @@ class DetumbleCase:
     payload: Payload
     grasp: GraspSettings
     detumble: DetumbleSettings
+    guess: tuple | None = None
 
     def validate(self) -> None:
         """Check everything before anything runs (one-line InputError)."""
@@ -63,6 +67,10 @@ class DetumbleCase:
         self.payload.validate(self.problem.target)
         self.grasp.validate(self.problem.robot.planar)
         self.detumble.validate()
+        if self.guess is not None and not (isinstance(self.guess, tuple) and len(self.guess) == 2
+                                           and isinstance(self.guess[0], str)
+                                           and isinstance(self.guess[1], (int, float))):
+            raise InputError(f"case {self.name}: guess must be (case name, scale), got {self.guess!r}")
         if self.detumble.final_spin == "major-axis" and self.problem.robot.planar:
             raise InputError("detumble final_spin='major-axis' needs a spatial model: a planar chain always "
                              "turns about z")
@@ -199,7 +207,15 @@ def run_case(case: DetumbleCase, capture_method: str = "strategy-a", duration: f
     out["hold"] = post_metrics(state, hold)
     out["hold"]["braked"] = braked_metrics(state, hold)
     log(f"[{case.name}] hold-PD: {json.dumps({k: out['hold'][k] for k in ('detumble_time', 'peak_grasp_force')})}")
-    det = plan_detumble(state, case.detumble, log=log)
+    controls = None
+    if case.guess is not None:
+        path = (plan_path.parent.parent if plan_path is not None else Path(".")) / case.guess[0] / "plan.npz"
+        if not path.is_file():
+            raise InputError(f"case {case.name}: its guess needs {path} (run case {case.guess[0]} first)")
+        z = np.load(path)
+        controls = float(case.guess[1]) * np.hstack([z["tau"], z["u_w"]])
+        log(f"[{case.name}] guess: the controls of {path} times {case.guess[1]}")
+    det = plan_detumble(state, case.detumble, log=log, guess_controls=controls)
     out["plan"] = dict(success=det.success, message=det.message, stats=det.stats,
                        peak_joint_torque=float(np.abs(det.tau).max()), peak_wheel_torque=float(
                            np.abs(det.u_w).max()) if wheels else 0.0)
