@@ -30,9 +30,9 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp import ReducedOcp
-from rlocp.ocp.guess import interpolation_guess
+from rlocp.ocp.transcription.guess import interpolation_guess
 from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.problem import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -138,7 +138,7 @@ def main(argv=None) -> int:
     st = replace(base, N=args.N, substeps=args.substeps, lift_singularity=False,
                  solver=replace(base.solver, coarse_N=None, warm_start=None))
     method = ReducedOcp(st)
-    fns = OcpFunctions(problem, st)
+    fns = Formulation(problem, st)
     tpl, _ = method.template(fns)
     guess = interpolation_guess(fns, np.linspace(0.0, float(problem.T), st.N + 1))
     vals = method.values(fns, tpl, guess)

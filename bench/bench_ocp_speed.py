@@ -41,10 +41,11 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, ReducedOcp, SolverSettings
-from rlocp.ocp.guess import interpolation_guess
-from rlocp.ocp.kinematic import KinematicReduced
-from rlocp.ocp.stages import OcpFunctions
-from rlocp.ocp.template import clear_templates
+from rlocp.ocp.transcription.guess import interpolation_guess
+from rlocp.ocp.transcription.kinematic import KinematicReduced
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.nlp.template import clear_templates
+from rlocp.ocp.formulation import functions
 from rlocp.problem import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,13 +109,13 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
     """The naive baseline of table 2 (module docstring)."""
     st = OcpReducedSettings(N=N, substeps=substeps, solver=SolverSettings(warm_start=None, coarse_N=None),
                             build=BuildSettings(compiled=False))
-    fns = OcpFunctions(problem, st)
+    fns = Formulation(problem, st)
     kin = KinematicReduced(fns)
     n, nb, M = fns.sizes.n, fns.sizes.nb, N * substeps
     T = float(problem.T)
     hp = T / M
-    q_of_phi, rnea = fns.phi_to_q(), fns.sym["rnea"]
-    term_p, goal = fns.terminal_p(), ca.DM(fns.goal_values())
+    q_of_phi, rnea = functions.q_of_phi0(fns), fns.sym["rnea"]
+    term_p, goal = functions.terminal(fns), ca.DM(fns.goal_values())
     t0 = time.perf_counter()
     opti = ca.Opti()
     PHI, DP, U, AB = (opti.variable(n, M + 1), opti.variable(n, M + 1), opti.variable(n, M),
@@ -141,14 +142,14 @@ def naive_reduced(problem, N: int, substeps: int, max_iter: int) -> dict:
             if fns.lifted:  # the same lifted S bound as rlocp's NLP (OcpSettings.lift_singularity)
                 Z = opti.variable(fns.lift_size)
                 lifted.append((Z, (i + 1)))
-                react, sing, clear, lift = fns.node_constraints_p(k == N)(q1, v1, pn, Z)
+                react, sing, clear, lift = functions.path(fns, k == N)(q1, v1, pn, Z)
                 opti.subject_to(lift == 0)
             else:
-                react, sing, clear = fns.node_constraints_p(k == N)(q1, v1, pn)
+                react, sing, clear = functions.path(fns, k == N)(q1, v1, pn)
             opti.subject_to(sing >= 0)
             opti.subject_to(clear >= 0)
         else:
-            react = fns.reactionless_constraint()(q1, v1)
+            react = functions.reactionless(fns)(q1, v1)
         opti.subject_to(react == 0)
     perr, verr, _ = term_p(q_of_phi(PHI[:, M]), velocity(q_of_phi(PHI[:, M]), DP[:, M]), goal)
     opti.subject_to(perr == 0)

@@ -3,7 +3,7 @@
 For every stage Function that the transcription maps over its grid (``StageCalls``), it prints how
 often one evaluation of the NLP's Hessian calls it, the instructions of the stage Function, of its
 Jacobian and of its Hessian of wᵀ·outputs (built as the stage-wise solver builds them:
-:func:`rlocp.ocp.stagewise._stage_derivatives`), and the measured time of one interpreted call of
+:func:`rlocp.ocp.nlp.stagewise._stage_derivatives`), and the measured time of one interpreted call of
 that Hessian and Jacobian at random inputs (the median of ``--repeat`` calls), times the count.
 
 Usage::
@@ -22,8 +22,8 @@ import casadi as ca
 import numpy as np
 
 from rlocp.ocp import FullOcp, ReducedOcp
-from rlocp.ocp.stages import OcpFunctions
-from rlocp.ocp.stagewise import _stage_derivatives
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.nlp.stagewise import _stage_derivatives
 from rlocp.problem import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     cls = METHODS[a.method]
     st = problem.settings_for(a.method) or cls.settings_class()
     method = cls(replace(st, solver=replace(st.solver, coarse_N=None), **({} if a.N is None else {"N": a.N})))
-    fns = OcpFunctions(problem, method.resolve_settings(problem))
+    fns = Formulation(problem, method.resolve_settings(problem))
     tpl, _ = method.template(fns)
     _, calls = tpl.data["stagewise"]
     rng = np.random.default_rng(0)

@@ -1,5 +1,5 @@
 """Measure the C compiler's time against the size of the generated NLP code: the rates behind the
-compile estimate of ``rlocp solve`` (rlocp.ocp.compiled.COMPILE_SECONDS_PER_MB).
+compile estimate of ``rlocp solve`` (rlocp.ocp.nlp.compiled.COMPILE_SECONDS_PER_MB).
 
 Each case builds one OCP library into an empty cache (Ipopt then stops after one iteration) and
 prints the generated C's size, the code generation and compile times, the seconds per MB and
@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def one(problem_file: str, method: str, N: int, flags: str) -> dict:
-    from rlocp.ocp.compiled import cache_dir, expected_compile_time
+    from rlocp.ocp.nlp.compiled import cache_dir, expected_compile_time
     from rlocp.problem import load_problem
     from rlocp.registry import get_method
     os.environ["RLOCP_CACHE_DIR"] = tempfile.mkdtemp(prefix="rlocp-compile-rate-")

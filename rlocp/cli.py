@@ -196,7 +196,7 @@ def _cmd_solve(args) -> int:
     child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
 
     def clean_up() -> None:  # what the killed child could not remove itself
-        from rlocp.ocp.compiled import remove_temp_entries  # noqa: PLC0415
+        from rlocp.ocp.nlp.compiled import remove_temp_entries  # noqa: PLC0415
         shutil.rmtree(store.temp_folder(out, child.pid), ignore_errors=True)
         remove_temp_entries(child.pid)
         store.remove_empty(created)

@@ -21,5 +21,5 @@ class BridgeVersionError(RlocpError, ImportError):
 class WarmStartUnavailable(RlocpError):
     """A plan given as an initial guess cannot be used: it failed, or it does not cover [0, T].
 
-    Raised by :func:`rlocp.ocp.guess.plan_guess`; the OCP then starts from its documented
+    Raised by :func:`rlocp.ocp.transcription.guess.plan_guess`; the OCP then starts from its documented
     interpolation and its result's message says why."""

@@ -118,7 +118,7 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
         settings gives the same plan, so a plan found here is used instead of planning again.
     log : callable, optional
         Sink of the one line that says where the plan comes from (an OCP passes
-        :func:`rlocp.ocp.progress.note`); default: none.
+        :func:`rlocp.ocp.nlp.progress.note`); default: none.
 
     Returns
     -------

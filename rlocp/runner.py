@@ -22,7 +22,7 @@ from typing import Callable, Iterator, Sequence
 from rlocp import store
 from rlocp.errors import InputError
 from rlocp.method import warm_start_of
-from rlocp.ocp.progress import report_progress
+from rlocp.ocp.nlp.progress import report_progress
 from rlocp.registry import get_method, kind_of, resolve_warm_start, run_order
 
 

@@ -96,7 +96,7 @@ def _forget_ocp_templates():
     """Each test module starts without the OCP templates of the previous ones (they hold built
     solvers: several GB over the whole suite)."""
     yield
-    from rlocp.ocp.template import clear_templates
+    from rlocp.ocp.nlp.template import clear_templates
     clear_templates()
 
 

@@ -275,7 +275,7 @@ def test_getting_started_states_the_measured_build_memory():
 
 # --- progress while compiling ------------------------------------------------------------------
 def test_compile_ticks_name_the_elapsed_and_the_expected_time():
-    from rlocp.ocp.progress import report_progress, ticking
+    from rlocp.ocp.nlp.progress import report_progress, ticking
     lines = []
     with report_progress(lines.append):
         with ticking("[ocp] compiling", every=0.05, expected=42.0):
@@ -292,7 +292,7 @@ def test_compile_ticks_name_the_elapsed_and_the_expected_time():
 def test_compile_estimate_uses_the_caches_measured_rate(tmp_path, monkeypatch):
     """The estimate is the size times the median rate of the cache's earlier compiles of the same
     kind (scaled by the load they ran at), else the built-in rate; times the load now."""
-    from rlocp.ocp import compiled
+    from rlocp.ocp.nlp import compiled
     monkeypatch.setattr(compiled.os, "getloadavg", lambda: (0.5, 0.5, 0.5))  # idle: no load factor
     assert compiled.expected_compile_time(2_000_000, "-O0", tmp_path) == pytest.approx(
         2 * compiled.COMPILE_SECONDS_PER_MB["-O0"])
@@ -333,7 +333,7 @@ def test_a_killed_solve_process_is_one_line_and_leaves_nothing(tmp_path):
 def test_the_next_compile_removes_build_folders_of_dead_processes(tmp_path):
     """A sweep worker killed while compiling leaves its build folder; the next compile removes it,
     and never the folder of a process that still runs."""
-    from rlocp.ocp import compiled
+    from rlocp.ocp.nlp import compiled
     dead = subprocess.Popen(["true"])
     dead.wait()
     gone = tmp_path / f"abc{compiled._temp_prefix(dead.pid)}x1"

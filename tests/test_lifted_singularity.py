@@ -1,5 +1,5 @@
 """The lifted singularity bound (``OcpSettings.lift_singularity``,
-:meth:`rlocp.ocp.stages.OcpFunctions.lifted_singularity`): with ``Z = Jg⁺·E_d`` its equality holds
+:func:`rlocp.dynamics.singularity.lifted_singularity`): with ``Z = Jg⁺·E_d`` its equality holds
 and its measure equals the direct S bound at random poses, for a square Jg (the paper's planar
 model, the dual UR5) and a wide one (the redundant dual xArm7); both forms reach the same optimum
 on the paper's spinning problem; and the lifted rows are in the NLP only when asked for."""
@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.formulation import functions
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS, random_configurations
@@ -22,10 +23,10 @@ from conftest import PROBLEMS, random_configurations
 @pytest.mark.parametrize("name", ["spinning", "ur5_pair", "xarm7_pair"])
 def test_lifted_measure_equals_the_direct_bound(name):
     p = load_problem(PROBLEMS / f"{name}.py")
-    fns = OcpFunctions(p, OcpSettings())
+    fns = Formulation(p, OcpSettings())
     assert fns.lifted and fns.lift_size > 0
-    direct = fns.node_constraints_p(False, lift=False)
-    lifted = fns.node_constraints_p(False)
+    direct = functions.path(fns, False, lift=False)
+    lifted = functions.path(fns, False)
     assert lifted.n_in() == direct.n_in() + 1 and lifted.name_out()[-1] == "lift"
     Jg_shape = fns.sym["Jg"].size_out(0)
     assert (Jg_shape[0] < Jg_shape[1]) == (name == "xarm7_pair")  # the wide case is covered
@@ -55,7 +56,7 @@ def test_lift_switch_and_the_rows_it_adds():
     counts = {}
     for lift in (True, False):
         st = OcpReducedSettings(N=4, substeps=2, lift_singularity=lift, build=BuildSettings(compiled=False))
-        fns = OcpFunctions(p, st)
+        fns = Formulation(p, st)
         tpl = ReducedOcp(st).build(fns)
         counts[lift] = (tpl.x.numel(), dict(tpl.info["constraints"]))
         assert fns.lift_size == (6 if lift else 0)  # planar: Jg 6×6, one dependent velocity (ωE2)
@@ -63,7 +64,7 @@ def test_lift_switch_and_the_rows_it_adds():
     assert nx1 - nx0 == 6 * 4 and c1["singularity_lift"] == 6 * 4 and "singularity_lift" not in c0
     assert c1["singularity"] == c0["singularity"]
     # no singularity bound: nothing to lift
-    fns = OcpFunctions(p, OcpSettings(singularity_bound=False))
+    fns = Formulation(p, OcpSettings(singularity_bound=False))
     assert not fns.lifted and fns.lift_size == 0
 
 
@@ -94,19 +95,19 @@ def test_the_direct_optimum_is_an_optimum_of_the_lifted_form(cls):
     assert lifted.success, lifted.message
     assert lifted.stats.objective == pytest.approx(direct.stats.objective, rel=1e-5)
     assert np.abs(lifted.q - direct.q).max() <= 1e-3
-    fns = OcpFunctions(p, settings(cls, False))
+    fns = Formulation(p, settings(cls, False))
     nodes = [int(np.argmin(np.abs(lifted.t - t))) for t in np.linspace(0.0, p.T, 11)[1:]]
-    S = np.array([float(fns.singularity_indices()(lifted.q[k])[0]) for k in nodes])
+    S = np.array([float(functions.indices(fns)(lifted.q[k])[0]) for k in nodes])
     assert S.min() >= fns.singularity_threshold * (1 - 1e-6), (S.min(), fns.singularity_threshold)
 
 
 def test_lifted_rows_are_in_the_stagewise_derivatives():
     """The lifted variables enter their stage call linearly, so the stage-wise derivatives accept
     them (their premises are checked when they are built)."""
-    from rlocp.ocp.solve import stagewise_functions
+    from rlocp.ocp.nlp.solve import stagewise_functions
     p = load_problem(PROBLEMS / "spinning.py")
     st = OcpReducedSettings(N=4, substeps=2, build=BuildSettings(compiled=False))
-    tpl = ReducedOcp(st).build(OcpFunctions(p, st))
+    tpl = ReducedOcp(st).build(Formulation(p, st))
     sw = stagewise_functions(tpl)
     x = ca.DM.ones(tpl.x.numel())
     _, J = sw["jac_g"](x, ca.DM.ones(tpl.p.numel()))

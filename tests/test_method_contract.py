@@ -18,7 +18,7 @@ from rlocp import registry
 from rlocp.errors import InputError, WarmStartUnavailable
 from rlocp.method import Method
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
-from rlocp.ocp.progress import report_progress
+from rlocp.ocp.nlp.progress import report_progress
 from rlocp.problem import load_problem
 from rlocp.registry import get_method, resolve_warm_start
 from rlocp.results import PlanResult
@@ -127,13 +127,13 @@ def test_an_unknown_or_self_warm_start_is_one_line(warm, needle):
 def test_an_unusable_initial_plan_falls_back_to_the_interpolation():
     """A failed plan raises WarmStartUnavailable where it is found unusable; the OCP then starts
     from the interpolation and says so in its result."""
-    from rlocp.ocp.guess import plan_guess  # noqa: PLC0415
-    from rlocp.ocp.stages import OcpFunctions  # noqa: PLC0415
+    from rlocp.ocp.transcription.guess import plan_guess  # noqa: PLC0415
+    from rlocp.ocp.formulation.formulation import Formulation  # noqa: PLC0415
     problem = load_problem(PROBLEMS / "stationary.py")
     st = OcpReducedSettings(**TINY_OCP)
     failed = _rest_plan(problem, "task-level", success=False)
     with pytest.raises(WarmStartUnavailable, match="made to fail"):
-        plan_guess(OcpFunctions(problem, st), np.linspace(0.0, problem.T, st.N + 1), failed)
+        plan_guess(Formulation(problem, st), np.linspace(0.0, problem.T, st.N + 1), failed)
     plan = ReducedOcp(st).run(problem, initial_plan=failed)
     assert plan.stats.warm_start == "interpolation"
     assert "initial plan unusable (task-level failed: made to fail); used the interpolation" in plan.message
@@ -192,7 +192,7 @@ def test_the_grid_continuation_builds_one_interpolation(monkeypatch, problem_fil
     """From no plan, ``N > coarse_N``: the first grid's interpolation is the only one (one IK),
     unless that grid fails; then the run starts from the interpolation at N, and says so. On the
     planar model and on the dual UR5."""
-    import rlocp.ocp.guess as guess_module
+    import rlocp.ocp.transcription.guess as guess_module
     problem = load_problem(PROBLEMS / problem_file)
     iterations = {} if first_grid_converges else {"max_iter": 2}
     st = OcpReducedSettings(N=8, substeps=1, build=BuildSettings(compiled=False),

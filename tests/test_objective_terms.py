@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import OcpReducedSettings, OcpSettings
-from rlocp.ocp.full import full_interval
-from rlocp.ocp.kinematic import KinematicReduced, rate_square_mean
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.transcription.full import full_interval
+from rlocp.ocp.transcription.kinematic import KinematicReduced, rate_square_mean
+from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
@@ -29,7 +29,7 @@ def test_rate_square_mean_is_the_exact_mean_over_the_piece():
 
 
 def _costs(problem, settings_cls, weights, make_interval, args):
-    fns = OcpFunctions(problem, settings_cls(objective=weights))
+    fns = Formulation(problem, settings_cls(objective=weights))
     F = make_interval(fns)
     return float(F(*args(fns))[-1])
 
@@ -59,7 +59,7 @@ def test_rate_term_adds_to_the_energy_in_both_transcriptions(name):
     assert both == pytest.approx(e + w * want_rate, rel=1e-10)
 
     q = p.robot.configuration(phi)
-    nb = OcpFunctions(p, OcpSettings()).sizes.nb
+    nb = Formulation(p, OcpSettings()).sizes.nb
     v = np.concatenate([np.zeros(nb), dphi])
     a = np.concatenate([rng.normal(scale=0.01, size=nb), u])
 

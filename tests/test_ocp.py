@@ -15,7 +15,8 @@ import pytest
 
 from rlocp.errors import InputError
 from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.formulation import functions
 from rlocp.problem import load_problem
 from rlocp.registry import get_method
 from rlocp.results import STATUS_SOLVER_FAILED
@@ -40,12 +41,12 @@ def test_reduced_samples_are_free_floating_inverse_dynamics(spinning):
     """The reduced model's samples (its plans' decoding): τ applied with zero base wrench gives
     back φ̈ (numeric ABA), reactionless rates with its base velocity give zero momentum, and the base keeps the system
     CoM where it was at t = 0."""
-    from rlocp.ocp.kinematic import KinematicReduced
-    fns = OcpFunctions(spinning, OcpReducedSettings())
+    from rlocp.ocp.transcription.kinematic import KinematicReduced
+    fns = Formulation(spinning, OcpReducedSettings())
     rng = np.random.default_rng(1)
     phi = np.asarray(spinning.phi0) + rng.normal(scale=0.3, size=6)
     dphi, ddphi = rng.normal(scale=0.02, size=6), rng.normal(scale=1e-3, size=6)
-    H = np.atleast_2d(np.asarray(fns.reaction_map(fns.phi_to_q()(phi))))
+    H = np.atleast_2d(np.asarray(fns.reaction_map(functions.q_of_phi0(fns)(phi))))
     dphi = dphi - H.T @ np.linalg.solve(H @ H.T, H @ dphi)  # reactionless (3b), as the OCP's rates are
     q, v, tau, _ = (np.asarray(a).ravel() for a in KinematicReduced(fns).samples(phi, dphi, ddphi, fns.base_values()))
     model, data = spinning.robot.model, spinning.robot.model.createData()
@@ -61,7 +62,7 @@ def test_reaction_map_is_the_schur_form_of_3b(name):
     (numeric Pinocchio) at random configurations, planar and spatial."""
     from rlocp.dynamics.numeric import NumericModel
     p = load_problem(PROBLEMS / f"{name}.py")
-    fns, nm = OcpFunctions(p, OcpReducedSettings()), NumericModel(p.robot)
+    fns, nm = Formulation(p, OcpReducedSettings()), NumericModel(p.robot)
     rng = np.random.default_rng(5)
     for _ in range(5):
         q = pin.integrate(p.robot.model, p.q0, rng.normal(scale=0.3, size=p.robot.nv))
@@ -76,7 +77,7 @@ def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
     acceleration back through numeric ``pinocchio.aba`` (an unactuated base); its end state is
     ``pinocchio.integrate`` of the constant-acceleration motion to second order in the step (the
     chart's retraction is first-order equal to it)."""
-    from rlocp.ocp.full import full_interval
+    from rlocp.ocp.transcription.full import full_interval
     p = load_problem(PROBLEMS / f"{name}.py")
     model, data = p.robot.model, p.robot.model.createData()
     nb, nv = p.robot.nb, p.robot.nv
@@ -84,7 +85,7 @@ def test_full_interval_is_numeric_rnea_at_the_midpoint(name):
     q = pin.integrate(model, p.q0, rng.normal(scale=0.1, size=nv))
     v = rng.normal(scale=0.05, size=nv)
     ddphi, h = rng.normal(scale=0.01, size=nv - nb), 0.5
-    fns = OcpFunctions(p, OcpSettings())
+    fns = Formulation(p, OcpSettings())
     F = full_interval(fns)
     retract = lambda qq, d: np.asarray(fns.chart.retract(qq, d)).ravel()  # noqa: E731
     ab = np.zeros(nb)
@@ -118,9 +119,9 @@ def test_clearance_function_matches_simulator_geometry(spinning):
     def point_segment_distance(p, a, b):
         return capsule_clearance(a, b, Sphere(0.0), p, None)
     st = OcpSettings(clearance_margin=0.0)
-    fns = OcpFunctions(spinning, st)
+    fns = Formulation(spinning, st)
     q = spinning.q0
-    _, _, clear = fns.node_constraints()(q, np.zeros(9))
+    _, _, clear = functions.path_at(fns)(q, np.zeros(9))
     nm_P = [np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel()[:2] for a in spinning.robot.arms for f in a.link_frames]
     c, r = np.asarray(spinning.target.center), spinning.target.radius
     d = []
@@ -197,7 +198,7 @@ def test_progress_lines_from_the_iterations(spinning):
     closing line with Ipopt's status and iteration count; outside, none (the solver and its
     reporter are reused by the second run)."""
     import re
-    from rlocp.ocp.progress import report_progress
+    from rlocp.ocp.nlp.progress import report_progress
     st = OcpReducedSettings(N=5, solver=SolverSettings(ipopt_options={"max_iter": 3}, retry=False))
     lines = []
     with report_progress(lines.append, every=0.0):

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings, FullOcp, ReducedOcp, SolverSettings
-from rlocp.ocp.compiled import OPTIMIZE_UP_TO, CompileWarning, cache_dir, resolve_flags, stage_instructions
-from rlocp.ocp.stages import OcpFunctions
-from rlocp.ocp.template import clear_templates
+from rlocp.ocp.nlp.compiled import OPTIMIZE_UP_TO, CompileWarning, cache_dir, resolve_flags, stage_instructions
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.nlp.template import clear_templates
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
@@ -208,7 +208,7 @@ def test_one_built_solver_serves_two_targets(warm_cache, spinning, cls):
 
 def test_node_parameters_carry_the_target_pose(spinning):
     """The node parameters hold the target's pose at each node time (a rotating frame)."""
-    fns = OcpFunctions(spinning, OcpSettings(**SMALL))
+    fns = Formulation(spinning, OcpSettings(**SMALL))
     t = np.linspace(0.0, spinning.T, 5)
     vals = fns.node_values(t)
     for j, tj in enumerate(t):
@@ -275,14 +275,14 @@ def test_one_built_solver_serves_two_spatial_targets(cache):
 def test_the_template_cache_drops_the_least_recently_used(spinning, monkeypatch):
     """With room for two templates, a third drops the least recently used one; a hit counts as a
     use. One of them is the dual UR5's."""
-    import rlocp.ocp.template as template
+    import rlocp.ocp.nlp.template as template
     monkeypatch.setattr(template, "MAX_TEMPLATES", 2)
     clear_templates()
     ur5 = load_problem(PROBLEMS / "ur5_pair.py")
 
     def get(problem, N):
         st = OcpReducedSettings(N=N, solver=SolverSettings(coarse_N=None))
-        return ReducedOcp(st).template(OcpFunctions(problem, st))
+        return ReducedOcp(st).template(Formulation(problem, st))
 
     a, reused = get(spinning, 3)
     assert not reused
@@ -321,10 +321,10 @@ def test_the_automatic_flags_optimize_small_stage_functions_only(monkeypatch, sp
     choice, and explicit flags override both."""
     import casadi as ca
     from types import SimpleNamespace
-    from rlocp.ocp.stagewise import StageCalls
+    from rlocp.ocp.nlp.stagewise import StageCalls
     monkeypatch.delenv("RLOCP_COMPILER_FLAGS", raising=False)
     st = replace(OcpReducedSettings(), **SMALL)
-    tpl, _ = ReducedOcp(st).template(OcpFunctions(spinning, ReducedOcp(st).resolve_settings(spinning)))
+    tpl, _ = ReducedOcp(st).template(Formulation(spinning, ReducedOcp(st).resolve_settings(spinning)))
     assert 0 < stage_instructions(tpl) <= OPTIMIZE_UP_TO
     assert resolve_flags(None, tpl) == "-O2"
     z = ca.SX.sym("z")

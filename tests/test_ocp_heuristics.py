@@ -25,7 +25,7 @@ def test_refinement_shrinks(spinning):
 
     Each refined grid starts from the coarser optimum. With a fixed tip margin at every node
     before T, N = 100 started 7 mm inside it at T − h and ended Infeasible_Problem_Detected; the
-    tip margin now shrinks over the last seconds (``OcpFunctions.tip_margins``), independently of
+    tip margin now shrinks over the last seconds (``Formulation.tip_margins``), independently of
     N (docs/notes/ocp-measurements.md, "Open after issue 9")."""
     costs, finals, plan = [], [], None
     for N in (50, 100, 200):

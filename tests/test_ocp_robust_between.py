@@ -16,9 +16,9 @@ import pytest
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.ocp import BuildSettings, OcpReducedSettings, SolverSettings
 from rlocp.ocp.between import interval_minima, raised_thresholds
-from rlocp.ocp.reduced import ReducedOcp
-from rlocp.ocp.stages import OcpFunctions
-from rlocp.ocp.template import clear_templates
+from rlocp.ocp.methods import ReducedOcp
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.nlp.template import clear_templates
 from rlocp.problem import load_problem
 from rlocp.simulation import compute_metrics, simulate
 
@@ -68,7 +68,7 @@ def test_singularity_bound_holds_between_the_nodes(spinning_coarse):
 def test_raised_thresholds_lift_the_nodes_around_a_dip():
     """A dip of d in interval 2 of 4 raises nodes 2 and 3 by 1.25·d and no other."""
     p = load_problem(PROBLEMS / "spinning.py")
-    fns = OcpFunctions(p, OcpReducedSettings(N=4, gjm_bound=False))
+    fns = Formulation(p, OcpReducedSettings(N=4, gjm_bound=False))
     T = float(p.T)
     t = np.linspace(0.0, T, 41)
     thr = fns.singularity_threshold

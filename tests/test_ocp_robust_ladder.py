@@ -14,7 +14,7 @@ import pytest
 from rlocp import store
 from rlocp.errors import InputError
 from rlocp.ocp import BuildSettings, OcpReducedSettings, SolverSettings
-from rlocp.ocp.reduced import ReducedOcp
+from rlocp.ocp.methods import ReducedOcp
 from rlocp.problem import load_problem
 from rlocp.simulation import compute_metrics, simulate
 

@@ -16,8 +16,9 @@ from rlocp.dynamics.clearance import capsule_clearance, tip_cut_fraction
 from rlocp.errors import InputError
 from rlocp.models.shapes import Sphere
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
-from rlocp.ocp.stages import OcpFunctions
-from rlocp.ocp.template import clear_templates
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.nlp.template import clear_templates
+from rlocp.ocp.formulation import functions
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
@@ -122,12 +123,12 @@ def test_clearance_counts_the_capsule_radius():
     at random poses, link by link (no margin; the grasping tip as its own segment)."""
     p = load_problem(PROBLEMS / "ur5_pair.py")
     assert all(a.link_radius > 0 for a in p.robot.arms)
-    fns = OcpFunctions(p, OcpSettings(clearance_margin=0.0))
+    fns = Formulation(p, OcpSettings(clearance_margin=0.0))
     rng = np.random.default_rng(3)
     c, R = np.asarray(p.target.center), p.target.radius
     for _ in range(5):
         q = p.robot.configuration(np.asarray(p.phi0) + rng.normal(scale=0.3, size=p.robot.n_phi))
-        _, _, clear = fns.node_constraints(final=True)(q, np.zeros(p.robot.nv))
+        _, _, clear = functions.path_at(fns, final=True)(q, np.zeros(p.robot.nv))
         clear = np.asarray(clear).ravel()
         want = []
         for arm in p.robot.arms:
@@ -146,16 +147,16 @@ def test_bounds_are_scale_free():
     """Default bounds are 1 % of the start pose's indices, on the planar and the spatial model."""
     for name in ("spinning", "ur5_pair"):
         p = load_problem(PROBLEMS / f"{name}.py")
-        fns = OcpFunctions(p, OcpReducedSettings())
-        assert fns.singularity_threshold == pytest.approx(0.01 * fns.start_S)
-        np.testing.assert_allclose(fns.gjm_thresholds, 0.01 * fns.start_gjm)
+        fns = Formulation(p, OcpReducedSettings())
+        assert fns.singularity_threshold == pytest.approx(0.01 * fns.start.S)
+        np.testing.assert_allclose(fns.gjm_thresholds, 0.01 * fns.start.gjm)
 
 
 def test_start_pose_violating_a_bound_is_one_line():
     p = load_problem(PROBLEMS / "ur5_pair.py")
-    fns = OcpFunctions(p, OcpReducedSettings())
+    fns = Formulation(p, OcpReducedSettings())
     with pytest.raises(InputError, match="below singularity_threshold") as exc:
-        ReducedOcp(OcpReducedSettings(N=5, singularity_threshold=10 * fns.start_S)).run(p)
+        ReducedOcp(OcpReducedSettings(N=5, singularity_threshold=10 * fns.start.S)).run(p)
     assert "\n" not in str(exc.value)
     with pytest.raises(InputError, match="below gjm_threshold"):
         ReducedOcp(OcpReducedSettings(N=5, gjm_threshold=1.0)).run(p)
@@ -169,10 +170,10 @@ def test_start_pose_violating_a_bound_is_one_line():
 def test_default_approach_axis_follows_the_tool():
     """UR5's tool0 (and its TCP offset) approaches along its z axis; the paper's EE along x."""
     p = load_problem(PROBLEMS / "ur5_pair.py")
-    for ax in OcpFunctions(p, OcpReducedSettings()).approach_axes:
+    for ax in Formulation(p, OcpReducedSettings()).approach_axes:
         np.testing.assert_allclose(ax, [0.0, 0.0, 1.0], atol=1e-9)
     p = load_problem(PROBLEMS / "spinning.py")
-    for ax in OcpFunctions(p, OcpReducedSettings()).approach_axes:
+    for ax in Formulation(p, OcpReducedSettings()).approach_axes:
         np.testing.assert_allclose(ax, [1.0, 0.0, 0.0], atol=1e-9)
 
 
@@ -181,9 +182,9 @@ def test_xarm7_pair_validates_and_builds():
     build, and its simulation's damping suits its light wrist (problems/xarm7_pair.py)."""
     p = load_problem(PROBLEMS / "xarm7_pair.py")
     assert p.robot.n_phi == 14
-    fns = OcpFunctions(p, p.settings_for("ocp-reduced"))
-    assert fns.start_S > fns.singularity_threshold > 0
-    assert np.all(fns.start_gjm > fns.gjm_thresholds)
+    fns = Formulation(p, p.settings_for("ocp-reduced"))
+    assert fns.start.S > fns.singularity_threshold > 0
+    assert np.all(fns.start.gjm > fns.gjm_thresholds)
     assert p.simulation.kd < 1.0
 
 

@@ -10,7 +10,8 @@ import pytest
 from rlocp.dynamics.clearance import tip_cut_fraction
 from rlocp.dynamics.quantities import NumpyOps
 from rlocp.ocp import OcpReducedSettings, ReducedOcp, SolverSettings
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.formulation import functions
 from rlocp.problem import load_problem
 from rlocp.simulation import simulate
 from rlocp.simulation.metrics import compute_metrics
@@ -28,14 +29,14 @@ def test_node_clearance_uses_the_pose_at_the_node_time(tumbling):
     the body frame at ``target.pose(t)``; at two times the box has turned, so they differ."""
     p = tumbling
     st = OcpReducedSettings(clearance_margin=0.01)
-    fns = OcpFunctions(p, st)
+    fns = Formulation(p, st)
     q = p.q0
     out = []
     for t in (0.0, 0.5 * p.T):
-        _, _, clear = fns.node_constraints(False, t)(q, np.zeros(p.robot.nv))
+        _, _, clear = functions.path_at(fns, False, t)(q, np.zeros(p.robot.nv))
         c, R = p.target.pose(t)
         want = []
-        for arm, lengths in zip(p.robot.arms, fns.link_lengths):
+        for arm, lengths in zip(p.robot.arms, fns.start.link_lengths):
             P = [R.T @ (np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel() - c) for f in arm.link_frames]
             need = arm.link_radius + st.clearance_margin
             for j in range(len(P) - 1):

@@ -234,7 +234,7 @@ def test_progress_lines_are_labelled_per_grid_and_close_with_ipopts_count(bounds
     closing line gives Ipopt's own count, with the number of calls when the two differ."""
     import casadi as ca  # noqa: PLC0415
 
-    from rlocp.ocp.progress import IterationReporter, finish, rebind, solve_label  # noqa: PLC0415
+    from rlocp.ocp.nlp.progress import IterationReporter, finish, rebind, solve_label  # noqa: PLC0415
     x = ca.SX.sym("x", 2)
     nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, "g": x[0] ** 2 + x[1] ** 2}
     lines: list[str] = []

@@ -1,4 +1,4 @@
-"""Stage-wise derivatives (issue 10, :mod:`rlocp.ocp.stagewise`): the constraint Jacobian and the
+"""Stage-wise derivatives (issue 10, :mod:`rlocp.ocp.nlp.stagewise`): the constraint Jacobian and the
 Hessian of the Lagrangian built stage by stage equal CasADi's derivatives of the whole NLP, on the
 planar paper model and on the dual UR5, for both transcriptions; a transcription that breaks the
 premises (inputs affine in the decisions, the NLP linear in the stage outputs) is refused."""
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import FullOcp, ReducedOcp
-from rlocp.ocp.guess import interpolation_guess
-from rlocp.ocp.solve import stagewise_functions
-from rlocp.ocp.stages import OcpFunctions
-from rlocp.ocp.stagewise import StageCalls, stagewise_derivatives
+from rlocp.ocp.transcription.guess import interpolation_guess
+from rlocp.ocp.nlp.solve import stagewise_functions
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.nlp.stagewise import StageCalls, stagewise_derivatives
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
@@ -31,7 +31,7 @@ def _template_at_random_point(name: str, cls, N: int, substeps: int, seed: int =
     st = replace(base, N=N, substeps=substeps, build=replace(base.build, compiled=False),
                  solver=replace(base.solver, coarse_N=None, warm_start=None))
     method = cls(st)
-    fns = OcpFunctions(problem, st)
+    fns = Formulation(problem, st)
     tpl = method.build(fns)
     vals = method.values(fns, tpl, interpolation_guess(fns, np.linspace(0.0, float(problem.T), N + 1)))
     rng = np.random.default_rng(seed)
@@ -71,7 +71,7 @@ def test_threaded_maps_give_the_same_derivatives():
     for a, b in ((one["jac_g"](x, vals.p)[1], two["jac_g"](x, vals.p)[1]),
                  (one["hess_lag"](x, vals.p, 0.7, lam_g), two["hess_lag"](x, vals.p, 0.7, lam_g))):
         assert np.array_equal(_dense(a), _dense(b))
-    from rlocp.ocp.solve import solver_for
+    from rlocp.ocp.nlp.solve import solver_for
     s1, _, i1 = solver_for(tpl, {"max_iter": 0}, False, True, threads=1)
     s2, _, i2 = solver_for(tpl, {"max_iter": 0}, False, True, threads=2)
     assert s1 is not s2 and (i1["threads"], i2["threads"]) == (1, 2)
@@ -96,7 +96,7 @@ def test_threads_setting_resolves_and_is_validated(monkeypatch):
 
 def test_derivatives_setting_chooses_the_solver_derivatives():
     tpl, vals, _, _ = _template_at_random_point("spinning", ReducedOcp, 4, 2)
-    from rlocp.ocp.solve import solver_for
+    from rlocp.ocp.nlp.solve import solver_for
     _, _, info_sw = solver_for(tpl, {"max_iter": 0}, False, True, derivatives="stagewise")
     _, _, info_gr = solver_for(tpl, {"max_iter": 0}, False, True, derivatives="graph")
     assert (info_sw["derivatives"], info_gr["derivatives"]) == ("stagewise", "graph")
@@ -149,7 +149,7 @@ def test_planar_spinning_solves_with_stagewise_derivatives_compiled(tmp_path, mo
     compiled path: accepted in the forward simulation, and the objectives equal those of the
     whole-graph derivatives (the same optimum, by another round-off path)."""
     from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings
-    from rlocp.ocp.template import clear_templates
+    from rlocp.ocp.nlp.template import clear_templates
     from ocp_checks import check
     monkeypatch.setenv("RLOCP_CACHE_DIR", str(tmp_path))
     spinning = load_problem(PROBLEMS / "spinning.py")

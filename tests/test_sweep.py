@@ -51,7 +51,7 @@ def small_sweep(tmp_path_factory):
     args = ["sweep", str(problem_file), "--vary", "spin=0.02:0.06:3", "--methods",
             "task-level,strategy-a,ocp-reduced", "--workers", "2", "--out", str(out), "--no-progress"]
     with pytest.MonkeyPatch.context() as mp:
-        # the interpreted solver: compiling the NLP to C (rlocp.ocp.compiled) took 6 min per worker
+        # the interpreted solver: compiling the NLP to C (rlocp.ocp.nlp.compiled) took 6 min per worker
         # on a loaded 2-core machine, and this test is about the sweep, not the solver; the
         # workers inherit the environment
         mp.setenv("RLOCP_COMPILE", "0")

@@ -13,7 +13,8 @@ from rlocp.dynamics.clearance import arm_margins, capsule_clearance, tip_cut_fra
 from rlocp.dynamics.quantities import NumpyOps
 from rlocp.models.shapes import Sphere
 from rlocp.ocp import OcpSettings
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.formulation.formulation import Formulation
+from rlocp.ocp.formulation import functions
 from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
@@ -36,7 +37,7 @@ def test_tip_radius_share_is_one_from_the_tip_length_and_c1():
 def _tip_rows(fns, p, q, grapple):
     """The two grasping-tip rows of a node before T, with the given grapple points (world)."""
     pts = [[np.asarray(fns.sym[f"placement_{f}"](q)[0]).ravel() for f in a.link_frames] for a in p.robot.arms]
-    rows = np.array(arm_margins(p.robot.arms, pts, fns.link_lengths, fns.shape, np.asarray(p.target.center, float),
+    rows = np.array(arm_margins(p.robot.arms, pts, fns.start.link_lengths, fns.shape, np.asarray(p.target.center, float),
                                 np.eye(3), fns.shape.size_vector(), 0.0, [np.asarray(g, float) for g in grapple],
                                 0.0, False, ops=NumpyOps), dtype=float)
     per_arm = len(rows) // p.robot.n_arms
@@ -48,7 +49,7 @@ def test_tip_keeps_its_full_radius_away_from_its_grapple_point(name):
     """From tip_length on, the tip row is the simulator's capsule clearance with the full link
     radius; at the grapple point itself, the clearance of the bare segment (radius 0)."""
     p = load_problem(PROBLEMS / f"{name}.py")
-    fns = OcpFunctions(p, OcpSettings(clearance_margin=0.0))
+    fns = Formulation(p, OcpSettings(clearance_margin=0.0))
     Rt = p.target.radius
     rng = np.random.default_rng(5)
     for _ in range(4):
@@ -96,9 +97,9 @@ def test_one_node_function_gives_the_inner_and_the_final_rows(name):
     with every grasping-tip row lifted by ``tip_offset`` (so it holds at any pose)."""
     from rlocp.ocp import ReducedOcp
     p = load_problem(PROBLEMS / f"{name}.py")
-    fns = OcpFunctions(p, p.settings_for("ocp-reduced") or ReducedOcp.settings_class())
-    one = fns.node_constraints_p(lift=False)
-    inner, final = fns.node_constraints_p(False, lift=False), fns.node_constraints_p(True, lift=False)
+    fns = Formulation(p, p.settings_for("ocp-reduced") or ReducedOcp.settings_class())
+    one = functions.path(fns, lift=False)
+    inner, final = functions.path(fns, False, lift=False), functions.path(fns, True, lift=False)
     rng = np.random.default_rng(7)
     T = float(p.T)
     for _ in range(3):

@@ -1,6 +1,6 @@
 """The OCPs' stage Functions drop the base translation where the physics does not see it.
 
-``OcpFunctions.untranslated`` zeroes the base translation before the momentum maps, the generalized
+``Formulation.untranslated`` zeroes the base translation before the momentum maps, the generalized
 Jacobian, the singularity measures and RNEA are evaluated (a free-floating system in zero gravity
 does not change under a translation of the whole), and the symbolic layer takes ``Jg`` and ``H̃bm``
 from the centroidal map. These tests check both premises against numeric Pinocchio's CRBA form, on
@@ -15,8 +15,8 @@ import pinocchio as pin
 import pytest
 
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.ocp.kinematic import KinematicReduced
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.transcription.kinematic import KinematicReduced
+from rlocp.ocp.formulation.formulation import Formulation
 from rlocp import load_problem
 
 from conftest import PROBLEMS, random_configurations
@@ -28,7 +28,7 @@ INVARIANT = ("Jg", "H_bm_tilde", "H_bh_tilde", "gjm_index", "S")
 def fns(request):
     problem = load_problem(PROBLEMS / f"{request.param}.py")
     from rlocp.ocp import ReducedOcp  # noqa: PLC0415
-    return OcpFunctions(problem, problem.settings_for("ocp-reduced") or ReducedOcp.settings_class())
+    return Formulation(problem, problem.settings_for("ocp-reduced") or ReducedOcp.settings_class())
 
 
 def _translated(robot, q, shift):

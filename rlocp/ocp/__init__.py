@@ -1,13 +1,14 @@
-"""Reactionless capture as optimal control: transcriptions ``ocp`` and ``ocp-reduced``.
+"""Reactionless capture as optimal control: the methods ``ocp`` and ``ocp-reduced``.
 
-Importing this package registers both methods (:mod:`rlocp.registry`). Layers:
-:mod:`~rlocp.ocp.stages` (SX Functions per interval and node) → :mod:`~rlocp.ocp.full` and
-:mod:`~rlocp.ocp.reduced` (transcriptions) → :mod:`~rlocp.ocp.solve` (thin Ipopt wrapper).
-docs/ocp.md describes the formulations.
+Importing this package registers both methods (:mod:`rlocp.registry`). Layers, top down:
+:mod:`~rlocp.ocp.methods` and :mod:`~rlocp.ocp.base` (the method contract: guess, solve, retry
+ladder, between-node re-solve) → :mod:`~rlocp.ocp.transcription` (the grid: ``full``, ``reduced``,
+guesses) → :mod:`~rlocp.ocp.formulation` (the problem's constants, parameter layouts and named SX
+Functions) → :mod:`~rlocp.ocp.nlp` (template, assembly, stage-wise derivatives, compiled cache,
+Ipopt). docs/ocp.md describes the formulations; docs/architecture.md the folders.
 """
 
+from rlocp.ocp.methods import FullOcp, ReducedOcp
 from rlocp.ocp.settings import BuildSettings, OcpReducedSettings, OcpSettings, SolverSettings
-from rlocp.ocp.full import FullOcp
-from rlocp.ocp.reduced import ReducedOcp
 
 __all__ = ["OcpSettings", "OcpReducedSettings", "SolverSettings", "BuildSettings", "FullOcp", "ReducedOcp"]

@@ -8,15 +8,15 @@ A method is built as ``Cls(settings)`` and run as ``Cls(settings).run(problem, i
    :class:`rlocp.errors.InputError`, one line);
 2. without ``initial_plan``, the ``warm_start`` setting gives it
    (:func:`rlocp.registry.resolve_warm_start`, which runs that method and says so in one line);
-3. the stage Functions are built (:class:`rlocp.ocp.stages.OcpFunctions`), and the initial guess
-   is made from ``initial_plan`` (:func:`rlocp.ocp.guess.usable_plan_guess`); from the interpolation
+3. the formulation is built (:class:`rlocp.ocp.formulation.formulation.Formulation`), and the
+   initial guess is made from ``initial_plan`` (:func:`rlocp.ocp.transcription.guess.usable_plan_guess`); from the interpolation
    (no plan, or an unusable one) by grid continuation (``coarse_N``: solves at N = 25, 50, ...
    below N, each from the last);
-4. the subclass transcribes the problem into a parametrized :class:`rlocp.ocp.template.NlpTemplate`
+4. the subclass's transcription (:mod:`rlocp.ocp.methods`) transcribes the problem into a parametrized :class:`rlocp.ocp.nlp.template.NlpTemplate`
    (:meth:`OcpMethod.build`), once per robot and structure in a process, and fills the numbers of
    this problem (:meth:`OcpMethod.values`: guess, bounds, parameters);
-5. Ipopt solves it (:func:`rlocp.ocp.solve.solve_template`), compiled and cached on disk unless
-   ``compiled`` is off (:mod:`rlocp.ocp.compiled`);
+5. Ipopt solves it (:func:`rlocp.ocp.nlp.solve.solve_template`), compiled and cached on disk unless
+   ``compiled`` is off (:mod:`rlocp.ocp.nlp.compiled`);
 6. the solution is decoded into a :class:`rlocp.results.PlanResult` on the grid of the RK4
    substeps (K = N·substeps + 1), with ``tau_ff``, the task velocities and S.
 
@@ -33,13 +33,14 @@ import numpy as np
 from rlocp.method import Method
 from rlocp.registry import resolve_warm_start
 from rlocp.ocp.between import raised_thresholds
+from rlocp.ocp.formulation import functions
+from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.ladder import attempt_record, cpu_limit, diagnosis, earliest_violation
-from rlocp.ocp.guess import interpolation_guess, plan_guess, usable_plan_guess
+from rlocp.ocp.nlp.progress import note, solve_label
+from rlocp.ocp.nlp.solve import BUILD_KEYS, SUCCESS_STATUSES, solve_template
+from rlocp.ocp.nlp.template import NlpTemplate, NlpValues, template_for
 from rlocp.ocp.settings import OcpSettings
-from rlocp.ocp.progress import note, solve_label
-from rlocp.ocp.solve import BUILD_KEYS, SUCCESS_STATUSES, solve_template
-from rlocp.ocp.template import NlpTemplate, NlpValues, template_for
-from rlocp.ocp.stages import OcpFunctions
+from rlocp.ocp.transcription.guess import interpolation_guess, plan_guess, usable_plan_guess
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
 
@@ -100,19 +101,19 @@ class OcpMethod(Method):
     name = "ocp"
     kind = "ocp"
 
-    def build(self, fns: OcpFunctions) -> NlpTemplate:  # pragma: no cover - abstract
-        """Build the parametrized NLP from the stage Functions (see the subclasses)."""
+    def build(self, form: Formulation) -> NlpTemplate:  # pragma: no cover - abstract
+        """Build the parametrized NLP from the formulation (the subclass's transcription)."""
         raise NotImplementedError
 
-    def values(self, fns: OcpFunctions, tpl: NlpTemplate, guess) -> NlpValues:  # pragma: no cover - abstract
-        """The numbers of ``fns``'s problem for ``tpl`` (see the subclasses)."""
+    def values(self, form: Formulation, tpl: NlpTemplate, guess) -> NlpValues:  # pragma: no cover - abstract
+        """The numbers of ``form``'s problem for ``tpl`` (the subclass's transcription)."""
         raise NotImplementedError
 
-    def template(self, fns: OcpFunctions) -> tuple[NlpTemplate, bool]:
-        """The NLP template for ``fns``: this process's, if one was built for the same robot and
-        structure (:func:`rlocp.ocp.template.template_for`), else a new one; and whether it was
+    def template(self, form: Formulation) -> tuple[NlpTemplate, bool]:
+        """The NLP template for ``form``: this process's, if one was built for the same robot and
+        structure (:func:`rlocp.ocp.nlp.template.template_for`), else a new one; and whether it was
         reused."""
-        return template_for(self.name, fns, lambda: self.build(fns))
+        return template_for(form.structure_key(self.name), form.robot, lambda: self.build(form))
 
     def run(self, problem, initial_plan: PlanResult | None = None,
             fallback_plans: tuple = ()) -> PlanResult:
@@ -136,20 +137,20 @@ class OcpMethod(Method):
         if initial_plan is None:
             initial_plan, st = resolve_warm_start(problem, self.name, st, log=note)
         t_warm = time.perf_counter() - t0
-        fns = OcpFunctions(problem, st)
-        tpl, reused = self.template(fns)
+        form = Formulation(problem, st)
+        tpl, reused = self.template(form)
         t = np.linspace(0.0, float(problem.T), st.N + 1)
         t_g = time.perf_counter()
         continuation = []
-        guess, unusable = usable_plan_guess(fns, self.guess_times(st, float(problem.T)), initial_plan)
+        guess, unusable = usable_plan_guess(form, self.guess_times(st, float(problem.T)), initial_plan)
         if guess is None and st.solver.coarse_N is not None and st.N > st.solver.coarse_N:
-            guess, continuation = self._continuation(problem, fns, t)
+            guess, continuation = self._continuation(problem, form, t)
             guess.note = "; ".join(n for n in (unusable, guess.note) if n)
         elif guess is None:
-            guess = interpolation_guess(fns, t)
+            guess = interpolation_guess(form, t)
             guess.note = unusable
         t_guess = time.perf_counter() - t_g + t_warm
-        values = self.values(fns, tpl, guess)
+        values = self.values(form, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
         refine = guess.source in ("grid-continuation", self.name)  # this method's optimum, another grid
         ipopt = cpu_limit(st.solver.ipopt(warm=guess.source != "interpolation", refine=refine), st.solver.time_budget)
@@ -157,22 +158,22 @@ class OcpMethod(Method):
         out = self._solve(tpl, values, ipopt, problem, st)
         attempts = [attempt_record(guess.source, ipopt, out)]
         if not out.success and st.solver.retry:
-            out, values, guess, attempts = self._ladder(problem, fns, tpl, values, guess, ipopt, out, attempts,
+            out, values, guess, attempts = self._ladder(problem, form, tpl, values, guess, ipopt, out, attempts,
                                                         fallback_plans, t_ladder)
         plan = values.decode(out.x)
-        S, gjm = self._indices(fns, plan["q"])
-        out, plan, S, gjm, rounds = self._hold_between_nodes(fns, tpl, values, out, plan, S, gjm, problem)
+        S, gjm = self._indices(form, plan["q"])
+        out, plan, S, gjm, rounds = self._hold_between_nodes(form, tpl, values, out, plan, S, gjm, problem)
         names = [jn for arm in problem.robot.arms for jn in arm.joint_names]
         shares = rate_bound_shares(plan["v"][:, problem.robot.phi_indices], st.joint_velocity_bounds)
-        xh = self._task_velocities(fns, plan["q"], plan["v"])
+        xh = self._task_velocities(form, plan["q"], plan["v"])
         stats = dict(out.stats, t_setup=t_setup, t_guess=t_guess, t_template=0.0 if reused else tpl.t_build,
                      template_reused=reused, warm_start=guess.source, mu_init=ipopt.get("mu_init"),
                      warm_start_note=guess.note, N=st.N, substeps=st.substeps, method=self.name,
                      continuation=continuation, between_node_rounds=rounds, attempts=attempts,
                      rate_bound_share={n: float(v) for n, v in zip(names, shares) if v > 0},
                      min_singularity_index=float(S.min()), min_gjm_index=float(gjm.min()),
-                     singularity_threshold=fns.singularity_threshold if st.singularity_bound else None,
-                     gjm_thresholds=[float(g) for g in fns.gjm_thresholds] if st.gjm_bound else None,
+                     singularity_threshold=form.singularity_threshold if st.singularity_bound else None,
+                     gjm_thresholds=[float(g) for g in form.gjm_thresholds] if st.gjm_bound else None,
                      **tpl.info, **values.info)
         if out.success:
             status, msg = STATUS_SUCCESS, (f"Ipopt: {out.return_status} in {out.stats['iterations']} iterations, "
@@ -205,11 +206,11 @@ class OcpMethod(Method):
                               flags=st.build.use_flags(), label=solve_label(self.name, st.N),
                               derivatives=st.build.use_derivatives(), threads=st.build.use_threads())
 
-    def _ladder(self, problem, fns, tpl, values, guess, ipopt, out, attempts, fallback_plans, t_ladder):
+    def _ladder(self, problem, form, tpl, values, guess, ipopt, out, attempts, fallback_plans, t_ladder):
         """The retry ladder after a failed first solve (:mod:`rlocp.ocp.ladder`); returns
         ``(out, values, guess, attempts)`` of the first success, else of the attempt with the least
         constraint violation, with every attempt recorded."""
-        st, T = fns.settings, float(problem.T)
+        st, T = form.settings, float(problem.T)
         best = (out, values, guess)
         steps = [("interpolation", None)] if guess.source != "interpolation" else []
         steps += [(p.method, p) for p in fallback_plans if p is not None and p.success]
@@ -224,15 +225,15 @@ class OcpMethod(Method):
                 g, vals = guess, values
                 opts = dict(st.solver.ipopt(warm=guess.source != "interpolation"), mu_strategy="adaptive")
             elif label == "interpolation":
-                g = interpolation_guess(fns, np.linspace(0.0, T, st.N + 1))
-                vals, opts = self.values(fns, tpl, g), st.solver.ipopt()
+                g = interpolation_guess(form, np.linspace(0.0, T, st.N + 1))
+                vals, opts = self.values(form, tpl, g), st.solver.ipopt()
             else:
-                g, why = usable_plan_guess(fns, self.guess_times(st, T), plan)
+                g, why = usable_plan_guess(form, self.guess_times(st, T), plan)
                 if g is None:
                     attempts.append({"guess": label, "return_status": f"skipped: {why}", "iterations": 0,
                                      "t_solve": 0.0})
                     continue
-                vals, opts = self.values(fns, tpl, g), st.solver.ipopt(warm=True)
+                vals, opts = self.values(form, tpl, g), st.solver.ipopt(warm=True)
             opts = cpu_limit(opts, remaining)
             note(f"[{self.name}] Ipopt failed ({attempts[-1]['return_status']}): trying again from "
                  f"{'the first guess with the adaptive barrier' if label == 'adaptive' else label}")
@@ -244,17 +245,17 @@ class OcpMethod(Method):
                 best = (o, vals, g)
         return (*best, attempts)
 
-    def _hold_between_nodes(self, fns, tpl, values, out, plan, S, gjm, problem):
+    def _hold_between_nodes(self, form, tpl, values, out, plan, S, gjm, problem):
         """Re-solve from the solution with the singularity thresholds of the nodes raised around
         every interval where the plan dips below a bound (:mod:`rlocp.ocp.between`), at most
         ``between_node_rounds`` times; a re-solve that fails leaves the last success. Returns
         ``(out, plan, S, gjm, rounds)``, ``rounds`` a record per re-solve."""
         from dataclasses import replace  # noqa: PLC0415
-        st, rounds = fns.settings, []
+        st, rounds = form.settings, []
         for _ in range(st.between_node_rounds):
             if not out.success:
                 break
-            raised, dip = raised_thresholds(fns, tpl.layout.unpack(values.p, "node"), plan["t"], S, gjm)
+            raised, dip = raised_thresholds(form, tpl.layout.unpack(values.p, "node"), plan["t"], S, gjm)
             if raised is None:
                 break
             pv = {name: tpl.layout.unpack(values.p, name) for name, _ in tpl.layout.blocks}
@@ -272,16 +273,16 @@ class OcpMethod(Method):
             # the statistics say how the method's solver was built (its first solve), not the re-solve's
             again.stats.update({k: out.stats[k] for k in BUILD_KEYS if k in out.stats})
             out, plan = again, values.decode(again.x)
-            S, gjm = self._indices(fns, plan["q"])
+            S, gjm = self._indices(form, plan["q"])
         return out, plan, S, gjm, rounds
 
-    def _continuation(self, problem, fns: OcpFunctions, t: np.ndarray):
+    def _continuation(self, problem, form: Formulation, t: np.ndarray):
         """Grid continuation from the interpolation: solve at ``coarse_N``, then at twice that,
         and so on below N, each from the previous solution; return the guess for N from the last
         success (or the interpolation at ``t`` if the first coarse solve fails) and a record per
         solve. The interpolation at N is only built in that case: its IK is the first grid's."""
         from dataclasses import replace  # noqa: PLC0415
-        st, plan, record = fns.settings, None, []
+        st, plan, record = form.settings, None, []
         grid = st.solver.coarse_N
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
@@ -295,10 +296,10 @@ class OcpMethod(Method):
                 break
             plan, grid = trial, 2 * grid
         if plan is None:
-            guess = interpolation_guess(fns, t)
+            guess = interpolation_guess(form, t)
             guess.note = f"grid continuation failed at N = {grid}; started from the interpolation"
             return guess, record
-        out = plan_guess(fns, self.guess_times(st, float(problem.T)), plan)
+        out = plan_guess(form, self.guess_times(st, float(problem.T)), plan)
         out.source = "grid-continuation"  # from the interpolation through the grids in the record
         out.note = "grid continuation from N = " + ", ".join(str(r["N"]) for r in record if r["return_status"] in SUCCESS_STATUSES)
         return out, record
@@ -309,12 +310,12 @@ class OcpMethod(Method):
         return np.linspace(0.0, T, st.N + 1)
 
     @staticmethod
-    def _indices(fns: OcpFunctions, Q: np.ndarray):
-        f = fns.singularity_indices().map(Q.shape[0])
+    def _indices(form: Formulation, Q: np.ndarray):
+        f = functions.indices(form).map(Q.shape[0])
         S, gjm = f(Q.T)
         return np.asarray(S).ravel(), np.asarray(gjm).T
 
     @staticmethod
-    def _task_velocities(fns: OcpFunctions, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
-        f = fns.task_velocity().map(Q.shape[0])
+    def _task_velocities(form: Formulation, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+        f = functions.task_velocity(form).map(Q.shape[0])
         return np.asarray(f(Q.T, V.T)).T

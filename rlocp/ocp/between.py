@@ -1,9 +1,9 @@
 """The singularity bounds between the nodes: find where a plan dips below them, raise the nodes'.
 
-The S and GJM bounds are imposed at the nodes only (:meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`).
+The S and GJM bounds are imposed at the nodes only (:meth:`rlocp.ocp.formulation.functions.path`).
 Where a bound is active the plan rides it at two nodes and sags between them: on
 problems/spinning.py S fell to 0.46 between nodes 2.4 s apart against its bound of 0.59. Each
-node carries its own thresholds as parameters (:meth:`~rlocp.ocp.stages.OcpFunctions.node_values`),
+node carries its own thresholds as parameters (:meth:`~rlocp.ocp.formulation.formulation.Formulation.node_values`),
 so the template stays; :func:`raised_thresholds` lifts the thresholds of the two nodes around every
 interval whose plan dips below the bound by that dip (times ``overshoot``), and the OCP solves
 again from its solution (``OcpSettings.between_node_rounds``).
@@ -47,15 +47,15 @@ def interval_minima(t: np.ndarray, values: np.ndarray, T: float, N: int) -> np.n
     return np.array(out)
 
 
-def raised_thresholds(fns, node_block: np.ndarray, t: np.ndarray, S: np.ndarray, gjm: np.ndarray,
+def raised_thresholds(form, node_block: np.ndarray, t: np.ndarray, S: np.ndarray, gjm: np.ndarray,
                       overshoot: float = OVERSHOOT) -> tuple[np.ndarray | None, float]:
     """The node parameters with raised singularity thresholds, or None if the plan keeps the bounds.
 
     Parameters
     ----------
-    fns : rlocp.ocp.stages.OcpFunctions
+    form : rlocp.ocp.formulation.formulation.Formulation
     node_block : ndarray, shape (node_layout.size, N)
-        The ``node`` parameters of nodes 1..N (:meth:`~rlocp.ocp.stages.OcpFunctions.node_values`).
+        The ``node`` parameters of nodes 1..N (:meth:`~rlocp.ocp.formulation.formulation.Formulation.node_values`).
     t : ndarray, shape (K,)
         The plan's sample times, s.
     S : ndarray, shape (K,)
@@ -72,15 +72,15 @@ def raised_thresholds(fns, node_block: np.ndarray, t: np.ndarray, S: np.ndarray,
     worst : float
         The largest dip below a bound, relative to that bound (0 if none).
     """
-    st, T, N, na = fns.settings, float(fns.problem.T), fns.settings.N, fns.sizes.n_arms
-    thr = fns.node_layout.rows("thresholds").start  # S's threshold, then each arm's GJM threshold
+    st, T, N, na = form.settings, float(form.problem.T), form.settings.N, form.sizes.n_arms
+    thr = form.node_layout.rows("thresholds").start  # S's threshold, then each arm's GJM threshold
     checks = []  # (row of the threshold in a node column, samples, the bound given)
     if st.singularity_bound:
-        checks.append((thr, np.asarray(S, dtype=float), fns.singularity_threshold))
+        checks.append((thr, np.asarray(S, dtype=float), form.singularity_threshold))
     if st.gjm_bound:
         G = np.atleast_2d(np.asarray(gjm, dtype=float))
         for i in range(na):
-            checks.append((thr + 1 + i, G[:, i], float(fns.gjm_thresholds[i])))
+            checks.append((thr + 1 + i, G[:, i], float(form.gjm_thresholds[i])))
     out, worst = np.array(node_block, dtype=float, copy=True), 0.0
     for row, vals, bound in checks:
         dips = bound - interval_minima(t, vals, T, N)

@@ -132,7 +132,7 @@ class SolverSettings:
     ``"ocp-reduced"`` for ``ocp``, None for ``ocp-reduced``.
     It is resolved once, by :func:`rlocp.registry.resolve_warm_start`. An unknown name is an input
     error. If it is None, or its plan fails or does not cover [0, T], the guess is the
-    interpolation of :func:`rlocp.ocp.guess.interpolation_guess`. A heuristic plan that leaves
+    interpolation of :func:`rlocp.ocp.transcription.guess.interpolation_guess`. A heuristic plan that leaves
     the feasible side of a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0
     on the paper's problems) makes a poor guess: Ipopt may then report local infeasibility."""
     coarse_N: int | None = 25
@@ -204,7 +204,7 @@ class BuildSettings:
 
     derivatives: str | None = None
     """How the constraint Jacobian and the Hessian of the Lagrangian are built: ``"stagewise"``,
-    one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.stagewise`;
+    one SX Jacobian and Hessian per stage Function mapped over the grid (:mod:`rlocp.ocp.nlp.stagewise`;
     the NLP itself is not expanded), or ``"graph"``, CasADi's derivatives of the whole NLP (expanded
     to one SX graph with ``expand``). Both are exact, to round-off. None (the default): stage-wise
     for every robot. On the dual UR5 ``ocp-reduced`` took 17 s and 0.34 GB from scratch against
@@ -219,7 +219,7 @@ class BuildSettings:
 
     compiled: bool | None = None
     """Generate C for the NLP and its derivatives, compile it and cache the library on disk
-    (:mod:`rlocp.ocp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
+    (:mod:`rlocp.ocp.nlp.compiled`; ``$RLOCP_CACHE_DIR`` moves the cache). None (the default)
     compiles every robot, once per robot, grid and structural settings; the environment's
     ``RLOCP_COMPILE`` narrows that: ``0`` never compiles, ``planar`` only planar robots. A
     spatial robot's first solve then takes the compile (the dual xArm7's ``ocp-reduced``: 2 min
@@ -230,7 +230,7 @@ class BuildSettings:
     """Flags of the C compiler for ``compiled`` (besides ``-shared -fPIC``). None (the default):
     ``$RLOCP_COMPILER_FLAGS`` if set, else -O2 for small stage Functions (the planar paper model)
     and -O0 for large ones (the spatial dual arms), by
-    :func:`rlocp.ocp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
+    :func:`rlocp.ocp.nlp.compiled.resolve_flags`. On the planar spinning problem -O2 made the
     evaluations about 4× faster (N = 50 × 4: 0.39 → 0.10 s in 19 iterations) for 13 s more of gcc;
     on a spatial arm pair it would add minutes to the first solve (docs/notes/ocp-measurements.md,
     "Compiler flags by size")."""
@@ -266,7 +266,7 @@ class BuildSettings:
 
     def use_flags(self, runtime: RuntimeConfig | None = None) -> str | None:
         """``compiler_flags``, or for None the runtime configuration's (``$RLOCP_COMPILER_FLAGS``);
-        None still: chosen by the NLP's size (:func:`rlocp.ocp.compiled.resolve_flags`)."""
+        None still: chosen by the NLP's size (:func:`rlocp.ocp.nlp.compiled.resolve_flags`)."""
         if self.compiler_flags is not None:
             return self.compiler_flags
         return (runtime or RuntimeConfig.from_environment()).compiler_flags
@@ -345,7 +345,7 @@ class OcpSettings:
     pose, so the default fits any robot."""
     lift_singularity: bool = True
     """Impose the S bound through a lifted variable per node, ``Z = Jg⁺·E_d`` with the equality
-    ``G(q)·Z = B(q)`` (:meth:`rlocp.ocp.stages.OcpFunctions.lifted_singularity`), instead of the
+    ``G(q)·Z = B(q)`` (:func:`rlocp.dynamics.singularity.lifted_singularity`), instead of the
     symbolic inverse of Jg, whose poles make S a rational function of q. From the interpolation
     at N = 25 × 4, ``ocp-reduced`` on the paper's problems took 83 against 122 iterations
     (spinning), 91 against 175 (intermediate), 56 against 76 (stationary) and 98 against 100
@@ -493,5 +493,5 @@ class OcpReducedSettings(OcpSettings):
     N: int = 50
     """Number of shooting intervals on [0, T] (the nodes of the singularity and clearance bounds)."""
     substeps: int = 4
-    """Pieces per interval (:mod:`rlocp.ocp.reduced`): (3b) every T/(N·substeps), 0.6 s at
+    """Pieces per interval (:mod:`rlocp.ocp.transcription.reduced`): (3b) every T/(N·substeps), 0.6 s at
     T = 120 s; with 2 the re-simulated max |ω_base| reached 3.7e-5 rad/s on problems/spinning.py."""

@@ -1,11 +1,11 @@
 """One built NLP for many problems: the parametrized transcription and its values.
 
-A transcription (:mod:`rlocp.ocp.reduced`, :mod:`rlocp.ocp.full`) builds an
+A transcription (:mod:`rlocp.ocp.transcription.reduced`, :mod:`rlocp.ocp.transcription.full`) builds an
 :class:`NlpTemplate` once per robot and settings: decision vector ``x``, parameter vector ``p``
 (the start, the target's pose at every node, the grapple points at T, the capture time, the
 bounds actually imposed and the scales), objective and constraints, all MX. For each problem it
 fills an :class:`NlpValues` (guess, bounds, ``p``) numerically. One solver, interpreted or
-compiled (:mod:`rlocp.ocp.compiled`), then serves every problem with the same robot and settings;
+compiled (:mod:`rlocp.ocp.nlp.compiled`), then serves every problem with the same robot and settings;
 :func:`template_for` keeps the templates of this process.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import casadi as ca
@@ -117,7 +117,7 @@ class NlpTemplate:
     t_build : float
         Wall time of the transcription, s.
     solvers : dict
-        Built solvers by option key (:func:`rlocp.ocp.solve.solver_for`).
+        Built solvers by option key (:func:`rlocp.ocp.nlp.solve.solver_for`).
     """
 
     x: Any
@@ -148,10 +148,6 @@ class NlpTemplate:
         return self.data["fingerprint"]
 
 
-#: Settings fields that do not change the NLP's structure (the solver's and the build's settings,
-#: the output sampling, the between-node re-solves).
-NON_STRUCTURAL = ("solver", "build", "output_dt", "between_node_rounds")
-
 #: Most templates (with their solvers) one process keeps; the least recently used is dropped
 #: first. A spatial template with its solver holds 0.3–1 GB (the dual xArm7's ``ocp``), so a
 #: process that visits many robots or structures stays bounded; a sweep uses one.
@@ -160,21 +156,20 @@ MAX_TEMPLATES = 8
 _TEMPLATES: OrderedDict = OrderedDict()
 
 
-def structural_key(method: str, fns) -> tuple:
-    """What fixes a template besides its parameters: the method, the settings without
-    :data:`NON_STRUCTURAL`, the robot (by identity), the partition, the target's shape type and
-    the start-derived constants that are not parameters (approach axes, link lengths)."""
-    st = fns.settings
-    keep = {f.name: getattr(st, f.name) for f in fields(st) if f.name not in NON_STRUCTURAL}
-    axes = tuple(np.round(np.concatenate(fns.approach_axes), 12))
-    lengths = tuple(np.round(np.concatenate([np.asarray(x, float) for x in fns.link_lengths]), 12))
-    return (method, type(st).__name__, repr(sorted(keep.items())), id(fns.robot),
-            tuple(fns.problem.independent), type(fns.shape).__name__, axes, lengths)
+def template_for(key: tuple, owner, build: Callable[[], NlpTemplate]) -> tuple[NlpTemplate, bool]:
+    """The template of ``key`` built in this process, or ``build()`` and keep it (at most
+    :data:`MAX_TEMPLATES`, the least recently used dropped first).
 
-
-def template_for(method: str, fns, build: Callable[[], NlpTemplate]) -> tuple[NlpTemplate, bool]:
-    """The template of ``(method, fns)`` built in this process, or ``build()`` and keep it
-    (at most :data:`MAX_TEMPLATES`, the least recently used dropped first).
+    Parameters
+    ----------
+    key : tuple
+        What fixes the template's structure (hashable; for the OCPs
+        :meth:`rlocp.ocp.formulation.formulation.Formulation.structure_key`).
+    owner : object
+        The object the template was built from (a robot); a kept template is reused only for the
+        same object, so a key that holds its ``id`` never matches a new object at a reused address.
+    build : callable
+        Builds the template when none is kept.
 
     Returns
     -------
@@ -182,13 +177,12 @@ def template_for(method: str, fns, build: Callable[[], NlpTemplate]) -> tuple[Nl
     reused : bool
         Whether it came from this process's cache.
     """
-    key = structural_key(method, fns)
     hit = _TEMPLATES.get(key)
-    if hit is not None and hit[0] is fns.robot:
+    if hit is not None and hit[0] is owner:
         _TEMPLATES.move_to_end(key)
         return hit[1], True
     tpl = build()
-    _TEMPLATES[key] = (fns.robot, tpl)
+    _TEMPLATES[key] = (owner, tpl)
     _TEMPLATES.move_to_end(key)
     while len(_TEMPLATES) > max(1, int(MAX_TEMPLATES)):
         _TEMPLATES.popitem(last=False)

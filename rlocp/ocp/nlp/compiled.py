@@ -164,7 +164,7 @@ def _compiler_id(cc: str) -> str:
 
 def cache_key(tpl, cc: str, flags: str, variant: str = "graph") -> str:
     """Hex key of a template's compiled library (module docstring: what it covers); ``variant``
-    names how its derivatives are built (:func:`rlocp.ocp.solve.solver_for`)."""
+    names how its derivatives are built (:func:`rlocp.ocp.nlp.solve.solver_for`)."""
     h = hashlib.sha256()
     for part in (str(CACHE_FORMAT), tpl.fingerprint(), ca.__version__, _compiler_id(cc), flags, sys.platform,
                  variant):
@@ -248,7 +248,7 @@ def _build_entry(tpl, opts: dict, cc: str, flags: str, folder: Path, derivatives
         t_gen = time.perf_counter() - t0
         c_bytes = (tmp / "nlp.c").stat().st_size
         expected, load = expected_compile_time(c_bytes, flags, folder.parent), _load_now()
-        from rlocp.ocp.progress import note, ticking  # noqa: PLC0415
+        from rlocp.ocp.nlp.progress import note, ticking  # noqa: PLC0415
         note(f"[{label}] generated {c_bytes / 1e6:.1f} MB of C in {t_gen:.0f} s; {Path(cc).name} {flags} needs "
              f"about {expected:.0f} s for it at this load"
              + (f" ({load:.1f} on {os.cpu_count()} cores)" if load is not None else ""))
@@ -343,7 +343,7 @@ def compiled_solver(tpl, opts: dict, flags: str | None = None, variant: str = "g
         with _entry_lock(folder):  # one process compiles; the others wait, then load its library
             if state == "miss" and _valid_entry(folder):
                 return ca.nlpsol("ocp", "ipopt", str(folder / "nlp.so"), opts), dict(info, cache="hit")
-            from rlocp.ocp.progress import note  # noqa: PLC0415
+            from rlocp.ocp.nlp.progress import note  # noqa: PLC0415
             note(f"[{label}] compiling the NLP to C, once for this robot, grid and settings "
                  f"({int(tpl.x.numel())} variables; cached in {folder.parent}; RLOCP_COMPILE=0 skips it)")
             info.update(_build_entry(tpl, opts, cc, flags, folder, derivatives, label))

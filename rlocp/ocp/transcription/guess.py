@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.errors import WarmStartUnavailable
+from rlocp.ocp.formulation import functions
 
 
 @dataclass
@@ -43,7 +44,7 @@ class Guess:
     tau: np.ndarray | None = None
 
 
-def terminal_joint_angles(fns) -> np.ndarray:
+def terminal_joint_angles(form) -> np.ndarray:
     """Joint angles that put each EE on its grapple point at T, nearest to φ(0) (least squares).
 
     The base is placed by the fixed CoM with its start attitude (as in the reduced model). The
@@ -54,27 +55,29 @@ def terminal_joint_angles(fns) -> np.ndarray:
 
     Parameters
     ----------
-    fns : OcpFunctions
+    form : Formulation
 
     Returns
     -------
     ndarray, shape (n,)
         rad. If the IK does not converge, its last iterate (the OCP then decides).
     """
-    n, d = fns.sizes.n, fns.sizes.dim
+    n, d = form.sizes.n, form.sizes.dim
     phi = ca.SX.sym("phi", n)
-    q = fns.phi_to_q()(phi)
-    p, _, ax = fns.ee_state()(q, ca.SX.zeros(fns.sizes.nv))
-    phi0 = np.asarray(fns.problem.phi0, dtype=float)
-    _, sing, clear = fns.node_constraints(final=True)(q, ca.SX.zeros(fns.sizes.nv))
+    q = functions.q_of_phi0(form)(phi)
+    p, _, ax = functions.ee_state(form)(q, ca.SX.zeros(form.sizes.nv))
+    phi0 = np.asarray(form.problem.phi0, dtype=float)
+    _, sing, clear = functions.path_at(form, final=True)(q, ca.SX.zeros(form.sizes.nv))
     f = ca.sumsqr(phi - phi0)
-    if not fns.robot.planar:
-        f = f + 10.0 * sum(1.0 + ca.dot(ax[i * d:(i + 1) * d], ca.DM(fns.goal_n[i])) for i in range(fns.sizes.n_arms))
-    res = p - ca.DM(fns.goal_p.ravel())
+    goal = form.goal_layout.views(form.goal_values())
+    if not form.robot.planar:
+        f = f + 10.0 * sum(1.0 + ca.dot(ax[i * d:(i + 1) * d], ca.DM(goal["normals"][:, i]))
+                           for i in range(form.sizes.n_arms))
+    res = p - ca.DM(goal["positions"].ravel("F"))
     g = ca.vertcat(res, sing, clear)
     lbg = np.concatenate([np.zeros(res.numel()), np.zeros(sing.numel() + clear.numel())])
     ubg = np.concatenate([np.zeros(res.numel()), np.full(sing.numel() + clear.numel(), np.inf)])
-    lo, hi = fns.phi_bounds()
+    lo, hi = form.phi_bounds()
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300}
     solver = ca.nlpsol("ik", "ipopt", {"x": phi, "f": f, "g": g}, opts)
     sol = solver(x0=np.clip(phi0, lo, hi), lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
@@ -90,45 +93,45 @@ def terminal_joint_angles(fns) -> np.ndarray:
     return np.asarray(sol["x"]).ravel()
 
 
-def _project(fns, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+def _project(form, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
     """Project joint rates onto null(H̃bm(q(φ))) row by row."""
-    q_of_phi = fns.phi_to_q()
+    q_of_phi = functions.q_of_phi0(form)
     out = np.empty_like(dphi)
     for k in range(phi.shape[0]):
-        H = np.atleast_2d(np.asarray(fns.reaction_map(q_of_phi(phi[k]))))
+        H = np.atleast_2d(np.asarray(form.reaction_map(q_of_phi(phi[k]))))
         out[k] = dphi[k] - H.T @ np.linalg.solve(H @ H.T, H @ dphi[k])
     return out
 
 
-def interpolation_guess(fns, t: np.ndarray) -> Guess:
+def interpolation_guess(form, t: np.ndarray) -> Guess:
     """The documented interpolation: φ(t) = φ(0) + (φ_F − φ(0))·s(t/T), with the quintic
     ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`` (at rest at both ends) and φ_F from
     :func:`terminal_joint_angles`; the rates are projected onto the reaction null space.
 
     Parameters
     ----------
-    fns : OcpFunctions
+    form : Formulation
     t : ndarray, shape (N + 1,)
         Node times, s, from 0 to T.
     """
     T = float(t[-1])
-    phi0 = np.asarray(fns.problem.phi0, dtype=float)
-    phiF = terminal_joint_angles(fns)
+    phi0 = np.asarray(form.problem.phi0, dtype=float)
+    phiF = terminal_joint_angles(form)
     tau = t / T
     s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
     ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / T
     phi = phi0 + np.outer(s, phiF - phi0)
     dphi = np.outer(ds, phiF - phi0)
-    return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source="interpolation")
+    return Guess(t=t, phi=phi, dphi=_project(form, phi, dphi), source="interpolation")
 
 
-def lift_guess(fns, configurations) -> np.ndarray:
+def lift_guess(form, configurations) -> np.ndarray:
     """The lifted singularity variables at the guess: ``vec(Z)`` at each configuration, stacked
-    (:meth:`rlocp.ocp.stages.OcpFunctions.lift_value`); empty when the bound is not lifted.
+    (:meth:`rlocp.ocp.formulation.formulation.Formulation.lift_value`); empty when the bound is not lifted.
 
     Parameters
     ----------
-    fns : OcpFunctions
+    form : Formulation
     configurations : sequence of ndarray, each shape (nq,)
         The node configurations 1..N.
 
@@ -136,12 +139,12 @@ def lift_guess(fns, configurations) -> np.ndarray:
     -------
     ndarray, shape (N·lift_size,)
     """
-    if not fns.lifted:
+    if not form.lifted:
         return np.zeros(0)
-    return np.concatenate([fns.lift_value(np.asarray(q, dtype=float).ravel()) for q in configurations])
+    return np.concatenate([form.lift_value(np.asarray(q, dtype=float).ravel()) for q in configurations])
 
 
-def plan_guess(fns, t: np.ndarray, plan) -> Guess:
+def plan_guess(form, t: np.ndarray, plan) -> Guess:
     """Resample a plan's joint motion at the times ``t`` (linear interpolation;
     :meth:`rlocp.ocp.base.OcpMethod.guess_times`).
 
@@ -155,11 +158,11 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
     pt = np.asarray(plan.t, dtype=float)
     if pt[0] > 1e-9 or pt[-1] < t[-1] - 1e-6:
         raise WarmStartUnavailable(f"{plan.method}'s plan covers [{pt[0]:g}, {pt[-1]:g}] s, not [0, {t[-1]:g}] s")
-    nqb, nb = fns.robot.nqb, fns.robot.nb
+    nqb, nb = form.robot.nqb, form.robot.nb
     Q, V = np.asarray(plan.q), np.asarray(plan.v)
-    phi = np.column_stack([np.interp(t, pt, Q[:, nqb + j]) for j in range(fns.sizes.n)])
-    dphi = np.column_stack([np.interp(t, pt, V[:, nb + j]) for j in range(fns.sizes.n)])
-    phi[0] = np.asarray(fns.problem.phi0, dtype=float)
+    phi = np.column_stack([np.interp(t, pt, Q[:, nqb + j]) for j in range(form.sizes.n)])
+    dphi = np.column_stack([np.interp(t, pt, V[:, nb + j]) for j in range(form.sizes.n)])
+    phi[0] = np.asarray(form.problem.phi0, dtype=float)
     tau = None
     if plan.tau_ff is not None:
         F = np.asarray(plan.tau_ff, dtype=float)
@@ -167,11 +170,11 @@ def plan_guess(fns, t: np.ndarray, plan) -> Guess:
         s = (np.arange(16) + 0.5) / 16
         tf = (t[:-1, None] + s[None, :] * np.diff(t)[:, None]).ravel()
         tau = np.column_stack([np.interp(tf, pt, F[:, j]).reshape(len(t) - 1, 16).mean(axis=1)
-                               for j in range(fns.sizes.n)])
-    return Guess(t=t, phi=phi, dphi=_project(fns, phi, dphi), source=plan.method, tau=tau)
+                               for j in range(form.sizes.n)])
+    return Guess(t=t, phi=phi, dphi=_project(form, phi, dphi), source=plan.method, tau=tau)
 
 
-def usable_plan_guess(fns, t: np.ndarray, plan) -> tuple[Guess | None, str]:
+def usable_plan_guess(form, t: np.ndarray, plan) -> tuple[Guess | None, str]:
     """:func:`plan_guess` of ``plan`` at ``t``, or None and why it is unusable.
 
     Returns
@@ -184,7 +187,7 @@ def usable_plan_guess(fns, t: np.ndarray, plan) -> tuple[Guess | None, str]:
     if plan is None:
         return None, ""
     try:
-        return plan_guess(fns, t, plan), ""
+        return plan_guess(form, t, plan), ""
     except WarmStartUnavailable as exc:
         return None, f"initial plan unusable ({str(exc).splitlines()[0]}); used the interpolation"
 

@@ -1,7 +1,7 @@
 """SX Functions of the momentum-reduced model written kinematically, with inverse dynamics.
 
 With zero momentum and the base attitude held, the system is a kinematic chain in φ: the base
-position follows from the fixed system CoM (:meth:`rlocp.ocp.stages.OcpFunctions.phi_to_q`) and
+position follows from the fixed system CoM (:func:`rlocp.ocp.formulation.functions.q_of_phi`) and
 the base's linear velocity from zero linear momentum. The reactionless condition (3b) is the
 angular rows of Pinocchio's centroidal momentum matrix on the joint columns, ``H̃bm(q)·φ̇ =
 A_g,ω,φ(q)·φ̇`` (equal to (3b)'s Schur complement: at zero linear momentum the angular momentum
@@ -12,7 +12,7 @@ differentiated. docs/notes/ocp-measurements.md ("The transcriptions since issue 
 UR5 pair the Hessian of one interval of the projector/ABA form had 4.9 M instructions, this one
 far fewer.
 
-Conventions as in :mod:`rlocp.ocp.stages`.
+Conventions as in :mod:`rlocp.ocp.formulation.formulation`.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from rlocp.models.robot import BASE_FRAME
+from rlocp.ocp.formulation import functions
 
 
 def rate_square_mean(rate, acc, h):
@@ -50,37 +51,37 @@ def jerk_directions(rows: np.ndarray) -> np.ndarray:
 
 
 class KinematicReduced:
-    """Factory of the kinematic reduced-model Functions for one :class:`OcpFunctions`.
+    """Factory of the kinematic reduced-model Functions for one :class:`Formulation`.
 
     Parameters
     ----------
-    fns : rlocp.ocp.stages.OcpFunctions
+    form : rlocp.ocp.formulation.formulation.Formulation
     """
 
-    def __init__(self, fns):
-        self.fns = fns
-        robot, sz = fns.robot, fns.sizes
+    def __init__(self, form):
+        self.form = form
+        robot, sz = form.robot, form.sizes
         self.n, self.nb, self.nv = sz.n, sz.nb, sz.nv
         self.n_base = robot.nqb + 3
         # linear rows of the centroidal map and base linear columns of v
         self.lin_rows = [0, 1] if robot.planar else [0, 1, 2]
         self.lin_cols = list(range(len(robot.base_linear)))
         self.n_lin = len(self.lin_cols)
-        self.q_of_phi = fns.phi_to_q_p()
+        self.q_of_phi = functions.q_of_phi(form)
 
     def _syms(self):
         return ca.SX.sym("phi", self.n), ca.SX.sym("dphi", self.n), ca.SX.sym("base", self.n_base)
 
     def reaction(self, q, dphi):
-        """(3b) residual ``H̃bm(q)·φ̇`` (na,), kg·m²/s (:meth:`OcpFunctions.reaction_map`)."""
-        return self.fns.reaction_map(q) @ dphi
+        """(3b) residual ``H̃bm(q)·φ̇`` (na,), kg·m²/s (:meth:`Formulation.reaction_map`)."""
+        return self.form.reaction_map(q) @ dphi
 
     def reaction_function(self) -> ca.Function:
         """``reactionless(phi, dphi, base) -> H̃bm(q(φ))·φ̇`` (na,), kg·m²/s: (3b) alone;
-        ``base`` as in :meth:`rlocp.ocp.stages.OcpFunctions.base_values`."""
+        ``base`` as in :meth:`rlocp.ocp.formulation.formulation.Formulation.base_values`."""
         phi, dphi, base = self._syms()
         return ca.Function("kin_reactionless", [phi, dphi, base],
-                           [self.reaction(self.fns.untranslated(self.q_of_phi(phi, base)), dphi)],
+                           [self.reaction(self.form.untranslated(self.q_of_phi(phi, base)), dphi)],
                            ["phi", "dphi", "base"], ["reactionless"], {"cse": True})
 
     def velocity(self, q, dphi):
@@ -94,9 +95,9 @@ class KinematicReduced:
     def _linear_momentum_parts(self, q, dphi):
         """``(R_b, A_g,lin,φ·φ̇/m)``: the base rotation's linear block (the centroidal map's base
         block is m·R_b) and the joints' share of the CoM velocity, m/s, world."""
-        Ag = self.fns.sym["centroidal_map"](q)
-        _, R = self.fns.sym[f"placement_{BASE_FRAME}"](q)
-        return R[self.lin_rows, self.lin_rows], (Ag[self.lin_rows, self.nb:] @ dphi) / self.fns.sym.mass
+        Ag = self.form.sym["centroidal_map"](q)
+        _, R = self.form.sym[f"placement_{BASE_FRAME}"](q)
+        return R[self.lin_rows, self.lin_rows], (Ag[self.lin_rows, self.nb:] @ dphi) / self.form.sym.mass
 
     @staticmethod
     def midpoint(phi, dphi, u, h, jerk=0.0):
@@ -118,7 +119,7 @@ class KinematicReduced:
         use (the jerk directions of :func:`jerks`)."""
         phi, _, base = self._syms()
         return ca.Function("kin_reaction_rows", [phi, base],
-                           [self.fns.reaction_map(self.fns.untranslated(self.q_of_phi(phi, base)))])
+                           [self.form.reaction_map(self.form.untranslated(self.q_of_phi(phi, base)))])
 
     def interval(self) -> ca.Function:
         """The dynamics and cost of one shooting piece with a constant joint acceleration ``u``,
@@ -147,12 +148,12 @@ class KinematicReduced:
         phi, dphi, base = self._syms()
         u, ab, h = ca.SX.sym("u", n), ca.SX.sym("ab", nb), ca.SX.sym("h")
         vb = ca.SX.sym("vb", self.n_lin)
-        # the base translation changes neither the momentum maps nor RNEA (rlocp.ocp.stages.
-        # OcpFunctions.untranslated), so the piece's dynamics need no CoM solve for it
-        qm = self.fns.untranslated(self.q_of_phi(phi, base))
+        # the base translation changes neither the momentum maps nor RNEA (rlocp.ocp.formulation.formulation.
+        # Formulation.untranslated), so the piece's dynamics need no CoM solve for it
+        qm = self.form.untranslated(self.q_of_phi(phi, base))
         vm = ca.vertcat(vb, ca.SX.zeros(nb - self.n_lin), dphi)
-        r = self.fns.sym["rnea"](qm, vm, ca.vertcat(ab, u))
-        wts = self.fns.settings.objective_weights()
+        r = self.form.sym["rnea"](qm, vm, ca.vertcat(ab, u))
+        wts = self.form.settings.objective_weights()
         cost = h * (wts.get("energy", 0.0) * ca.sumsqr(r[nb:]) + wts.get("acceleration", 0.0) * ca.sumsqr(u)
                     + wts.get("rate", 0.0) * rate_square_mean(dphi - 0.5 * h * u, u, h))
         return ca.Function("kin_interval", [phi, dphi, u, ab, vb, h, base],
@@ -170,10 +171,10 @@ class KinematicReduced:
     def node(self) -> ca.Function:
         """``node(phi, dphi, base, node[, z]) -> (reactionless, singular, clearance[, lift])`` at
         any node, the final one included through its parameters (see
-        :meth:`rlocp.ocp.stages.OcpFunctions.node_constraints_p`; ``z`` and ``lift`` when the
+        :func:`rlocp.ocp.formulation.functions.path`; ``z`` and ``lift`` when the
         singularity bound is lifted)."""
         phi, dphi, base = self._syms()
-        path = self.fns.node_constraints_p()
+        path = functions.path(self.form)
         extra = [ca.SX.sym(path.name_in(i), path.sparsity_in(i)) for i in range(2, path.n_in())]
         q = self.q_of_phi(phi, base)
         outs = path(q, ca.vertcat(ca.SX.zeros(self.nb), dphi), *extra)
@@ -183,12 +184,12 @@ class KinematicReduced:
 
     def terminal(self) -> ca.Function:
         """``terminal(phi, dphi, base, goal) -> (position, velocity, orientation)`` of
-        :meth:`rlocp.ocp.stages.OcpFunctions.terminal_p` on the reduced state."""
+        :func:`rlocp.ocp.formulation.functions.terminal` on the reduced state."""
         phi, dphi, base = self._syms()
-        goal = ca.SX.sym("goal", self.fns.goal_values().size)
+        goal = ca.SX.sym("goal", self.form.goal_layout.size)
         q = self.q_of_phi(phi, base)
         return ca.Function("kin_terminal", [phi, dphi, base, goal],
-                           list(self.fns.terminal_p()(q, self.velocity(q, dphi), goal)),
+                           list(functions.terminal(self.form)(q, self.velocity(q, dphi), goal)),
                            ["phi", "dphi", "base", "goal"], ["position", "velocity", "orientation"], {"cse": True})
 
     @cached_property
@@ -201,8 +202,8 @@ class KinematicReduced:
         ddphi = ca.SX.sym("ddphi", n)
         q = self.q_of_phi(phi, base)
         v = self.velocity(q, dphi)
-        M = self.fns.sym["crba"](q)
-        hnl = self.fns.sym["nle"](q, v)
+        M = self.form.sym["crba"](q)
+        hnl = self.form.sym["nle"](q, v)
         ab = -ca.solve(M[:nb, :nb], M[:nb, nb:] @ ddphi + hnl[:nb])
         tau = M[nb:, :nb] @ ab + M[nb:, nb:] @ ddphi + hnl[nb:]
         return ca.Function("kin_samples", [phi, dphi, ddphi, base], [q, v, tau, ab],
