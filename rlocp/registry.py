@@ -102,6 +102,25 @@ def run_order(names=None) -> list[str]:
     return [n for n in names if classes[n].kind != "ocp"] + out
 
 
+def check_warm_chain(problem, name: str, settings) -> None:
+    """Follow the warm starts from method ``name`` (its resolved ``settings``, then each warm
+    start's own settings for ``problem``) and refuse a chain that comes back to a method in it:
+    each would run the next first, without end.
+
+    Raises
+    ------
+    InputError
+        One line naming the loop, e.g. ``ocp-reduced → ocp → ocp-reduced``.
+    """
+    chain, warm = [name], warm_start_of(settings)
+    while warm is not None:
+        if warm in chain:
+            raise InputError(f"{name}.warm_start: the warm starts {' → '.join(chain + [warm])} "
+                             f"come back to {warm}; set one of them to None")
+        chain.append(warm)
+        warm = warm_start_of(get_method(warm)(None).resolve_settings(problem))
+
+
 def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None,
                        log: Callable[[str], None] | None = None):
     """The initial plan of method ``name`` from its settings' ``warm_start``, and the settings to run with.
@@ -134,7 +153,8 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
     Raises
     ------
     InputError
-        If ``warm_start`` names an unknown method or ``name`` itself, or the warm start's own
+        If ``warm_start`` names an unknown method or ``name`` itself, a chain of warm starts
+        that comes back to a method in it (:func:`check_warm_chain`), or the warm start's own
         settings fail validation (raised by its ``run``).
     """
     warm = warm_start_of(settings)
@@ -151,6 +171,7 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
         log(f"[{name}] this run's {warm} plan failed ({plan.status}), so {name} does not start from it "
             f"and does not run {warm} again: it starts without that warm start")
         return None, without_warm_start(settings)
+    check_warm_chain(problem, name, settings)
     method = get_method(warm)(None)
     why = f"{warm} is not among this run's earlier methods; " if earlier is not None else ""
     log(f"[{name}] warm start: running {warm} first ({why}its plan is the initial guess)")

@@ -89,6 +89,10 @@ class SolverStats:
     between_node_rounds : list of dict
         OCP: per re-solve with the nodes' bounds raised: ``dip`` (relative), ``return_status``,
         ``iterations``, ``t_solve``, ``t_solver_build``, ``solver_cache``.
+    restarts : dict
+        OCP with ``solver.restarts`` > 1: the multi-start's spread (:func:`rlocp.ocp.restarts.spread`):
+        ``starts``, ``seed``, ``feasible``, ``distinct``, ``objective_min``/``_median``/``_max``,
+        ``best``, ``skipped``, ``runs``.
     rate_bound_share : dict
         OCP: per joint riding its rate bound, the share of the plan's time.
     singularity_threshold : float
@@ -170,6 +174,7 @@ class SolverStats:
     continuation: list | None = None
     attempts: list | None = None
     between_node_rounds: list | None = None
+    restarts: dict | None = None
     rate_bound_share: dict | None = None
     singularity_threshold: float | None = None
     gjm_thresholds: list | None = None

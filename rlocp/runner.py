@@ -23,7 +23,7 @@ from rlocp import store
 from rlocp.errors import InputError
 from rlocp.method import warm_start_of
 from rlocp.ocp.nlp.progress import report_progress
-from rlocp.registry import get_method, kind_of, resolve_warm_start, run_order
+from rlocp.registry import check_warm_chain, get_method, kind_of, resolve_warm_start, run_order
 
 
 #: Figure jobs drawn at once beside the planning (:class:`rlocp.report.background.BackgroundJobs`):
@@ -79,6 +79,7 @@ def check_methods(problem, methods: Sequence[str]) -> None:
     for name in names:
         settings = get_method(name)(None).resolve_settings(problem)
         settings.validate(problem)
+        check_warm_chain(problem, name, settings)
         warm = warm_start_of(settings)
         if warm is not None and warm not in names:
             names.append(warm)  # run inside by resolve_warm_start: check it now too

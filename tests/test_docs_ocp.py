@@ -19,6 +19,8 @@ NOTES = ROOT / "docs" / "notes" / "ocp-measurements.md"
 
 #: Statistics only a compiled solve has (tested in tests/test_ocp_compiled.py, not solved here).
 COMPILED_ONLY = {"compiler_flags", "library", "t_codegen", "t_compile"}
+#: Written only by a multi-start (solver.restarts > 1; tests/test_ocp_restarts.py checks it).
+MULTI_START_ONLY = {"restarts"}
 
 
 def _section(text: str, heading: str) -> str:
@@ -135,7 +137,7 @@ def test_solver_statistics_keys_are_documented(small_stats):
     for stats in small_stats:
         missing = [k for k in stats if not any(fnmatch.fnmatchcase(k, d) for d in documented)]
         assert not missing, f"solver statistics not in docs/ocp.md: {missing}"
-    seen = set(small_stats[0]) | set(small_stats[1]) | COMPILED_ONLY
+    seen = set(small_stats[0]) | set(small_stats[1]) | COMPILED_ONLY | MULTI_START_ONLY
     stale = [d for d in documented if not any(fnmatch.fnmatchcase(k, d) for k in seen)]
     assert not stale, f"docs/ocp.md documents statistics the solver does not write: {stale}"
 

@@ -12,7 +12,7 @@ OCP = Path(__file__).resolve().parents[1] / "rlocp" / "ocp"
 
 #: Top down: the registered methods, the method layer, the transcriptions, the formulation, the
 #: NLP machinery (with the settings every layer reads).
-LAYERS = {"methods": 4, "base": 3, "ladder": 3, "between": 3, "transcription": 2, "formulation": 1,
+LAYERS = {"methods": 4, "base": 3, "ladder": 3, "between": 3, "restarts": 3, "transcription": 2, "formulation": 1,
           "nlp": 0, "settings": 0}
 
 

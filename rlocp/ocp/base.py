@@ -40,6 +40,7 @@ from rlocp.ocp.nlp.progress import note, solve_label
 from rlocp.ocp.nlp.solve import BUILD_KEYS, SUCCESS_STATUSES, solve_template
 from rlocp.ocp.nlp.template import NlpTemplate, NlpValues, template_for
 from rlocp.ocp.settings import OcpSettings
+from rlocp.ocp.restarts import multi_start, perturbed_guess
 from rlocp.ocp.transcription.guess import interpolation_guess, plan_guess, usable_plan_guess
 from rlocp.results import STATUS_SOLVER_FAILED, STATUS_SUCCESS, PlanResult
 
@@ -116,7 +117,7 @@ class OcpMethod(Method):
         return template_for(form.structure_key(self.name), form.robot, lambda: self.build(form))
 
     def run(self, problem, initial_plan: PlanResult | None = None,
-            fallback_plans: tuple = ()) -> PlanResult:
+            fallback_plans: tuple = (), start: int = 0) -> PlanResult:
         """Solve the OCP on ``problem`` and return the plan (module docstring: the contract).
 
         Parameters
@@ -130,12 +131,17 @@ class OcpMethod(Method):
         fallback_plans : sequence of PlanResult
             Plans to start from if the first solve fails (:mod:`rlocp.ocp.ladder`): ``rlocp solve``
             passes this run's successful heuristic plans, a sweep cell its neighbours'.
+        start : int
+            The multi-start's start (:mod:`rlocp.ocp.restarts`): 0 the usual guess, i ≥ 1 that
+            guess bent by the seeded bump i (:func:`rlocp.ocp.restarts.perturbed_guess`).
         """
         st = self.resolve_settings(problem)
         st.validate(problem)
         t0 = time.perf_counter()
         if initial_plan is None:
             initial_plan, st = resolve_warm_start(problem, self.name, st, log=note)
+        if st.solver.restarts > 1:
+            return multi_start(self, problem, st, initial_plan, fallback_plans, log=note)
         t_warm = time.perf_counter() - t0
         form = Formulation(problem, st)
         tpl, reused = self.template(form)
@@ -144,16 +150,19 @@ class OcpMethod(Method):
         continuation = []
         guess, unusable = usable_plan_guess(form, self.guess_times(st, float(problem.T)), initial_plan)
         if guess is None and st.solver.coarse_N is not None and st.N > st.solver.coarse_N:
-            guess, continuation = self._continuation(problem, form, t)
+            guess, continuation = self._continuation(problem, form, t, start)
             guess.note = "; ".join(n for n in (unusable, guess.note) if n)
         elif guess is None:
             guess = interpolation_guess(form, t)
             guess.note = unusable
+        if start and not continuation:  # with the continuation, its first grid was bent
+            guess = perturbed_guess(form, guess, st.solver.restart_seed, start)
         t_guess = time.perf_counter() - t_g + t_warm
         values = self.values(form, tpl, guess)
         t_setup = time.perf_counter() - t0 - t_guess
-        refine = guess.source in ("grid-continuation", self.name)  # this method's optimum, another grid
-        ipopt = cpu_limit(st.solver.ipopt(warm=guess.source != "interpolation", refine=refine), st.solver.time_budget)
+        refine = guess.source.split("+")[0] in ("grid-continuation", self.name)  # this method's optimum, another grid
+        cold = guess.source.split("+")[0] == "interpolation"  # bent or not, far from an optimum
+        ipopt = cpu_limit(st.solver.ipopt(warm=not cold, refine=refine), st.solver.time_budget)
         t_ladder = time.perf_counter()
         out = self._solve(tpl, values, ipopt, problem, st)
         attempts = [attempt_record(guess.source, ipopt, out)]
@@ -276,11 +285,12 @@ class OcpMethod(Method):
             S, gjm = self._indices(form, plan["q"])
         return out, plan, S, gjm, rounds
 
-    def _continuation(self, problem, form: Formulation, t: np.ndarray):
+    def _continuation(self, problem, form: Formulation, t: np.ndarray, start: int = 0):
         """Grid continuation from the interpolation: solve at ``coarse_N``, then at twice that,
         and so on below N, each from the previous solution; return the guess for N from the last
         success (or the interpolation at ``t`` if the first coarse solve fails) and a record per
-        solve. The interpolation at N is only built in that case: its IK is the first grid's."""
+        solve. The interpolation at N is only built in that case: its IK is the first grid's.
+        A multi-start's ``start`` bends the first grid's guess."""
         from dataclasses import replace  # noqa: PLC0415
         st, plan, record = form.settings, None, []
         grid = st.solver.coarse_N
@@ -288,7 +298,8 @@ class OcpMethod(Method):
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
             # warm_start=None: the first grid starts from the interpolation, as this run does
             trial = type(self)(replace(st, N=grid, between_node_rounds=0, solver=replace(
-                st.solver, coarse_N=None, warm_start=None, retry=False))).run(problem, initial_plan=plan)
+                st.solver, coarse_N=None, warm_start=None, retry=False))).run(
+                    problem, initial_plan=plan, start=start if plan is None else 0)
             record.append({"N": grid, "return_status": trial.stats.return_status,
                            "iterations": trial.stats.iterations, "t_solve": trial.stats.t_solve,
                            "t_solver_build": trial.stats.t_solver_build, "t_template": trial.stats.t_template})

@@ -7,7 +7,7 @@ hold how it is solved and built, and change no optimum:
 ``OcpSettings(N=25, solver=SolverSettings(ipopt_options=...), build=BuildSettings(compiled=False))``.
 
 - :class:`SolverSettings` (``.solver``): Ipopt's options, the initial guess (warm start, grid
-  continuation), the retry ladder and its time budget.
+  continuation), the retry ladder, its time budget and the multi-start.
 - :class:`BuildSettings` (``.build``): how the NLP's derivatives are built, compiled to C and
   evaluated (threads); the environment fills what they leave open (:mod:`rlocp.runtime`).
 
@@ -111,9 +111,9 @@ def _keywords_checked(cls):
     return cls
 
 
-def _int_or_none(value, name: str, least: int) -> None:
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < least):
-        raise InputError(f"{name} must be None or an integer of at least {least}, got {value!r}")
+def _integer(value, name: str, least: int, none: bool = True) -> None:
+    if not (none and value is None) and (isinstance(value, bool) or not isinstance(value, int) or value < least):
+        raise InputError(f"{name} must be {'None or ' * none}an integer of at least {least}, got {value!r}")
 
 
 @_keywords_checked
@@ -132,9 +132,9 @@ class SolverSettings:
     ``"ocp-reduced"`` for ``ocp``, None for ``ocp-reduced``.
     It is resolved once, by :func:`rlocp.registry.resolve_warm_start`. An unknown name is an input
     error. If it is None, or its plan fails or does not cover [0, T], the guess is the
-    interpolation of :func:`rlocp.ocp.transcription.guess.interpolation_guess`. A heuristic plan that leaves
-    the feasible side of a singularity bound (strategy A flips arm 1's elbow through det Jg1 = 0
-    on the paper's problems) makes a poor guess: Ipopt may then report local infeasibility."""
+    interpolation of :func:`rlocp.ocp.transcription.guess.interpolation_guess`. A heuristic plan
+    that leaves the feasible side of a singularity bound makes a poor guess (docs/ocp.md,
+    "Guesses, warm start and grid continuation")."""
     coarse_N: int | None = 25
     """Grid continuation: when the guess is the interpolation and N > ``coarse_N``, solve first at
     ``coarse_N``, then at twice that and so on below N, each grid starting from the previous
@@ -149,6 +149,10 @@ class SolverSettings:
     """Wall time for all the attempts of one solve, s: no attempt starts after it, and each gets
     at most the time left (Ipopt's ``max_cpu_time``, rounded up to 10 s). The grid continuation's
     coarse solves and the warm start's method come before it."""
+    restarts: int = 1
+    """Multi-start: solves from this many guesses, the best feasible optimum kept (:mod:`rlocp.ocp.restarts`)."""
+    restart_seed: int = 0
+    """Seed of the multi-start's bumped guesses: the same seed, the same guesses and record."""
 
     def __post_init__(self):
         object.__setattr__(self, "ipopt_options", _pairs(self.ipopt_options, "ipopt_options"))
@@ -178,9 +182,11 @@ class SolverSettings:
             if isinstance(v, float) and math.isnan(v):
                 raise InputError(f"{tag}: Ipopt option {k} is NaN")
         _finite(self.time_budget, f"{tag}.time_budget", positive=True)
+        _integer(self.restarts, f"{tag}.restarts", 1, none=False)
+        _integer(self.restart_seed, f"{tag}.restart_seed", 0, none=False)
         if not isinstance(self.retry, bool):
             raise InputError(f"{tag}.retry must be True or False")
-        _int_or_none(self.coarse_N, f"{tag}.coarse_N", 2)
+        _integer(self.coarse_N, f"{tag}.coarse_N", 2)
         if self.warm_start is not None:
             if not isinstance(self.warm_start, str):
                 raise InputError(f"{tag}.warm_start must be a method name or None")
@@ -243,7 +249,6 @@ class BuildSettings:
     (docs/notes/ocp-measurements.md, "The grasping tip's radius").
     A sweep's workers run with one thread each."""
 
-
     def use_derivatives(self) -> str:
         """``derivatives``, or ``"stagewise"`` for None (see ``derivatives``)."""
         return self.derivatives if self.derivatives is not None else "stagewise"
@@ -289,9 +294,7 @@ class BuildSettings:
         if self.compiler_flags is not None and not isinstance(self.compiler_flags, str):
             raise InputError(f"{tag}.compiler_flags must be None or a string such as '-O1', "
                              f"got {self.compiler_flags!r}")
-        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
-                                         or self.threads < 1):
-            raise InputError(f"{tag}.threads must be None or a positive integer, got {self.threads!r}")
+        _integer(self.threads, f"{tag}.threads", 1)
 
 
 @_keywords_checked
