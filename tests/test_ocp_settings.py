@@ -17,7 +17,8 @@ from conftest import PROBLEMS, assert_one_line_error, run_cli
 #: Every field that moved out of OcpSettings, and its new place.
 MOVED = {"ipopt_options": "solver", "warm_start": "solver", "coarse_N": "solver", "retry": "solver",
          "time_budget": "solver", "derivatives": "build", "expand": "build", "compiled": "build",
-         "compiler_flags": "build", "threads": "build"}
+         "compiler_flags": "build", "threads": "build",
+         "restarts": "solver", "restart_seed": "solver"}  # new, never flat, named at their place too
 
 
 @pytest.mark.parametrize("cls", [OcpSettings, OcpReducedSettings])
