@@ -96,6 +96,14 @@ def _or(value, default):
     return default if value is None else value
 
 
+def _restarts(st) -> str:
+    """The multi-start's spread after the objective (``stats.restarts``), or ""."""
+    r = st.restarts
+    if not r:
+        return ""
+    return f" (multi-start: {r['feasible']} of {r['starts']} feasible, {r['distinct']} distinct optima)"
+
+
 #: Columns of the OCP solver table: header and a formatter of a :class:`SolverStats`.
 SOLVER_COLUMNS = (
     ("Ipopt status", lambda st: str(st.return_status)),
@@ -106,7 +114,7 @@ SOLVER_COLUMNS = (
     ("Hessian share", _share),
     ("guess (s)", lambda st: f"{_or(st.t_guess, 0.0):.2f}"),
     ("max constraint violation", lambda st: f"{_or(st.constraint_violation, float('nan')):.1e}"),
-    ("objective", lambda st: f"{_or(st.objective, float('nan')):.6g}"),
+    ("objective", lambda st: f"{_or(st.objective, float('nan')):.6g}" + _restarts(st)),
     ("started from", lambda st: str(st.warm_start) + (f" ({st.warm_start_note})" if st.warm_start_note else "")),
 )
 
