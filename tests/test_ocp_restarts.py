@@ -110,3 +110,22 @@ def test_a_warm_start_loop_is_one_line_and_exit_code_2_before_solving(tmp_path):
     r = run_cli("solve", str(src), "--methods", "strategy-a,ocp-reduced", "--out", str(tmp_path / "out"))
     assert_one_line_error(r, "ocp-reduced → ocp → ocp-reduced")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_spatial_bumped_guess_stays_in_the_joint_bounds_and_keeps_the_ends():
+    """The dual UR5: the bump keeps the start pose and the terminal IK angles, rest at both ends,
+    the joint bounds, and the reaction null space (3b) at every node."""
+    from rlocp.ocp.formulation import functions
+    problem = load_problem(PROBLEMS / "ur5_pair.py")
+    form = Formulation(problem, OcpReducedSettings(N=8, build=BuildSettings(compiled=False)))
+    g = interpolation_guess(form, np.linspace(0.0, problem.T, 9))
+    b = perturbed_guess(form, g, 0, 1)
+    lo, hi = form.phi_bounds()
+    assert np.all(b.phi >= lo - 1e-12) and np.all(b.phi <= hi + 1e-12)
+    np.testing.assert_allclose(b.phi[[0, -1]], g.phi[[0, -1]], atol=1e-12)
+    np.testing.assert_allclose(b.dphi[[0, -1]], 0.0, atol=1e-12)
+    assert np.abs(b.phi - g.phi).max() > 1e-2
+    q_of_phi = functions.q_of_phi0(form)
+    for phi, dphi in zip(b.phi, b.dphi):
+        H = np.atleast_2d(np.asarray(form.reaction_map(q_of_phi(phi))))
+        assert np.abs(H @ dphi).max() < 1e-10
