@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp.models import dual_arm_from_urdf, paper_robot
+from rlocp import dual_arm_from_urdf, paper_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +34,7 @@ PROBLEMS = ROOT / "problems"
 def example_urdf(relative: str) -> Path:
     """Path of a URDF of example-robot-data (real URDFs that nobody here wrote), below its
     ``robots/`` folder; the test is skipped if it is not installed."""
-    from rlocp.errors import InputError
+    from rlocp import InputError  # noqa: PLC0415
     from rlocp.models.urdf import example_robot_urdf
     try:
         return example_robot_urdf(relative)

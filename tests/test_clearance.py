@@ -19,8 +19,8 @@ from rlocp.dynamics.clearance import (arm_margins, arms_clearance, capsule_clear
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.quantities import CasadiOps, NumpyOps
 from rlocp.dynamics.symbolic import symbolic_model
-from rlocp.models.shapes import Sphere
-from rlocp.problem import load_problem
+from rlocp.models import Sphere
+from rlocp import load_problem
 
 from conftest import PROBLEMS, random_configurations
 

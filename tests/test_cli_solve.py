@@ -104,7 +104,7 @@ def test_solve_writes_results_and_is_reproducible(tmp_path):
             a.pop(k), b.pop(k)
         assert a == b
     # the summary ends with run.json's verdict: headline, runner-up and margin, a line per loser
-    from rlocp.report.verdict import verdict_lines  # noqa: PLC0415
+    from rlocp.report import verdict_lines  # noqa: PLC0415
     verdict = json.loads((outs[0] / "run.json").read_text())["verdict"]
     lines = verdict_lines(verdict)
     assert proc.stdout.rstrip("\n").splitlines()[-len(lines):] == lines
@@ -118,7 +118,8 @@ def test_solve_writes_results_and_is_reproducible(tmp_path):
 
 
 def _check_report_table(folder: Path) -> None:
-    from rlocp.report.html import COLUMNS, format_value, load_results, row_class  # noqa: PLC0415
+    from rlocp.report import COLUMNS, load_results  # noqa: PLC0415
+    from rlocp.report.html import format_value, row_class  # noqa: PLC0415
     import re  # noqa: PLC0415
     html = (folder / "report.html").read_text()
     table = html.split('<table id="metrics">')[1].split("</table>")[0]

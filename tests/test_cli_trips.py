@@ -214,7 +214,7 @@ def test_run_json_holds_the_settings_of_methods_the_problem_does_not_configure(t
     """stationary.py configures only task-level: run.json must still hold strategy-a's settings
     (its defaults) and the simulator's, so the run can be reproduced from the record."""
     from rlocp.planners import StrategyASettings
-    from rlocp.problem import load_problem
+    from rlocp import load_problem  # noqa: PLC0415
     from rlocp.registry import get_method
     from rlocp.simulation import SimulationSettings
     problem = load_problem(PROBLEMS / "stationary.py")
@@ -233,7 +233,7 @@ def test_run_json_holds_the_settings_of_methods_the_problem_does_not_configure(t
 
 
 def test_run_json_holds_the_warm_start_settings_too():
-    from rlocp.problem import load_problem
+    from rlocp import load_problem  # noqa: PLC0415
     from rlocp.runner import resolved_settings
     settings = resolved_settings(load_problem(PROBLEMS / "spinning.py"), ["ocp"])
     assert settings["ocp"]["solver"]["warm_start"] == "ocp-reduced"
@@ -257,7 +257,7 @@ def test_problem_files_doc_lists_every_shipped_problem():
 
 def test_docs_state_the_relative_default_bounds():
     """The OCP's default bounds are relative to the start (bound_fraction), not S ≥ 1."""
-    from rlocp.ocp.settings import OcpReducedSettings, SolverSettings
+    from rlocp.ocp import OcpReducedSettings, SolverSettings  # noqa: PLC0415
     default = OcpReducedSettings()
     assert default.singularity_threshold is None and default.gjm_threshold is None
     text = (DOCS / "robots.md").read_text()

@@ -20,8 +20,7 @@ from rlocp.closedloop import ClosedLoopSettings, EstimateErrors, PlantErrors, ex
 from rlocp.closedloop.controller import computed_torque, reference_accelerations
 from rlocp.closedloop.errors import draw_errors, predicted_grapple, true_robot
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.simulation.joint_plans import null_space_joint_plan
-from rlocp.simulation import JointReference
+from rlocp.simulation import JointReference, null_space_joint_plan
 
 from conftest import PROBLEMS
 

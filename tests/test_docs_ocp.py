@@ -12,7 +12,8 @@ import re
 import pytest
 
 from conftest import ROOT
-from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS, BuildSettings, OcpReducedSettings, OcpSettings, SolverSettings
+from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings, SolverSettings
+from rlocp.ocp.settings import DEFAULT_IPOPT_OPTIONS
 
 DOC = ROOT / "docs" / "ocp.md"
 NOTES = ROOT / "docs" / "notes" / "ocp-measurements.md"
@@ -170,7 +171,7 @@ def test_reference_stays_a_reference():
 def test_statistics_table_is_the_typed_fields():
     """docs/ocp.md's statistics table names exactly the OCP fields of SolverStats (CasADi's
     counters, ``evaluations``, by their key patterns), and SolverStats' docstring describes every field."""
-    from rlocp.results import OCP_FIELDS, SolverStats
+    from rlocp.results import OCP_FIELDS, SolverStats  # noqa: PLC0415
     documented = _documented_stats()
     named = {k for k in documented if "*" not in k}
     assert named == set(OCP_FIELDS) - {"evaluations"}, sorted(named ^ (set(OCP_FIELDS) - {"evaluations"}))

@@ -21,12 +21,9 @@ import pytest
 from conftest import PROBLEMS, random_configurations
 from rlocp import load_problem, store
 from rlocp.cli import main
-from rlocp.export.folder import EXPORT_FILE, MJCF_FILE, URDF_FILE, export_results
-from rlocp.export.mjcf import robot_mjcf
-from rlocp.export.plan_csv import read_plan_csv, write_plan_csv
+from rlocp.export import (EXPORT_FILE, MJCF_FILE, URDF_FILE, export_results, read_plan_csv, robot_mjcf, robot_tree,
+                          robot_urdf, write_plan_csv)
 from rlocp.export.state import from_export, to_export, velocity_map
-from rlocp.export.tree import robot_tree
-from rlocp.export.urdf import robot_urdf
 from rlocp.simulation.feedforward import inverse_dynamics_feedforward
 
 CASES = ["spinning.py", "ur5_pair.py"]

@@ -15,9 +15,8 @@ import pytest
 
 from rlocp import InputError, load_problem
 from rlocp.registry import get_method
-from rlocp.simulation import SimulationSettings, compute_metrics, simulate
+from rlocp.simulation import SimulationSettings, compute_metrics, null_space_joint_plan, simulate
 from rlocp.simulation.feedforward import inverse_dynamics_feedforward, joint_accelerations
-from rlocp.simulation.joint_plans import null_space_joint_plan
 
 from conftest import PROBLEMS
 

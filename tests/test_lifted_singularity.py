@@ -15,7 +15,7 @@ import pytest
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.formulation import functions
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS, random_configurations
 

@@ -14,14 +14,12 @@ import textwrap
 import numpy as np
 import pytest
 
-from rlocp import registry
-from rlocp.errors import InputError, WarmStartUnavailable
+from rlocp import InputError, PlanResult, load_problem, registry
+from rlocp.errors import WarmStartUnavailable
 from rlocp.method import Method
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.nlp.progress import report_progress
-from rlocp.problem import load_problem
 from rlocp.registry import get_method, resolve_warm_start
-from rlocp.results import PlanResult
 
 from conftest import PROBLEMS, run_cli
 

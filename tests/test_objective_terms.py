@@ -11,7 +11,7 @@ from rlocp.ocp import OcpReducedSettings, OcpSettings
 from rlocp.ocp.transcription.full import full_interval
 from rlocp.ocp.transcription.kinematic import KinematicReduced, rate_square_mean
 from rlocp.ocp.formulation.formulation import Formulation
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS
 

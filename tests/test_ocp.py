@@ -13,11 +13,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rlocp.errors import InputError
+from rlocp import InputError, load_problem
 from rlocp.ocp import FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.formulation import functions
-from rlocp.problem import load_problem
 from rlocp.registry import get_method
 from rlocp.results import STATUS_SOLVER_FAILED
 
@@ -114,7 +113,7 @@ def test_clearance_function_matches_simulator_geometry(spinning):
     """The smooth clearance constraint is |closest point − centre|² − (r + margin)², the
     simulator's segment–disc distance squared."""
     from rlocp.dynamics.clearance import capsule_clearance
-    from rlocp.models.shapes import Sphere
+    from rlocp.models import Sphere  # noqa: PLC0415
 
     def point_segment_distance(p, a, b):
         return capsule_clearance(a, b, Sphere(0.0), p, None)

@@ -23,7 +23,7 @@ from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings, FullOcp, R
 from rlocp.ocp.nlp.compiled import OPTIMIZE_UP_TO, CompileWarning, cache_dir, resolve_flags, stage_instructions
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.nlp.template import clear_templates
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS
 
@@ -302,7 +302,7 @@ def test_the_template_cache_drops_the_least_recently_used(spinning, monkeypatch)
 def test_the_default_compiles_every_robot_as_the_environment_allows(monkeypatch, spinning):
     """``compiled=None``: every robot unless ``RLOCP_COMPILE`` says 0 (none) or planar (the
     planar ones); an explicit setting wins, and an unknown value is a one-line input error."""
-    from rlocp.errors import InputError
+    from rlocp import InputError  # noqa: PLC0415
     ur5 = load_problem(PROBLEMS / "ur5_pair.py")
     st = BuildSettings()
     for env, want in (("", (True, True)), ("1", (True, True)), ("planar", (True, False)), ("0", (False, False))):

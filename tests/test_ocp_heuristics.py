@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rlocp.ocp import FullOcp, OcpReducedSettings, ReducedOcp
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS
 from ocp_checks import FULL_FAST, OMEGA_TOL, check as _check, simulated as _simulated

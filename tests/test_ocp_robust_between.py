@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.ocp import BuildSettings, OcpReducedSettings, SolverSettings
+from rlocp.ocp import BuildSettings, OcpReducedSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.between import interval_minima, raised_thresholds
-from rlocp.ocp.methods import ReducedOcp
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.nlp.template import clear_templates
-from rlocp.problem import load_problem
+from rlocp import load_problem
 from rlocp.simulation import compute_metrics, simulate
 
 from conftest import PROBLEMS

@@ -11,11 +11,8 @@ from dataclasses import replace
 
 import pytest
 
-from rlocp import store
-from rlocp.errors import InputError
-from rlocp.ocp import BuildSettings, OcpReducedSettings, SolverSettings
-from rlocp.ocp.methods import ReducedOcp
-from rlocp.problem import load_problem
+from rlocp import InputError, load_problem, store
+from rlocp.ocp import BuildSettings, OcpReducedSettings, ReducedOcp, SolverSettings
 from rlocp.simulation import compute_metrics, simulate
 
 from conftest import PROBLEMS, assert_one_line_error, run_cli

@@ -8,9 +8,8 @@ import dataclasses
 
 import pytest
 
-from rlocp.errors import InputError
+from rlocp import InputError, load_problem
 from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings, SolverSettings
-from rlocp.problem import load_problem
 
 from conftest import PROBLEMS, assert_one_line_error, run_cli
 

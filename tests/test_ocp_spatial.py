@@ -13,13 +13,12 @@ import pinocchio as pin
 import pytest
 
 from rlocp.dynamics.clearance import capsule_clearance, tip_cut_fraction
-from rlocp.errors import InputError
-from rlocp.models.shapes import Sphere
+from rlocp import InputError, load_problem
+from rlocp.models import Sphere
 from rlocp.ocp import BuildSettings, FullOcp, OcpReducedSettings, OcpSettings, ReducedOcp
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.nlp.template import clear_templates
 from rlocp.ocp.formulation import functions
-from rlocp.problem import load_problem
 
 from conftest import PROBLEMS
 from ocp_checks import accept_at_nodes, simulated
@@ -192,8 +191,7 @@ def test_xarm7_pair_simulation_is_not_stiff():
     """With the problem's damping (kd = 0.2) the simulator tracks a 1 s reactionless motion of the
     xArm7 pair in a few hundred steps; with the paper's kd = 16 it took 34,936 steps per simulated
     second (the wrist roll's 1.4e-4 kg·m²), and the 60 s default plan ran out of max_steps."""
-    from rlocp.simulation import simulate
-    from rlocp.simulation.joint_plans import null_space_joint_plan
+    from rlocp.simulation import null_space_joint_plan, simulate  # noqa: PLC0415
     p = load_problem(PROBLEMS / "xarm7_pair.py")
     plan = null_space_joint_plan(p, 1.0, 11, scale=0.05)
     sim = simulate(p, plan, p.simulation)

@@ -12,9 +12,8 @@ from rlocp.dynamics.quantities import NumpyOps
 from rlocp.ocp import OcpReducedSettings, ReducedOcp, SolverSettings
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.formulation import functions
-from rlocp.problem import load_problem
-from rlocp.simulation import simulate
-from rlocp.simulation.metrics import compute_metrics
+from rlocp import load_problem
+from rlocp.simulation import compute_metrics, simulate
 
 from conftest import PROBLEMS
 

@@ -256,7 +256,8 @@ def test_progress_lines_are_labelled_per_grid_and_close_with_ipopts_count(bounds
 def test_report_table_says_collision_in_its_success_column():
     """A captured plan that penetrates reads COLLISION in the table's success column, as in the
     summary line; a success reads ok and a failure FAILED."""
-    from rlocp.report.html import COLUMNS, table_cells
+    from rlocp.report import COLUMNS  # noqa: PLC0415
+    from rlocp.report.html import table_cells  # noqa: PLC0415
     col = [k for k, _, _ in COLUMNS].index("success")
     assert table_cells({"success": False, "status": "collision"})[col] == "COLLISION"
     assert table_cells({"success": True, "status": "success"})[col] == "ok"

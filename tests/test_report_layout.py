@@ -16,12 +16,11 @@ import pytest
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp import load_problem
-from rlocp.report import figures
+from rlocp.report import figures, write_report
 from rlocp.report.geometry import arm_points, base_outline, target_outline
-from rlocp.report.html import CONTENT_WIDTH, GAP, MAX_ZOOM, write_report
+from rlocp.report.html import CONTENT_WIDTH, GAP, MAX_ZOOM
 from rlocp.report.view3d import write_view
-from rlocp.simulation import compute_metrics, simulate
-from rlocp.simulation.joint_plans import null_space_joint_plan
+from rlocp.simulation import compute_metrics, null_space_joint_plan, simulate
 
 from conftest import PROBLEMS
 

@@ -17,9 +17,9 @@ import pytest
 
 from rlocp import SolverStats, load_problem, runner, store
 from rlocp.ocp import OcpReducedSettings, OcpSettings
-from rlocp.report import figures
+from rlocp.report import figures, judge
 from rlocp.report.html import verdict_of
-from rlocp.report.verdict import BOUND_RTOL, judge
+from rlocp.report.verdict import BOUND_RTOL
 
 from conftest import PROBLEMS
 
@@ -214,7 +214,7 @@ def spatial_view(tmp_path_factory):
     """A results folder of the dual UR5 (problems/tumbling.py) holding only a made-up motion's
     3-D view and its metrics: what the view needs, without a solve."""
     from rlocp.dynamics.numeric import NumericModel
-    from rlocp.report.html import write_report
+    from rlocp.report import write_report  # noqa: PLC0415
     from rlocp.report.view3d import write_view
     problem = load_problem(PROBLEMS / "tumbling.py")
     nm = NumericModel(problem.robot)

@@ -19,13 +19,12 @@ import pytest
 
 from rlocp import InputError, PlanResult, Problem, Target, load_problem
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.simulation import (STATUS_SIM_FAILED, JointReference, SimulationSettings, compute_metrics,
-                              plan_from_joint_trajectory, simulate)
+from rlocp.simulation import (METRIC_KEYS, STATUS_SIM_FAILED, JointReference, SimulationSettings, compute_metrics,
+                              null_space_joint_plan, plan_from_joint_trajectory, simulate)
 from rlocp.dynamics.clearance import capsule_clearance
 from rlocp.models import Sphere
 from rlocp.simulation.integrators import right_jacobian_inverse
-from rlocp.simulation.metrics import JOINT_LIMIT_TOLERANCE, METRIC_KEYS, STATUS_JOINT_LIMIT, joint_limit_violation
-from rlocp.simulation.joint_plans import null_space_joint_plan
+from rlocp.simulation.metrics import JOINT_LIMIT_TOLERANCE, STATUS_JOINT_LIMIT, joint_limit_violation
 
 from conftest import PROBLEMS
 
@@ -514,7 +513,7 @@ def test_joint_limit_tolerance_and_precedence(urdf_robot):
 
 
 def test_joint_limits_in_the_summary_line_and_the_report(urdf_robot):
-    from rlocp.report.html import COLUMNS, render_html, render_markdown  # noqa: PLC0415
+    from rlocp.report import COLUMNS, render_html, render_markdown  # noqa: PLC0415
     from rlocp.runner import summary_line  # noqa: PLC0415
     problem, plan = elbow_problem_and_plan(urdf_robot, 3.3)
     sim = simulate(problem, plan)

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from rlocp import InputError, Problem, Target, load_problem
-from rlocp.simulation import SimulationSettings, compute_metrics, simulate
-from rlocp.simulation.joint_plans import null_space_joint_plan
+from rlocp.simulation import SimulationSettings, compute_metrics, null_space_joint_plan, simulate
 
 from conftest import PROBLEMS
 from test_simulation import final_state, hold_plan, kinetic_energy, sinusoid_plan

@@ -12,10 +12,9 @@ import pytest
 
 from rlocp.dynamics.numeric import NumericModel
 from rlocp.dynamics.singularity import is_regular, normalized_index, start_singularity
-from rlocp.errors import InputError
+from rlocp import InputError, load_problem
 from rlocp.ocp import OcpReducedSettings, ReducedOcp
 from rlocp.planners import TaskLevelPlanner
-from rlocp.problem import load_problem
 
 from conftest import PROBLEMS, random_configurations
 

@@ -16,7 +16,7 @@ from rlocp.ocp.transcription.guess import interpolation_guess
 from rlocp.ocp.nlp.solve import stagewise_functions
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.nlp.stagewise import StageCalls, stagewise_derivatives
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS
 
@@ -78,7 +78,7 @@ def test_threaded_maps_give_the_same_derivatives():
 
 
 def test_threads_setting_resolves_and_is_validated(monkeypatch):
-    from rlocp.errors import InputError
+    from rlocp import InputError  # noqa: PLC0415
     from rlocp.ocp import BuildSettings, OcpSettings
     from rlocp.runtime import MAX_THREADS
     monkeypatch.delenv("RLOCP_THREADS", raising=False)

@@ -18,9 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rlocp.problem import load_problem
-from rlocp.simulation import SimulationSettings, simulate
-from rlocp.simulation.joint_plans import null_space_joint_plan
+from rlocp import load_problem
+from rlocp.simulation import SimulationSettings, null_space_joint_plan, simulate
 from rlocp.simulation.outputs import sample_outputs
 
 from conftest import PROBLEMS, ROOT

@@ -15,7 +15,7 @@ import pytest
 from conftest import PROBLEMS, busy_worker_killer
 from rlocp.cli import main
 from rlocp import InputError, load_problem
-from rlocp.simulation.metrics import METRIC_KEYS
+from rlocp.simulation import METRIC_KEYS
 from rlocp.sweep.driver import plan_sweep
 from rlocp.sweep import make_variant, run_sweep
 from rlocp.sweep.engine import Cell, ProblemSource, run_cell, run_cells

@@ -11,11 +11,11 @@ import pytest
 
 from rlocp.dynamics.clearance import arm_margins, capsule_clearance, tip_cut_fraction, tip_radius_share
 from rlocp.dynamics.quantities import NumpyOps
-from rlocp.models.shapes import Sphere
+from rlocp.models import Sphere
 from rlocp.ocp import OcpSettings
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.formulation import functions
-from rlocp.problem import load_problem
+from rlocp import load_problem
 
 from conftest import PROBLEMS
 

@@ -241,7 +241,7 @@ def test_a_problem_binds_its_target_to_its_capture_time():
     """Both targets implement MovingTarget; a Problem binds its target to its T (again after a
     replace of T), so the grapple points stated at the capture are there at the new T."""
     from rlocp.models import MovingTarget  # noqa: PLC0415
-    from rlocp.problem import load_problem  # noqa: PLC0415
+    from rlocp import load_problem  # noqa: PLC0415
     from conftest import PROBLEMS  # noqa: PLC0415
     p = load_problem(PROBLEMS / "spinning.py")
     assert isinstance(p.target, MovingTarget) and p.target.points_at == "capture" and p.target.epoch == p.T

@@ -6,3 +6,9 @@ HTML/Markdown report (:mod:`rlocp.report.html`).
 Nothing here solves or simulates; everything reads results. matplotlib is imported inside the
 functions that draw.
 """
+
+from rlocp.report.html import COLUMNS, load_results, render_html, render_markdown, write_report
+from rlocp.report.verdict import judge, judge_runs, verdict_lines
+
+__all__ = ["COLUMNS", "load_results", "render_html", "render_markdown", "write_report", "judge", "judge_runs",
+           "verdict_lines"]

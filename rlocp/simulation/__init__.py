@@ -10,10 +10,10 @@
   the sampled outputs; :mod:`~rlocp.simulation.joint_plans` plans made from joint samples alone.
 """
 
-from rlocp.simulation.metrics import compute_metrics
+from rlocp.simulation.metrics import METRIC_KEYS, compute_metrics
 from rlocp.simulation.simulator import STATUS_SIM_FAILED, SimResult, SimulationSettings, simulate
-from rlocp.simulation.joint_plans import plan_from_joint_trajectory
+from rlocp.simulation.joint_plans import null_space_joint_plan, plan_from_joint_trajectory
 from rlocp.simulation.reference import JointReference
 
-__all__ = ["SimulationSettings", "SimResult", "simulate", "compute_metrics", "STATUS_SIM_FAILED",
-           "JointReference", "plan_from_joint_trajectory"]
+__all__ = ["SimulationSettings", "SimResult", "simulate", "compute_metrics", "METRIC_KEYS", "STATUS_SIM_FAILED",
+           "JointReference", "plan_from_joint_trajectory", "null_space_joint_plan"]
