@@ -39,6 +39,9 @@ cases = (
     DetumbleCase("slow-major-axis", problem, _PAYLOAD, GraspSettings(),
                  replace(_PLAN, horizon=60.0, N=6, substeps=2, final_spin="major-axis", rate_max=0.05,
                          max_iter=150)),
+    # the same condition on slow-no-wheels's grid, from its plan's torques (run slow-no-wheels first)
+    DetumbleCase("slow-major-axis-warm", problem, _PAYLOAD, GraspSettings(),
+                 replace(_PLAN, final_spin="major-axis", rate_max=0.05, max_iter=150), guess=("slow-no-wheels", 1.0)),
     DetumbleCase("slow-wheels", problem, _PAYLOAD, GraspSettings(), _WHEEL_PLAN),
     DetumbleCase("fast-no-wheels", _FAST, _PAYLOAD, GraspSettings(), _PLAN),
     # the same from the 1.7 deg/s plan's torques times 4/3 (a continuation in the tumble rate): run slow-no-wheels first
