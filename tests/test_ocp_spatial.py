@@ -196,7 +196,7 @@ def test_xarm7_pair_simulation_is_not_stiff():
     plan = null_space_joint_plan(p, 1.0, 11, scale=0.05)
     sim = simulate(p, plan, p.simulation)
     assert sim.success, sim.message
-    assert sim.stats.n_steps <= 2000, sim.stats
+    assert sim.stats["n_steps"] <= 2000, sim.stats
     assert np.abs(sim.phi_ref - sim.q[:, p.robot.nqb:]).max() < 1e-3
 
 
