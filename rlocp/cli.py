@@ -120,12 +120,12 @@ def _cmd_info(args) -> int:
 EXIT_OCP_FAILED = 3
 
 
-def _solve_in_this_process(args, problem, methods, out) -> int:
+def _solve_in_this_process(args, problem, methods, out, resolved) -> int:
     from rlocp import runner  # noqa: PLC0415
 
     runs = runner.solve(args.problem, problem, methods, out, force=args.force,
                         figures=not args.no_figures, argv=sys.argv,
-                        log=lambda s: print(s, flush=True))
+                        log=lambda s: print(s, flush=True), resolved=resolved)
     print(f"results in {out}/")
     for run in runs:
         print(runner.summary_line(run.metrics))
@@ -155,13 +155,13 @@ def _kill_group(child) -> None:
         child.kill()
 
 
-def _solve_worker(args, problem, methods, out) -> None:
+def _solve_worker(args, problem, methods, out, resolved) -> None:
     """Child process body: solve and exit with the CLI's code."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a SIGTERM sent to the child alone ends it at once
     _own_process_group(0)
     try:
-        code = _solve_in_this_process(args, problem, methods, out)
+        code = _solve_in_this_process(args, problem, methods, out, resolved)
     except RlocpError as exc:
         print(f"rlocp: error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_BAD_INPUT
@@ -190,10 +190,10 @@ def _cmd_solve(args) -> int:
     methods = runner.parse_methods(args.methods, problem)
     out = Path(args.out) if args.out else Path("results") / Path(args.problem).stem
     store.check_out_dir(out, args.force)
-    runner.check_methods(problem, methods)
+    resolved = runner.check_methods(problem, methods)  # the settings' one resolution and validation
     sys.stdout.flush()
     created = store.missing_parents(out)  # the child creates these; removed again if it is killed
-    child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out))
+    child = mp.get_context("fork").Process(target=_solve_worker, args=(args, problem, methods, out, resolved))
 
     def clean_up() -> None:  # what the killed child could not remove itself
         from rlocp.ocp.nlp.compiled import remove_temp_entries  # noqa: PLC0415
@@ -268,6 +268,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _build_parser().parse_args(argv)
         import rlocp.bridge  # noqa: F401, PLC0415  (checks the bridge against pin/casadi)
+        from rlocp.runtime import current  # noqa: PLC0415
+        current()  # the environment, read once: a bad value stops here, in one line
         code = _COMMANDS[args.command](args)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         if code == EXIT_INTERRUPTED and _SIGTERM_SEEN["seen"]:  # a sweep, which kept its finished cells

@@ -14,14 +14,22 @@ A method is a subclass of :class:`Method`, registered under its name with
    code 3);
 2. may override :meth:`Method.default_settings` (the settings of a problem that configures none);
 3. implements :meth:`Method.run`, which starts with ``settings = self.resolve_settings(problem)``
-   and ``settings.validate(problem)``, and returns a :class:`rlocp.results.PlanResult` that
+   and ``validate_once(settings, problem)``, and returns a :class:`rlocp.results.PlanResult` that
    reports a failure as a status (it raises only for bad input).
 
 A user builds ``Cls(settings)`` (``None``: the problem's settings for the method, else the
-defaults; a settings object of another class is refused in one line) and calls
+defaults; a settings object of another class is refused in one line; ``runtime``, the process's
+:class:`rlocp.runtime.RuntimeConfig` unless given, for what the settings leave to the environment) and calls
 ``Cls(settings).run(problem, initial_plan=None)``. What a method does with ``initial_plan`` is its
 own documented choice: the heuristic planners ignore it (their plans start at rest from the
 start pose); the OCPs start from it instead of their ``warm_start`` setting.
+
+Validation once
+---------------
+:func:`validate_once` is the one way settings are validated: ``settings.validate(problem)``, unless
+equal settings were already validated on this very problem in this process (by
+:meth:`rlocp.problem.Problem.validate`, the runner's check before any method runs, or an earlier
+run), so that one ``rlocp solve`` validates each method's settings once.
 
 Warm starts
 -----------
@@ -34,6 +42,7 @@ them, else by running that method once, and it says which in one line.
 from __future__ import annotations
 
 import dataclasses
+from collections import OrderedDict
 from typing import ClassVar
 
 from rlocp.errors import InputError
@@ -51,6 +60,10 @@ class Method:
         The settings to run with. None: the problem's own settings for this method
         (``problem.settings_for(name)``) if it configures them, else :meth:`default_settings`.
 
+    runtime : RuntimeConfig, optional
+        What the environment says about compiling, threads and the cache (:mod:`rlocp.runtime`);
+        None: the process's, :func:`rlocp.runtime.current`. A sweep hands its workers' one here.
+
     Raises
     ------
     InputError
@@ -64,11 +77,12 @@ class Method:
     #: What kind of method it is, one of :data:`METHOD_KINDS` (the module contract, step 1).
     kind: ClassVar[str] = ""
 
-    def __init__(self, settings=None):
+    def __init__(self, settings=None, runtime=None):
         if settings is not None and type(settings) is not self.settings_class:
             raise InputError(f"{self.name or type(self).__name__} expects {self.settings_class.__name__} "
                              f"settings, got {type(settings).__name__}")
         self.settings = settings
+        self.runtime = runtime
 
     @classmethod
     def default_settings(cls, problem=None):
@@ -102,6 +116,55 @@ class Method:
             :class:`rlocp.errors.InputError`.
         """
         raise NotImplementedError
+
+
+#: Most (settings, problem) pairs :func:`validate_once` remembers; the oldest is forgotten first.
+MAX_VALIDATED = 256
+
+_VALIDATED: OrderedDict = OrderedDict()
+
+
+def _validated_key(settings, problem):
+    try:
+        return (type(settings), hash(settings), id(problem))
+    except TypeError:  # an unhashable settings object: never remembered
+        return None
+
+
+def validate_once(settings, problem) -> None:
+    """``settings.validate(problem)``, unless settings equal to these were validated on this very
+    ``problem`` object in this process (frozen settings and problems: the same check, the same answer).
+
+    Raises
+    ------
+    InputError
+        From ``validate``, one line naming the bad field.
+    """
+    if is_validated(settings, problem):
+        _VALIDATED.move_to_end(_validated_key(settings, problem))
+        return
+    settings.validate(problem)
+    mark_validated(settings, problem)
+
+
+def is_validated(settings, problem) -> bool:
+    """Whether :func:`validate_once` has these settings (or equal ones) as valid on ``problem``."""
+    key = _validated_key(settings, problem)
+    hit = _VALIDATED.get(key) if key is not None else None
+    return hit is not None and hit[0] is problem and hit[1] == settings
+
+
+def mark_validated(settings, problem) -> None:
+    """Remember ``settings`` as valid on ``problem`` (:func:`validate_once`): after their validation,
+    or for settings derived from validated ones by changes that validation covers (the grid
+    continuation's coarser grid, a dropped warm start)."""
+    key = _validated_key(settings, problem)
+    if key is None:
+        return
+    _VALIDATED[key] = (problem, settings)  # the problem is kept alive, so its id is not reused
+    _VALIDATED.move_to_end(key)
+    while len(_VALIDATED) > MAX_VALIDATED:
+        _VALIDATED.popitem(last=False)
 
 
 def warm_start_of(settings) -> str | None:

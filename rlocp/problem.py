@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from rlocp.errors import InputError
+from rlocp.method import validate_once
 from rlocp.models.robot import Robot
 from rlocp.models.shapes import Sphere
 from rlocp.models.target import MovingTarget
@@ -145,7 +146,7 @@ class Problem:
                 raise InputError(f"problem.methods configures {name!r} twice")
             seen.add(name)
             if singular is None:
-                m.validate(self)
+                validate_once(m, self)
         if self.simulation is not None:
             self.simulation.validate()
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Callable
 
 from rlocp.errors import InputError
-from rlocp.method import METHOD_KINDS, Method, warm_start_of, without_warm_start
+from rlocp.method import METHOD_KINDS, Method, is_validated, mark_validated, warm_start_of, without_warm_start
 
 METHODS: dict[str, type[Method]] = {}
 
@@ -122,7 +122,7 @@ def check_warm_chain(problem, name: str, settings) -> None:
 
 
 def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None,
-                       log: Callable[[str], None] | None = None):
+                       log: Callable[[str], None] | None = None, resolved: dict | None = None, runtime=None):
     """The initial plan of method ``name`` from its settings' ``warm_start``, and the settings to run with.
 
     Parameters
@@ -138,6 +138,11 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
     log : callable, optional
         Sink of the one line that says where the plan comes from (an OCP passes
         :func:`rlocp.ocp.nlp.progress.note`); default: none.
+    resolved : dict of str to settings, optional
+        This run's settings per method (:func:`rlocp.runner.check_methods`): a warm start run here
+        runs with its entry, not resolved and validated again.
+    runtime : RuntimeConfig, optional
+        Handed to the warm start's method (:class:`rlocp.method.Method`).
 
     Returns
     -------
@@ -170,9 +175,12 @@ def resolve_warm_start(problem, name: str, settings, earlier: dict | None = None
     if plan is not None:
         log(f"[{name}] this run's {warm} plan failed ({plan.status}), so {name} does not start from it "
             f"and does not run {warm} again: it starts without that warm start")
-        return None, without_warm_start(settings)
+        out = without_warm_start(settings)
+        if is_validated(settings, problem):
+            mark_validated(out, problem)  # no warm start is nothing new to check
+        return None, out
     check_warm_chain(problem, name, settings)
-    method = get_method(warm)(None)
+    method = get_method(warm)((resolved or {}).get(warm), runtime=runtime)
     why = f"{warm} is not among this run's earlier methods; " if earlier is not None else ""
     log(f"[{name}] warm start: running {warm} first ({why}its plan is the initial guess)")
     return method.run(problem), settings

@@ -21,7 +21,7 @@ from typing import Callable, Iterator, Sequence
 
 from rlocp import store
 from rlocp.errors import InputError
-from rlocp.method import warm_start_of
+from rlocp.method import validate_once, warm_start_of
 from rlocp.ocp.nlp.progress import report_progress
 from rlocp.registry import check_warm_chain, get_method, kind_of, resolve_warm_start, run_order
 
@@ -64,25 +64,35 @@ def parse_methods(text: str | None, problem) -> list[str]:
     return names
 
 
-def check_methods(problem, methods: Sequence[str]) -> None:
-    """Validate the settings of every method before any runs, and of the warm starts they will
-    run themselves (the defaults of a method that the problem does not configure included), so
-    that bad settings or a start pose they refuse stop the run at once instead of after the
-    earlier methods' work. Each method's settings are :meth:`rlocp.method.Method.resolve_settings`'s.
+def check_methods(problem, methods: Sequence[str]) -> dict:
+    """Resolve and validate, once per run, the settings of every method before any runs, and of
+    the warm starts they will run themselves (the defaults of a method that the problem does not
+    configure included), so that bad settings or a start pose they refuse stop the run at once
+    instead of after the earlier methods' work. Each method's settings are
+    :meth:`rlocp.method.Method.resolve_settings`'s, validated by :func:`rlocp.method.validate_once`.
+
+    Returns
+    -------
+    dict of str to settings
+        The run's settings per method: ``methods`` in order, then the warm starts. The run plans,
+        records and warm-starts with these objects, so nothing is resolved or validated again.
 
     Raises
     ------
     InputError
         The first method's settings that fail validation, one line.
     """
+    resolved: dict = {}
     names = list(methods)
     for name in names:
         settings = get_method(name)(None).resolve_settings(problem)
-        settings.validate(problem)
+        validate_once(settings, problem)
         check_warm_chain(problem, name, settings)
+        resolved[name] = settings
         warm = warm_start_of(settings)
         if warm is not None and warm not in names:
             names.append(warm)  # run inside by resolve_warm_start: check it now too
+    return resolved
 
 
 #: The results folder's names and checks, owned by :mod:`rlocp.store` (kept here for callers).
@@ -99,7 +109,7 @@ def _make_parents(folder: Path) -> list[Path]:
 
 
 def run_method(problem, name: str, log: Callable[[str], None] = print,
-               earlier: dict | None = None) -> MethodRun:
+               earlier: dict | None = None, resolved: dict | None = None, runtime=None) -> MethodRun:
     """Plan with one method, simulate the plan, and score it.
 
     Parameters
@@ -115,19 +125,26 @@ def run_method(problem, name: str, log: Callable[[str], None] = print,
         them (a failed one is not run again: the method then starts without it), else by
         running that method first; the log says which, in one line. The method's wall time
         includes a warm start run for it.
+    resolved : dict of str to settings, optional
+        This run's settings per method (:func:`check_methods`); None: resolved and validated
+        now for ``name`` and its warm start.
+    runtime : RuntimeConfig, optional
+        Handed to the method (:class:`rlocp.method.Method`; a sweep's workers get the sweep's);
+        None: the process's.
     """
     from rlocp.simulation import compute_metrics, simulate  # noqa: PLC0415
 
     cls = get_method(name)
-    settings = cls(None).resolve_settings(problem)
+    resolved = resolved if resolved is not None and name in resolved else check_methods(problem, [name])
+    settings = resolved[name]
     log(f"[{name}] planning ...")
     t0 = time.perf_counter()
     with report_progress(log):
-        initial_plan, settings = resolve_warm_start(problem, name, settings, earlier or {}, log)
+        initial_plan, settings = resolve_warm_start(problem, name, settings, earlier or {}, log, resolved, runtime)
         # an OCP that fails from its guess retries from this run's successful plans (rlocp.ocp.ladder)
         extra = ({"fallback_plans": tuple(p for p in (earlier or {}).values() if p is not None and p.success)}
                  if cls.kind == "ocp" else {})
-        plan = cls(settings).run(problem, initial_plan=initial_plan, **extra)
+        plan = cls(settings, runtime=runtime).run(problem, initial_plan=initial_plan, **extra)
     wall = time.perf_counter() - t0
     log(f"[{name}] {plan.status}: {plan.message} ({wall:.2f} s); simulating ...")
     sim = simulate(problem, plan, problem.simulation, log=log)
@@ -161,16 +178,17 @@ def environment() -> dict:
     return out
 
 
-def resolved_settings(problem, methods: Sequence[str] = ()) -> dict:
+def resolved_settings(problem, methods: Sequence[str] = (), resolved: dict | None = None) -> dict:
     """Every method's settings as the run used them, for ``run.json``: those of ``methods``, of
     the warm starts they run, and of every method the problem configures. A method the problem
     does not configure runs with its defaults (:meth:`rlocp.method.Method.resolve_settings`), and
-    these are written too, so that the run can be reproduced from the record alone."""
+    these are written too, so that the run can be reproduced from the record alone. ``resolved``:
+    the run's settings (:func:`check_methods`), used as they are."""
     from dataclasses import asdict, is_dataclass  # noqa: PLC0415
     names = list(methods) + [m.method for m in problem.methods if m.method not in methods]
     out = {}
     for name in names:
-        settings = get_method(name)(None).resolve_settings(problem)
+        settings = (resolved or {}).get(name) or get_method(name)(None).resolve_settings(problem)
         out[name] = asdict(settings) if is_dataclass(settings) else repr(settings)
         warm = warm_start_of(settings)
         if warm is not None and warm not in names:
@@ -178,7 +196,7 @@ def resolved_settings(problem, methods: Sequence[str] = ()) -> dict:
     return out
 
 
-def problem_parameters(problem, methods: Sequence[str] = ()) -> dict:
+def problem_parameters(problem, methods: Sequence[str] = (), resolved: dict | None = None) -> dict:
     """The problem's parameters for ``run.json`` and the report: model summary, target, T, the
     settings of every method run (:func:`resolved_settings`) and of the simulator."""
     from dataclasses import asdict  # noqa: PLC0415
@@ -189,18 +207,19 @@ def problem_parameters(problem, methods: Sequence[str] = ()) -> dict:
     return {"model": model_info(problem), "phi0": [float(x) for x in problem.phi0], "T": float(problem.T),
             "target": t.parameters(),
             "tolerances": asdict(problem.tolerances),
-            "methods": resolved_settings(problem, methods),
+            "methods": resolved_settings(problem, methods, resolved),
             "configured_methods": [m.method for m in problem.methods],
             "simulation": asdict(problem.simulation or SimulationSettings())}
 
 
 def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Path, force: bool = False,
           figures: bool = True, argv: Sequence[str] | None = None,
-          log: Callable[[str], None] = print) -> list[MethodRun]:
+          log: Callable[[str], None] = print, resolved: dict | None = None) -> list[MethodRun]:
     """Run ``methods`` on ``problem`` and write ``out_dir`` atomically.
 
     Nothing is left behind on an error: neither the temporary folder nor parent folders that
-    this call created.
+    this call created. ``resolved``: the run's settings from :func:`check_methods` if the caller
+    checked them already (``rlocp solve`` does, before it forks the solving process).
 
     Raises
     ------
@@ -211,7 +230,7 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
     """
     out_dir = Path(out_dir)
     check_out_dir(out_dir, force)
-    check_methods(problem, methods)
+    resolved = resolved if resolved is not None else check_methods(problem, methods)
     created: list[Path] = []
     tmp = temp_folder(out_dir)
     done = False
@@ -222,7 +241,7 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
             tmp.mkdir()
         except OSError as exc:
             raise InputError(f"cannot write results folder {out_dir}: {exc.strerror or exc}") from None
-        runs = _run_and_write(problem_path, problem, methods, out_dir, tmp, figures, argv, log)
+        runs = _run_and_write(problem_path, problem, methods, out_dir, tmp, figures, argv, log, resolved)
         done = True
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -232,7 +251,7 @@ def solve(problem_path: str | Path, problem, methods: Sequence[str], out_dir: Pa
 
 
 def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, figures: bool, argv,
-                   log: Callable[[str], None]) -> list[MethodRun]:
+                   log: Callable[[str], None], resolved: dict) -> list[MethodRun]:
     """The body of :func:`solve`: run each method into ``tmp``, then rename ``tmp`` to ``out_dir``."""
     from rlocp.report.background import BackgroundJobs  # noqa: PLC0415
     started = datetime.now(timezone.utc).isoformat()
@@ -240,7 +259,7 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
     # A method's figures are drawn in a forked child while the next method plans.
     with BackgroundJobs(max_running=FIGURE_JOBS if figures else 0) as drawing:
         for name in methods:
-            run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs})
+            run = run_method(problem, name, log=log, earlier={r.name: r.plan for r in runs}, resolved=resolved)
             log(f"[{name}] writing its results{' (figures in the background)' if figures else ''} ...")
             with _writing(tmp):
                 store.write_method(tmp / name, run.plan, run.sim, run.metrics)
@@ -261,7 +280,7 @@ def _run_and_write(problem_path, problem, methods, out_dir: Path, tmp: Path, fig
             "problem_file": str(Path(problem_path).resolve()), "problem_sha256": file_hash(problem_path),
             "problem": problem.name, "methods": list(methods), "command": list(argv or sys.argv),
             "started": started, "finished": datetime.now(timezone.utc).isoformat(),
-            "environment": environment(), "problem_parameters": problem_parameters(problem, methods),
+            "environment": environment(), "problem_parameters": problem_parameters(problem, methods, resolved),
             "verdict": judge_runs(runs)})
         from rlocp.report.html import write_report  # noqa: PLC0415
         log("writing report.html and report.md ...")

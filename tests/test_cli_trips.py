@@ -178,7 +178,7 @@ def test_sweep_summary_names_collisions_as_captures(monkeypatch, tmp_path, capsy
     from rlocp.sweep import driver
     from rlocp.sweep.engine import EngineResult
 
-    def fake_cells(client, source, cells, table_dir, progress=True, on_row=None):
+    def fake_cells(client, source, cells, table_dir, progress=True, on_row=None, runtime=None):
         table_dir.mkdir()
         return EngineResult(written=len(cells), failed=len(cells) - 1, interrupted=False, wall_time=0.1,
                             outcomes={"collision": len(cells) - 1, "success": 1})

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import warnings
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from rlocp.ocp.nlp.compiled import OPTIMIZE_UP_TO, CompileWarning, cache_dir, re
 from rlocp.ocp.formulation.formulation import Formulation
 from rlocp.ocp.nlp.template import clear_templates
 from rlocp import load_problem
+from rlocp.runtime import RuntimeConfig
 
 from conftest import PROBLEMS
 
@@ -44,14 +46,24 @@ def solve_and_print_cache(settings: dict) -> str:
             "print(ReducedOcp(s).run(p).stats.solver_cache)\n")
 
 
+def at(folder, **changes) -> RuntimeConfig:
+    """The runtime configuration of solves that cache in ``folder``: one thread, the compiler on
+    PATH and the automatic flags, as users get them (``changes`` override them)."""
+    return RuntimeConfig(cache_dir=str(folder), threads=1, **changes)
+
+
+def subprocess_env(folder) -> dict:
+    """The environment of a new process that caches in ``folder``, with the automatic flags and the
+    compiler on PATH (without the test session's ``RLOCP_COMPILER_FLAGS``, tests/conftest.py)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("CC", "RLOCP_COMPILER_FLAGS")}
+    return dict(env, RLOCP_CACHE_DIR=str(folder))
+
+
 @pytest.fixture()
-def cache(tmp_path, monkeypatch):
-    """A fresh cache folder, the automatic compiler flags and no templates kept from earlier
-    tests."""
+def cache(tmp_path):
+    """A fresh cache folder (pass :func:`at` of it to the solves) and no templates kept from
+    earlier tests."""
     folder = tmp_path / "cache"
-    monkeypatch.setenv("RLOCP_CACHE_DIR", str(folder))
-    monkeypatch.delenv("CC", raising=False)
-    monkeypatch.delenv("RLOCP_COMPILER_FLAGS", raising=False)
     clear_templates()
     yield folder
     clear_templates()
@@ -67,13 +79,9 @@ def compiled_once(tmp_path_factory, spinning):
     """``(folder, plan)``: the small spinning library compiled into an empty cache folder, and
     the plan of that first (missing) solve."""
     folder = tmp_path_factory.mktemp("compiled") / "cache"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("RLOCP_CACHE_DIR", str(folder))
-        mp.delenv("CC", raising=False)
-        mp.delenv("RLOCP_COMPILER_FLAGS", raising=False)  # the automatic flags, as users get them
-        clear_templates()
-        plan = solve(spinning, compiled=True)
-        clear_templates()
+    clear_templates()
+    plan = solve(spinning, runtime=at(folder), compiled=True)  # the automatic flags, as users get them
+    clear_templates()
     return folder, plan
 
 
@@ -93,18 +101,18 @@ def rotated_target(problem, angle: float, spin: float, T: float):
     return replace(problem, target=replace(problem.target, grapple_points=pts, spin=spin), T=T)
 
 
-def solve(problem, cls=ReducedOcp, **build):
-    """``cls`` on ``problem`` at :data:`SMALL` with the build settings ``build``."""
+def solve(problem, cls=ReducedOcp, runtime=None, **build):
+    """``cls`` on ``problem`` at :data:`SMALL` with the build settings ``build`` and ``runtime``."""
     settings = replace(cls.settings_class(), **SMALL, build=BuildSettings(**build))
-    return cls(settings).run(problem)
+    return cls(settings, runtime=runtime).run(problem)
 
 
-def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
-    monkeypatch.setenv("RLOCP_CACHE_DIR", str(tmp_path / "x"))
-    assert cache_dir() == tmp_path / "x"
-    monkeypatch.delenv("RLOCP_CACHE_DIR")
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert cache_dir() == tmp_path / "xdg" / "rlocp"
+def test_cache_dir_follows_the_environment(tmp_path):
+    both = {"RLOCP_CACHE_DIR": str(tmp_path / "x"), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    assert cache_dir(RuntimeConfig.from_environment(both)) == tmp_path / "x"
+    assert cache_dir(RuntimeConfig.from_environment({"XDG_CACHE_HOME": str(tmp_path / "xdg")})) == \
+        tmp_path / "xdg" / "rlocp"
+    assert cache_dir(RuntimeConfig.from_environment({})) == Path.home() / ".cache" / "rlocp"
 
 
 def test_a_miss_compiles_one_entry(compiled_once):
@@ -119,7 +127,7 @@ def test_a_miss_compiles_one_entry(compiled_once):
 
 def test_a_new_template_hits_the_cache(warm_cache, spinning, compiled_once):
     """As a new process would: the template is built again and the library loaded."""
-    second = solve(spinning, compiled=True)
+    second = solve(spinning, runtime=at(warm_cache), compiled=True)
     assert second.stats.solver_cache == "hit" and second.stats.t_compile is None
     np.testing.assert_array_equal(second.q, compiled_once[1].q)
 
@@ -128,7 +136,7 @@ def test_a_corrupt_entry_is_rebuilt(warm_cache, spinning, compiled_once):
     entry, = [p for p in warm_cache.iterdir() if p.is_dir()]
     lib = entry / "nlp.so"
     lib.write_bytes(b"not a shared library" + lib.read_bytes()[:100])
-    third = solve(spinning, compiled=True)
+    third = solve(spinning, runtime=at(warm_cache), compiled=True)
     assert third.stats.solver_cache == "rebuilt", third.stats.solver_cache
     assert third.success
     np.testing.assert_allclose(third.q, compiled_once[1].q, atol=1e-10)
@@ -140,7 +148,7 @@ def test_second_process_hits_the_cache(warm_cache):
     # run outside the checkout: ``python -c`` puts the working folder first on sys.path, and the
     # checkout's rlocp has no compiled bridge in a non-editable install
     out = subprocess.run([sys.executable, "-c", solve_and_print_cache(SMALL)], capture_output=True, text=True,
-                         timeout=600, env=dict(os.environ, RLOCP_CACHE_DIR=str(warm_cache)), cwd=str(warm_cache))
+                         timeout=600, env=subprocess_env(warm_cache), cwd=str(warm_cache))
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "hit"
 
@@ -158,23 +166,21 @@ def test_compiled_and_interpreted_solvers_agree(cache, spinning, compiled_once):
     np.testing.assert_allclose(a.stats.objective, c.stats.objective, rtol=1e-5)
 
 
-def test_no_compiler_falls_back_with_one_warning(cache, spinning, monkeypatch):
-    monkeypatch.setenv("CC", str(cache / "no-such-compiler"))
+def test_no_compiler_falls_back_with_one_warning(cache, spinning):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        plan = solve(spinning, compiled=True)
+        plan = solve(spinning, runtime=at(cache, cc=str(cache / "no-such-compiler")), compiled=True)
     mine = [w for w in caught if issubclass(w.category, CompileWarning)]
     assert len(mine) == 1 and "no C compiler" in str(mine[0].message)
     assert plan.success and plan.stats.compiled is False and plan.stats.solver_cache == "no-compiler"
 
 
-def test_failing_compiler_falls_back_and_leaves_no_entry(cache, spinning, monkeypatch, tmp_path):
+def test_failing_compiler_falls_back_and_leaves_no_entry(cache, spinning, tmp_path):
     cc = tmp_path / "bad-cc"
     cc.write_text("#!/bin/sh\necho 'bad-cc: internal error' >&2\nexit 1\n")
     cc.chmod(cc.stat().st_mode | stat.S_IXUSR)
-    monkeypatch.setenv("CC", str(cc))
     with pytest.warns(CompileWarning, match="compiling the OCP failed"):
-        plan = solve(spinning, compiled=True)
+        plan = solve(spinning, runtime=at(cache, cc=str(cc)), compiled=True)
     assert plan.success and plan.stats.solver_cache == "compile-failed"
     assert not any(p.is_dir() and (p / "nlp.so").exists() for p in cache.iterdir()) if cache.exists() else True
 
@@ -186,11 +192,11 @@ def test_one_built_solver_serves_two_targets(warm_cache, spinning, cls):
     solver may take another path to another local optimum). ``ocp`` starts from the reduced plan
     of each target."""
     variants = [rotated_target(spinning, 0.0, 0.02, 120.0), rotated_target(spinning, 0.15, 0.03, 100.0)]
-    starts = [solve(v, ReducedOcp, compiled=True) if cls is FullOcp else None for v in variants]
+    starts = [solve(v, ReducedOcp, at(warm_cache), compiled=True) if cls is FullOcp else None for v in variants]
 
     def run(v, start, **kw):
         st = replace(cls.settings_class(), **SMALL, build=BuildSettings(**kw))
-        return cls(st).run(v, initial_plan=start)
+        return cls(st, runtime=at(warm_cache)).run(v, initial_plan=start)
 
     shared = [run(v, s0, compiled=True) for v, s0 in zip(variants, starts)]
     assert not shared[0].stats.template_reused and shared[1].stats.template_reused
@@ -226,7 +232,7 @@ def test_spatial_problem_through_the_compiled_path(cache):
     second template loads the library from the cache."""
     p = load_problem(PROBLEMS / "ur5_pair.py")
     st = replace(OcpReducedSettings(), N=4, substeps=1, solver=NO_GUESS, singularity_bound=False, gjm_bound=False)
-    a = ReducedOcp(replace(st, build=BuildSettings(compiled=True))).run(p)
+    a = ReducedOcp(replace(st, build=BuildSettings(compiled=True)), runtime=at(cache)).run(p)
     assert a.stats.compiled and a.stats.solver_cache == "miss"
     assert a.stats.compiler_flags == "-O0"  # the automatic flags: a spatial arm's stages are large
     b = ReducedOcp(replace(st, build=BuildSettings(compiled=False, expand=False))).run(p)
@@ -234,7 +240,7 @@ def test_spatial_problem_through_the_compiled_path(cache):
     assert a.stats.iterations == b.stats.iterations
     np.testing.assert_allclose(a.q, b.q, atol=1e-7)
     clear_templates()
-    c = ReducedOcp(replace(st, build=BuildSettings(compiled=True))).run(p)
+    c = ReducedOcp(replace(st, build=BuildSettings(compiled=True)), runtime=at(cache)).run(p)
     assert c.stats.solver_cache == "hit"
     np.testing.assert_array_equal(c.q, a.q)
 
@@ -243,7 +249,7 @@ def test_two_processes_compile_one_library(cache, spinning):
     """Two processes that need the same library at once: one compiles it, the other waits for it
     and loads it (a sweep's workers)."""
     code = solve_and_print_cache(TINY)
-    env = dict(os.environ, RLOCP_CACHE_DIR=str(cache))
+    env = subprocess_env(cache)
     procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, env=env, cwd=str(cache.parent)) for _ in range(2)]
     outs = [p.communicate(timeout=900) for p in procs]
@@ -299,30 +305,28 @@ def test_the_template_cache_drops_the_least_recently_used(spinning, monkeypatch)
     clear_templates()
 
 
-def test_the_default_compiles_every_robot_as_the_environment_allows(monkeypatch, spinning):
+def test_the_default_compiles_every_robot_as_the_environment_allows(spinning):
     """``compiled=None``: every robot unless ``RLOCP_COMPILE`` says 0 (none) or planar (the
     planar ones); an explicit setting wins, and an unknown value is a one-line input error."""
     from rlocp import InputError  # noqa: PLC0415
     ur5 = load_problem(PROBLEMS / "ur5_pair.py")
     st = BuildSettings()
     for env, want in (("", (True, True)), ("1", (True, True)), ("planar", (True, False)), ("0", (False, False))):
-        monkeypatch.setenv("RLOCP_COMPILE", env)
-        assert (st.use_compiled(spinning), st.use_compiled(ur5)) == want, env
-        assert BuildSettings(compiled=True).use_compiled(ur5)
-        assert not BuildSettings(compiled=False).use_compiled(spinning)
-    monkeypatch.setenv("RLOCP_COMPILE", "sometimes")
-    with pytest.raises(InputError, match="RLOCP_COMPILE must be 0, planar or 1"):
-        st.use_compiled(ur5)
+        rt = RuntimeConfig.from_environment({"RLOCP_COMPILE": env})
+        assert (st.use_compiled(spinning, rt), st.use_compiled(ur5, rt)) == want, env
+        assert BuildSettings(compiled=True).use_compiled(ur5, rt)
+        assert not BuildSettings(compiled=False).use_compiled(spinning, rt)
+    with pytest.raises(InputError, match="^RLOCP_COMPILE must be 0, planar or 1, got 'sometimes'$"):
+        RuntimeConfig.from_environment({"RLOCP_COMPILE": "sometimes"})
 
 
-def test_the_automatic_flags_optimize_small_stage_functions_only(monkeypatch, spinning):
+def test_the_automatic_flags_optimize_small_stage_functions_only(spinning):
     """``compiler_flags=None``: -O2 up to :data:`OPTIMIZE_UP_TO` stage instructions (the planar
     model), -O0 above (a synthetic larger stage); ``$RLOCP_COMPILER_FLAGS`` overrides the
     choice, and explicit flags override both."""
     import casadi as ca
     from types import SimpleNamespace
     from rlocp.ocp.nlp.stagewise import StageCalls
-    monkeypatch.delenv("RLOCP_COMPILER_FLAGS", raising=False)
     st = replace(OcpReducedSettings(), **SMALL)
     tpl, _ = ReducedOcp(st).template(Formulation(spinning, ReducedOcp(st).resolve_settings(spinning)))
     assert 0 < stage_instructions(tpl) <= OPTIMIZE_UP_TO
@@ -336,6 +340,8 @@ def test_the_automatic_flags_optimize_small_stage_functions_only(monkeypatch, sp
     big = SimpleNamespace(data={"stagewise": (None, calls)})
     assert stage_instructions(big) > OPTIMIZE_UP_TO and resolve_flags(None, big) == "-O0"
     assert resolve_flags(None, SimpleNamespace(data={})) == "-O0"  # nothing recorded: not optimized
-    monkeypatch.setenv("RLOCP_COMPILER_FLAGS", "-O1 -march=native")
-    assert resolve_flags(None, tpl) == resolve_flags(None, big) == "-O1 -march=native"
-    assert resolve_flags("-O3", big) == "-O3"
+    env = RuntimeConfig.from_environment({"RLOCP_COMPILER_FLAGS": " -O1 -march=native "})
+    flags = BuildSettings().use_flags(env)
+    assert resolve_flags(flags, tpl) == resolve_flags(flags, big) == "-O1 -march=native"
+    assert BuildSettings().use_flags(RuntimeConfig()) is None
+    assert resolve_flags(BuildSettings(compiler_flags="-O3").use_flags(env), big) == "-O3"

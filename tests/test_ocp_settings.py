@@ -83,3 +83,26 @@ def test_a_flat_style_problem_file_is_one_line(tmp_path):
     assert str(exc.value) == f"{src}: {want}"
     r = run_cli("info", str(src))
     assert_one_line_error(r, want)
+
+
+def test_one_solve_validates_each_methods_settings_once(monkeypatch, tmp_path):
+    """Loading a problem and solving it (the runner's check before any method runs, each method's
+    run, ``ocp``'s warm start from this run's ``ocp-reduced``, the grid continuation's coarser grid)
+    validates each method's settings once: it was four times (issue 29)."""
+    from collections import Counter
+
+    from rlocp import runner
+    from rlocp.planners import TaskLevelSettings
+    base = load_problem(PROBLEMS / "stationary.py")
+    calls: Counter = Counter()
+    for cls in (OcpSettings, TaskLevelSettings):
+        real = cls.validate
+        monkeypatch.setattr(cls, "validate", lambda self, problem=None, _real=real: (
+            calls.update([self.method]), _real(self, problem))[1])
+    tiny = dict(N=6, substeps=1, build=BuildSettings(compiled=False),
+                solver=SolverSettings(coarse_N=3, ipopt_options={"max_iter": 30}, retry=False))
+    problem = dataclasses.replace(base, methods=base.methods + (OcpReducedSettings(**tiny), OcpSettings(**tiny)))
+    problem.validate()  # as load_problem does: the configured methods (task-level and the OCPs)
+    runner.solve(PROBLEMS / "stationary.py", problem, ["task-level", "ocp-reduced", "ocp"], tmp_path / "out",
+                 figures=False, log=lambda _line: None)
+    assert dict(calls) == {"task-level": 1, "ocp-reduced": 1, "ocp": 1}

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from rlocp import SolverStats, load_problem, runner, store
-from rlocp.ocp import OcpReducedSettings, OcpSettings
+from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings
 from rlocp.report import figures, judge
 from rlocp.report.html import verdict_of
 from rlocp.report.verdict import BOUND_RTOL
@@ -84,12 +84,11 @@ def spinning(tmp_path_factory):
     """problems/spinning.py with its default methods (task-level, strategy A, ocp-reduced, ocp), the
     OCPs at N = 10 without the C compile, solved and written as `rlocp solve` does."""
     base = load_problem(PROBLEMS / "spinning.py")
-    problem = replace(base, methods=base.methods + (OcpReducedSettings(N=10, substeps=2),
-                                                    OcpSettings(N=10, substeps=2)))
+    interpreted = BuildSettings(compiled=False)
+    problem = replace(base, methods=base.methods + (OcpReducedSettings(N=10, substeps=2, build=interpreted),
+                                                    OcpSettings(N=10, substeps=2, build=interpreted)))
     out = tmp_path_factory.mktemp("spinning") / "out"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("RLOCP_COMPILE", "0")
-        runner.solve(PROBLEMS / "spinning.py", problem, runner.default_methods(problem), out, log=lambda s: None)
+    runner.solve(PROBLEMS / "spinning.py", problem, runner.default_methods(problem), out, log=lambda s: None)
     return out
 
 

@@ -77,18 +77,15 @@ def test_threaded_maps_give_the_same_derivatives():
     assert s1 is not s2 and (i1["threads"], i2["threads"]) == (1, 2)
 
 
-def test_threads_setting_resolves_and_is_validated(monkeypatch):
+def test_threads_setting_resolves_and_is_validated():
     from rlocp import InputError  # noqa: PLC0415
     from rlocp.ocp import BuildSettings, OcpSettings
-    from rlocp.runtime import MAX_THREADS
-    monkeypatch.delenv("RLOCP_THREADS", raising=False)
-    assert 1 <= BuildSettings().use_threads() <= MAX_THREADS
-    assert BuildSettings(threads=3).use_threads() == 3
-    monkeypatch.setenv("RLOCP_THREADS", "1")
-    assert BuildSettings().use_threads() == 1
-    monkeypatch.setenv("RLOCP_THREADS", "two")
+    from rlocp.runtime import MAX_THREADS, RuntimeConfig
+    assert 1 <= BuildSettings().use_threads(RuntimeConfig.from_environment({})) <= MAX_THREADS
+    assert BuildSettings(threads=3).use_threads(RuntimeConfig.from_environment({"RLOCP_THREADS": "1"})) == 3
+    assert BuildSettings().use_threads(RuntimeConfig.from_environment({"RLOCP_THREADS": "1"})) == 1
     with pytest.raises(InputError, match="RLOCP_THREADS"):
-        BuildSettings().use_threads()
+        RuntimeConfig.from_environment({"RLOCP_THREADS": "two"})
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(InputError, match="build.threads"):
             OcpSettings(build=BuildSettings(threads=bad)).validate()
@@ -144,21 +141,22 @@ def test_an_nlp_not_linear_in_the_stage_outputs_is_refused():
         stagewise_derivatives(x, p, ca.sumsqr(y), y, calls)
 
 
-def test_planar_spinning_solves_with_stagewise_derivatives_compiled(tmp_path, monkeypatch):
+def test_planar_spinning_solves_with_stagewise_derivatives_compiled(tmp_path):
     """Both transcriptions on problems/spinning.py with ``derivatives="stagewise"`` through the
     compiled path: accepted in the forward simulation, and the objectives equal those of the
     whole-graph derivatives (the same optimum, by another round-off path)."""
     from rlocp.ocp import BuildSettings, OcpReducedSettings, OcpSettings
     from rlocp.ocp.nlp.template import clear_templates
     from ocp_checks import check
-    monkeypatch.setenv("RLOCP_CACHE_DIR", str(tmp_path))
+    from rlocp.runtime import current
+    rt = replace(current(), cache_dir=str(tmp_path))
     spinning = load_problem(PROBLEMS / "spinning.py")
     red_st = OcpReducedSettings(N=50, build=BuildSettings(derivatives="stagewise", compiled=True))
-    red = ReducedOcp(red_st).run(spinning)
+    red = ReducedOcp(red_st, runtime=rt).run(spinning)
     assert red.stats.derivatives == "stagewise" and red.stats.compiled is True
     check(spinning, red, red_st)
     full_st = OcpSettings(N=50, substeps=4, build=BuildSettings(derivatives="stagewise", compiled=True))
-    full = FullOcp(full_st).run(spinning, initial_plan=red)
+    full = FullOcp(full_st, runtime=rt).run(spinning, initial_plan=red)
     assert full.stats.derivatives == "stagewise"
     check(spinning, full, full_st)
     clear_templates()

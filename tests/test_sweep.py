@@ -7,6 +7,7 @@ import hashlib
 import json
 import os
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,11 +29,12 @@ SPINNING = PROBLEMS / "spinning.py"
 #: The paper's problem with an ocp-reduced at small N (about 3 s a solve instead of 20–40 s).
 SMALL_OCP = f'''
 from dataclasses import replace
-from rlocp.ocp.settings import OcpReducedSettings
+from rlocp.ocp.settings import BuildSettings, OcpReducedSettings
 from rlocp.problem import load_problem
 _base = load_problem({str(SPINNING)!r})
 problem = replace(_base, name="spinning-small-ocp",
-                  methods=_base.methods + (OcpReducedSettings(N=10, substeps=2),))
+                  methods=_base.methods + (OcpReducedSettings(N=10, substeps=2,
+                                                              build=BuildSettings(compiled=False)),))
 '''
 
 
@@ -50,12 +52,9 @@ def small_sweep(tmp_path_factory):
     out = d / "out"
     args = ["sweep", str(problem_file), "--vary", "spin=0.02:0.06:3", "--methods",
             "task-level,strategy-a,ocp-reduced", "--workers", "2", "--out", str(out), "--no-progress"]
-    with pytest.MonkeyPatch.context() as mp:
-        # the interpreted solver: compiling the NLP to C (rlocp.ocp.nlp.compiled) took 6 min per worker
-        # on a loaded 2-core machine, and this test is about the sweep, not the solver; the
-        # workers inherit the environment
-        mp.setenv("RLOCP_COMPILE", "0")
-        code = main(args)
+    # the interpreted solver (build.compiled=False above): compiling the NLP to C (rlocp.ocp.nlp.compiled)
+    # took 6 min per worker on a loaded 2-core machine, and this test is about the sweep, not the solver
+    code = main(args)
     return {"code": code, "out": out, "args": args, "rows": read_rows(out / "table")}
 
 
@@ -289,14 +288,37 @@ def test_killed_worker_loses_no_finished_cell(tmp_path):
         [(r["key"], r["status"]) for r in ran]
 
 
-def test_local_cluster_workers_run_one_ocp_thread(monkeypatch):
-    """The LocalCluster's workers get ``RLOCP_THREADS=1`` (they already share the cores), and the
-    driver's own environment is left as it was."""
+def test_local_cluster_workers_get_the_runtime_configuration_as_an_argument(monkeypatch, tmp_path):
+    """Each cell gets the sweep's runtime configuration as an argument: on a LocalCluster this
+    process's, with one OCP thread unless it names a count (the workers already share the cores);
+    None with an external scheduler (each worker's own environment). No ``RLOCP_*`` variable is
+    changed: the workers' and this process's are as they were."""
     import os
 
-    from rlocp.sweep.engine import open_client
-    monkeypatch.delenv("RLOCP_THREADS", raising=False)
-    with open_client(workers=1) as client:
-        seen = list(client.run(lambda: os.environ.get("RLOCP_THREADS")).values())
-    assert seen == ["1"]
-    assert "RLOCP_THREADS" not in os.environ
+    from rlocp.runtime import RuntimeConfig, current
+    from rlocp.sweep import engine
+    mine = RuntimeConfig(compile="none", cache_dir=str(tmp_path))
+    assert engine.worker_runtime(None, mine) == RuntimeConfig(compile="none", cache_dir=str(tmp_path), threads=1)
+    assert engine.worker_runtime(None, RuntimeConfig(threads=3)).threads == 3
+    assert engine.worker_runtime(None) == replace(current(), threads=current().threads or 1)
+    assert engine.worker_runtime("tcp://elsewhere:8786", mine) is None
+
+    def fake_cell(source, params, method, runtime=None):  # what the worker got, in its row
+        return engine.empty_row(params, method, "success", repr(runtime), 1.0)
+
+    monkeypatch.setattr(engine, "run_cell", fake_cell)
+    monkeypatch.setattr(engine, "write_row", lambda table_dir, row: None)
+    def ours():  # Dask sets OMP_NUM_THREADS and the like itself; rlocp's variables are what matters
+        return {k: v for k, v in os.environ.items() if k.startswith("RLOCP_")}
+
+    before = ours()
+    from distributed import Client
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=":0") as client:
+        rows = []
+        res = engine.run_cells(client, ProblemSource("p.py", "0", ""), [Cell({"spin": 0.01}, "task-level")],
+                               tmp_path / "t", progress=False, on_row=lambda row, _c: rows.append(row),
+                               runtime=engine.worker_runtime(None, mine))
+    assert res.written == 1 and [r["message"] for r in rows] == [repr(engine.worker_runtime(None, mine))]
+    with engine.open_client(workers=1) as client:
+        worker_env = list(client.run(lambda: os.environ.get("RLOCP_THREADS")).values())
+    assert worker_env == [os.environ.get("RLOCP_THREADS")] and ours() == before

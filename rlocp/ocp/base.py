@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from rlocp.method import Method
+from rlocp.method import Method, mark_validated, validate_once
 from rlocp.registry import resolve_warm_start
 from rlocp.ocp.between import raised_thresholds
 from rlocp.ocp.formulation import functions
@@ -136,10 +136,10 @@ class OcpMethod(Method):
             guess bent by the seeded bump i (:func:`rlocp.ocp.restarts.perturbed_guess`).
         """
         st = self.resolve_settings(problem)
-        st.validate(problem)
+        validate_once(st, problem)
         t0 = time.perf_counter()
         if initial_plan is None:
-            initial_plan, st = resolve_warm_start(problem, self.name, st, log=note)
+            initial_plan, st = resolve_warm_start(problem, self.name, st, log=note, runtime=self.runtime)
         if st.solver.restarts > 1:
             return multi_start(self, problem, st, initial_plan, fallback_plans, log=note)
         t_warm = time.perf_counter() - t0
@@ -211,9 +211,10 @@ class OcpMethod(Method):
 
     def _solve(self, tpl, values, ipopt: dict, problem, st):
         """One Ipopt solve of ``tpl`` at ``values`` with the settings ``st``'s solver choices."""
-        return solve_template(tpl, values, ipopt, compiled=st.build.use_compiled(problem), expand=st.build.expand,
-                              flags=st.build.use_flags(), label=solve_label(self.name, st.N),
-                              derivatives=st.build.use_derivatives(), threads=st.build.use_threads())
+        b, rt = st.build, self.runtime
+        return solve_template(tpl, values, ipopt, compiled=b.use_compiled(problem, rt), expand=b.expand,
+                              flags=b.use_flags(rt), label=solve_label(self.name, st.N),
+                              derivatives=b.use_derivatives(), threads=b.use_threads(rt), runtime=rt)
 
     def _ladder(self, problem, form, tpl, values, guess, ipopt, out, attempts, fallback_plans, t_ladder):
         """The retry ladder after a failed first solve (:mod:`rlocp.ocp.ladder`); returns
@@ -297,9 +298,11 @@ class OcpMethod(Method):
         while grid < st.N:
             note(f"[{self.name}] grid continuation: solving at N = {grid} first")
             # warm_start=None: the first grid starts from the interpolation, as this run does
-            trial = type(self)(replace(st, N=grid, between_node_rounds=0, solver=replace(
-                st.solver, coarse_N=None, warm_start=None, retry=False))).run(
-                    problem, initial_plan=plan, start=start if plan is None else 0)
+            coarse = replace(st, N=grid, between_node_rounds=0, solver=replace(
+                st.solver, coarse_N=None, warm_start=None, retry=False))
+            mark_validated(coarse, problem)  # coarse_N ≥ 2 was checked with the settings
+            trial = type(self)(coarse, runtime=self.runtime).run(problem, initial_plan=plan,
+                                                                 start=start if plan is None else 0)
             record.append({"N": grid, "return_status": trial.stats.return_status,
                            "iterations": trial.stats.iterations, "t_solve": trial.stats.t_solve,
                            "t_solver_build": trial.stats.t_solver_build, "t_template": trial.stats.t_template})

@@ -137,8 +137,9 @@ def _client():
         return None
 
 
-def _run_start(cls, settings, problem, initial_plan, fallback_plans, start):
-    return cls(settings).run(problem, initial_plan=initial_plan, fallback_plans=fallback_plans, start=start)
+def _run_start(cls, settings, problem, initial_plan, fallback_plans, start, runtime=None):
+    return cls(settings, runtime=runtime).run(problem, initial_plan=initial_plan, fallback_plans=fallback_plans,
+                                              start=start)
 
 
 def multi_start(method, problem, st, initial_plan, fallback_plans, log=lambda _line: None):
@@ -167,7 +168,8 @@ def multi_start(method, problem, st, initial_plan, fallback_plans, log=lambda _l
     if client is not None:
         log(f"[{method.name}] multi-start: {K} starts on the Dask cluster")
         futures = [client.submit(_run_start, cls, one if i == 0 else later, problem, initial_plan,
-                                 tuple(fallback_plans) if i == 0 else (), i, pure=False) for i in range(K)]
+                                 tuple(fallback_plans) if i == 0 else (), i, method.runtime, pure=False)
+                   for i in range(K)]
         plans = client.gather(futures)
     else:
         for i in range(K):
@@ -177,7 +179,8 @@ def multi_start(method, problem, st, initial_plan, fallback_plans, log=lambda _l
             log(f"[{method.name}] multi-start: start {i + 1} of {K}")
             sti = one if i == 0 else later
             sti = replace(sti, solver=replace(sti.solver, time_budget=remaining))
-            plans[i] = _run_start(cls, sti, problem, initial_plan, tuple(fallback_plans) if i == 0 else (), i)
+            plans[i] = _run_start(cls, sti, problem, initial_plan, tuple(fallback_plans) if i == 0 else (), i,
+                                  method.runtime)
     record = spread(plans, seed, skipped=sum(p is None for p in plans))
     best = plans[record["best"]]
     best.stats = dataclasses.replace(best.stats, restarts=record)

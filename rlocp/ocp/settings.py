@@ -3,7 +3,7 @@
 Both transcriptions share :class:`OcpSettings`; :class:`OcpReducedSettings` only changes the
 registry name and a few defaults. :class:`OcpSettings` holds the formulation (the transcription's
 grid, the physics' bounds, margins and clearance: what the plan must satisfy); two nested objects
-hold how it is solved and built, and change no optimum:
+hold how it is solved and built, and do not change the NLP:
 ``OcpSettings(N=25, solver=SolverSettings(ipopt_options=...), build=BuildSettings(compiled=False))``.
 
 - :class:`SolverSettings` (``.solver``): Ipopt's options, the initial guess (warm start, grid
@@ -30,7 +30,7 @@ from types import MappingProxyType
 from typing import Any, ClassVar, Mapping
 
 from rlocp.errors import InputError
-from rlocp.runtime import RuntimeConfig
+from rlocp.runtime import RuntimeConfig, current
 
 #: Objective terms and what they integrate over [0, T]: ‖τ‖² (N²·m²·s), ‖φ̈‖² (rad²/s³), ‖φ⃛‖² (rad²/s⁵),
 #: ‖φ̇‖² (rad²/s).
@@ -258,7 +258,7 @@ class BuildSettings:
         configuration (default :func:`rlocp.runtime.current`, ``$RLOCP_COMPILE``) allows."""
         if self.compiled is not None:
             return bool(self.compiled)
-        runtime = runtime or RuntimeConfig.from_environment()
+        runtime = runtime or current()
         return problem is not None and runtime.compiles(problem.robot.planar)
 
     def use_threads(self, runtime: RuntimeConfig | None = None) -> int:
@@ -267,14 +267,14 @@ class BuildSettings:
         :data:`rlocp.runtime.MAX_THREADS`)."""
         if self.threads is not None:
             return int(self.threads)
-        return (runtime or RuntimeConfig.from_environment()).default_threads()
+        return (runtime or current()).default_threads()
 
     def use_flags(self, runtime: RuntimeConfig | None = None) -> str | None:
         """``compiler_flags``, or for None the runtime configuration's (``$RLOCP_COMPILER_FLAGS``);
         None still: chosen by the NLP's size (:func:`rlocp.ocp.nlp.compiled.resolve_flags`)."""
         if self.compiler_flags is not None:
             return self.compiler_flags
-        return (runtime or RuntimeConfig.from_environment()).compiler_flags
+        return (runtime or current()).compiler_flags
 
     def validate(self, method: str | None = None) -> None:
         """Check every field; raise :class:`InputError` with a one-line message naming it.

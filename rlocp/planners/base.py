@@ -26,7 +26,7 @@ from typing import Callable
 import numpy as np
 
 from rlocp.dynamics.numeric import NumericModel
-from rlocp.method import Method
+from rlocp.method import Method, validate_once
 from rlocp.planners.lie_integrator import integrate_plan
 from rlocp.planners.segment import SegmentSpec
 from rlocp.results import PlanResult
@@ -85,7 +85,7 @@ class Planner(Method):
             Sampled plan; ``status="singular"`` with ``failure_time`` when it turned singular.
         """
         s = self.resolve_settings(problem)
-        s.validate(problem)
+        validate_once(s, problem)
         return integrate_plan(problem, self.name, self.segments(problem, s), s.step, s.sample_dt,
                               s.singularity_threshold, targets=grapple_errors(problem),
                               end_tolerance=0.1 * problem.tolerances.position)

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from rlocp.errors import InputError, RlocpError
-from rlocp.sweep.engine import Cell, ProblemSource, open_client, run_cells
+from rlocp.sweep.engine import Cell, ProblemSource, open_client, run_cells, worker_runtime
 from rlocp.sweep.spec import VarySpec, grid, parse_all
 from rlocp.store.table import SWEEP_FILE, TABLE_DIR, done_keys, is_sweep_folder, read_sweep_file, write_sweep_file
 from rlocp.sweep.variants import BaseProblem, check_supported, load_base
@@ -130,7 +130,7 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
               out: str | Path | None = None, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, report: bool = True, argv: Sequence[str] | None = None,
               log: Callable[[str], None] = print,
-              on_row: Callable[[dict, Any], None] | None = None) -> SweepSummary:
+              on_row: Callable[[dict, Any], None] | None = None, runtime=None) -> SweepSummary:
     """Run a sweep: every cell of the grid not yet in ``out``'s table, on Dask.
 
     Parameters
@@ -158,6 +158,9 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
         Message sink.
     on_row : callable, optional
         ``on_row(row, client)`` after each row is written (:func:`rlocp.sweep.engine.run_cells`).
+    runtime : RuntimeConfig, optional
+        The configuration handed to a LocalCluster's cells (:func:`rlocp.sweep.engine.worker_runtime`);
+        None: this process's, with one OCP thread per worker.
 
     Returns
     -------
@@ -188,7 +191,8 @@ def run_sweep(problem_path: str | Path, vary: Sequence[str], methods: str | None
             with open_client(workers, scheduler) as client:
                 run_info["workers"] = len(client.scheduler_info().get("workers", {}))
                 log(f"running {len(todo)} cells on {run_info['workers']} Dask workers ({client.scheduler.address})")
-                res = run_cells(client, plan.source, todo, table_dir, progress=progress, on_row=on_row)
+                res = run_cells(client, plan.source, todo, table_dir, progress=progress, on_row=on_row,
+                                runtime=worker_runtime(scheduler, runtime))
                 written, failed, interrupted, outcomes = res.written, res.failed, res.interrupted, res.outcomes
                 run_info["engine_wall_time"] = res.wall_time
         except KeyboardInterrupt:  # during the cluster's start or shutdown

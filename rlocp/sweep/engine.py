@@ -27,12 +27,12 @@ import threading
 import time
 from collections import Counter
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from rlocp.errors import RlocpError
-from rlocp.runtime import available_cpus
+from rlocp.runtime import RuntimeConfig, available_cpus, current
 from rlocp.store.table import cell_id, cell_key, write_row
 from rlocp.sweep.variants import VariantError, load_base, make_variant
 
@@ -111,7 +111,8 @@ def empty_row(params: Mapping[str, Any], method: str, outcome: str, message: str
     return row
 
 
-def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> dict:
+def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str,
+             runtime: RuntimeConfig | None = None) -> dict:
     """Run one cell where this is called (a Dask worker, or this process) and return its row.
 
     Parameters
@@ -122,6 +123,9 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
         The variant's parameters (:func:`rlocp.sweep.variants.make_variant`).
     method : str
         Registry name of the method.
+    runtime : RuntimeConfig, optional
+        The configuration the sweep hands its workers (:func:`worker_runtime`); None: this
+        process's environment (:func:`rlocp.runtime.current`).
 
     Returns
     -------
@@ -139,7 +143,7 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
         row = empty_row(params, method, exc.status, str(exc), float(params.get("T", base.problem.T)))
         row.update(cell_time=time.perf_counter() - t0, cell_cpu_time=time.process_time() - c0, worker=_worker_name())
         return row
-    run = run_method(problem, method, log=lambda _line: None)
+    run = run_method(problem, method, log=lambda _line: None, runtime=runtime)
     stats = run.plan.stats
     row = dict(run.metrics)
     row.update({f"param.{k}": v for k, v in params.items()})
@@ -151,6 +155,20 @@ def run_cell(source: ProblemSource, params: Mapping[str, Any], method: str) -> d
                cell_time=time.perf_counter() - t0, cell_cpu_time=time.process_time() - c0, worker=_worker_name(),
                finished=datetime.now(timezone.utc).isoformat())
     return row
+
+
+def worker_runtime(scheduler: str | None = None, runtime: RuntimeConfig | None = None) -> RuntimeConfig | None:
+    """The runtime configuration a sweep hands each cell (:func:`run_cell`).
+
+    On a LocalCluster: ``runtime`` (default this process's, :func:`rlocp.runtime.current`), with
+    one OCP thread unless it names a count, as the workers already share the cores. With an
+    external ``scheduler``: None, and each worker reads its own environment (its machine's
+    compiler, cache folder and cores).
+    """
+    if scheduler:
+        return None
+    runtime = runtime or current()
+    return runtime if runtime.threads is not None else replace(runtime, threads=1)
 
 
 def default_workers() -> int:
@@ -181,11 +199,9 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         return
     # the worker processes inherit an ignored SIGINT, so a Ctrl-C reaches only this process, which
     # cancels the cells and closes the cluster (a worker the nanny restarts later does not inherit it);
-    # they also inherit RLOCP_THREADS=1 (OcpSettings.threads), as the workers already share the cores
+    # their runtime configuration is handed to each cell (worker_runtime), not through the environment
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
-    threads_env = os.environ.get("RLOCP_THREADS")
-    os.environ.setdefault("RLOCP_THREADS", "1")
     try:
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=logging.ERROR,
@@ -193,8 +209,6 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, previous)
-        if threads_env is None:
-            os.environ.pop("RLOCP_THREADS", None)
     client = Client(cluster)
     try:
         yield client
@@ -217,7 +231,7 @@ class EngineResult:
 
 
 def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, progress: bool = True,
-              on_row: Callable[[dict, Any], None] | None = None) -> EngineResult:
+              on_row: Callable[[dict, Any], None] | None = None, runtime: RuntimeConfig | None = None) -> EngineResult:
     """Submit ``cells`` to ``client`` and write each row to ``table_dir`` as it completes.
 
     Parameters
@@ -231,6 +245,9 @@ def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, p
         Show one updating tqdm line: cells done of the total, failures so far, time left.
     on_row : callable, optional
         Called as ``on_row(row, client)`` after each row is written (tests and tools).
+    runtime : RuntimeConfig, optional
+        Handed to every cell as an argument (:func:`worker_runtime`); None: each worker's own
+        environment.
 
     Returns
     -------
@@ -245,8 +262,8 @@ def run_cells(client, source: ProblemSource, cells: Sequence[Cell], table_dir, p
     t0 = time.perf_counter()
     futures = {}
     for cell in cells:
-        fut = client.submit(run_cell, source, dict(cell.params), cell.method, key=f"rlocp-cell-{cell_id(cell.key)}",
-                            retries=1, pure=False)
+        fut = client.submit(run_cell, source, dict(cell.params), cell.method, runtime,
+                            key=f"rlocp-cell-{cell_id(cell.key)}", retries=1, pure=False)
         futures[fut] = cell
     written = failed = 0
     outcomes: Counter = Counter()

@@ -9,14 +9,16 @@ The cache
 One folder per entry, ``<cache>/<key>/``, with ``nlp.so`` and ``meta.json``. The key is a hash of
 the template's serialized NLP Function (:meth:`NlpTemplate.fingerprint`), the CasADi version, the
 compiler's identity and the flags, so a second run with the same robot and settings loads the
-library instead of compiling it. The folder is ``$RLOCP_CACHE_DIR`` if set, else
-``$XDG_CACHE_HOME/rlocp`` or ``~/.cache/rlocp``. ``meta.json`` holds the library's SHA-256: an
+library instead of compiling it. The folder is the runtime configuration's
+(:meth:`rlocp.runtime.RuntimeConfig.cache_folder`: ``$RLOCP_CACHE_DIR`` if set, else
+``$XDG_CACHE_HOME/rlocp`` or ``~/.cache/rlocp``). ``meta.json`` holds the library's SHA-256: an
 entry whose library is missing, differs or fails to load is rebuilt, never used. Entries are
 written to a temporary folder (``<key>.tmp-<pid>-*``) and renamed into place, so a crash leaves no
 half entry; the folder of a killed process is removed by ``rlocp solve`` after Ctrl-C, or by the
 next compile. A lock file per entry makes concurrent processes (a sweep's workers) compile it once.
 
-The flags are the settings' ``compiler_flags``, else ``$RLOCP_COMPILER_FLAGS``, else chosen by the
+The flags are the settings' ``build.compiler_flags``, else the runtime configuration's
+(``$RLOCP_COMPILER_FLAGS``; :meth:`rlocp.ocp.settings.BuildSettings.use_flags`), else chosen by the
 size of the stage Functions (:func:`resolve_flags`: -O2 for small ones, -O0 for large ones).
 
 Without a compiler, or when compiling fails, :func:`compiled_solver` warns in one line and
@@ -38,6 +40,8 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
+
+from rlocp.runtime import RuntimeConfig, current
 
 #: Version of the cache layout; part of every key.
 CACHE_FORMAT = 2
@@ -110,23 +114,17 @@ class CompileWarning(UserWarning):
     """The NLP could not be compiled; the interpreted solver is used."""
 
 
-def cache_dir() -> Path:
-    """The cache folder: ``$RLOCP_CACHE_DIR``, else ``$XDG_CACHE_HOME/rlocp``, else
-    ``~/.cache/rlocp``."""
-    env = os.environ.get("RLOCP_CACHE_DIR")
-    if env:
-        return Path(env).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "rlocp"
+def cache_dir(runtime: RuntimeConfig | None = None) -> Path:
+    """The cache folder of ``runtime`` (default :func:`rlocp.runtime.current`): ``$RLOCP_CACHE_DIR``,
+    else ``$XDG_CACHE_HOME/rlocp``, else ``~/.cache/rlocp``."""
+    return (runtime or current()).cache_folder()
 
 
-def compiler() -> str | None:
-    """The C compiler: ``$CC`` if set (a name on PATH or a path), else ``cc`` or ``gcc`` on PATH
-    (the toolchain that built the bridge); None if there is none."""
-    cc = os.environ.get("CC")
-    if cc is not None:
-        return shutil.which(cc)
-    return shutil.which("cc") or shutil.which("gcc")
+def compiler(runtime: RuntimeConfig | None = None) -> str | None:
+    """The C compiler of ``runtime`` (default :func:`rlocp.runtime.current`): ``$CC`` if set (a name on
+    PATH or a path), else ``cc`` or ``gcc`` on PATH (the toolchain that built the bridge); None if there
+    is none."""
+    return (runtime or current()).compiler()
 
 
 def stage_instructions(tpl) -> int | None:
@@ -140,16 +138,13 @@ def stage_instructions(tpl) -> int | None:
 
 
 def resolve_flags(flags: str | None, tpl) -> str:
-    """The compiler flags for ``tpl``: ``flags`` if given, else ``$RLOCP_COMPILER_FLAGS`` if set,
-    else :data:`SMALL_FLAGS` when :func:`stage_instructions` is at most :data:`OPTIMIZE_UP_TO`
-    and :data:`LARGE_FLAGS` otherwise (the compile time grows much faster with the stage size
-    than the gain per evaluation; docs/notes/ocp-measurements.md,
-    "Compiler flags by size")."""
+    """The compiler flags for ``tpl``: ``flags`` if given (the settings' or the runtime
+    configuration's, :meth:`rlocp.ocp.settings.BuildSettings.use_flags`), else :data:`SMALL_FLAGS`
+    when :func:`stage_instructions` is at most :data:`OPTIMIZE_UP_TO` and :data:`LARGE_FLAGS`
+    otherwise (the compile time grows much faster with the stage size than the gain per
+    evaluation; docs/notes/ocp-measurements.md, "Compiler flags by size")."""
     if flags is not None:
         return flags
-    env = os.environ.get("RLOCP_COMPILER_FLAGS")
-    if env is not None and env.strip():
-        return env.strip()
     n = stage_instructions(tpl)
     return SMALL_FLAGS if n is not None and n <= OPTIMIZE_UP_TO else LARGE_FLAGS
 
@@ -297,7 +292,7 @@ def _entry_lock(folder: Path):
 
 
 def compiled_solver(tpl, opts: dict, flags: str | None = None, variant: str = "graph", derivatives=None,
-                    label: str = "ocp"):
+                    label: str = "ocp", runtime: RuntimeConfig | None = None):
     """The template's Ipopt solver from a compiled library: from the cache, else compiled now.
 
     Parameters
@@ -314,6 +309,8 @@ def compiled_solver(tpl, opts: dict, flags: str | None = None, variant: str = "g
         generate; called only when the library is compiled. None: CasADi's own.
     label : str
         Names the solve in the progress note that a library is being compiled.
+    runtime : RuntimeConfig, optional
+        The compiler and the cache folder (default :func:`rlocp.runtime.current`).
 
     Returns
     -------
@@ -324,12 +321,12 @@ def compiled_solver(tpl, opts: dict, flags: str | None = None, variant: str = "g
         ``flags``, and on a miss ``t_codegen`` and ``t_compile`` in s.
     """
     flags = resolve_flags(flags, tpl)
-    cc = compiler()
+    cc = compiler(runtime)
     if cc is None:
         warnings.warn("no C compiler found (set CC); the OCP uses the interpreted solver", CompileWarning,
                       stacklevel=2)
         return None, {"compiled": False, "cache": "no-compiler"}
-    folder = cache_dir() / cache_key(tpl, cc, flags, variant)
+    folder = cache_dir(runtime) / cache_key(tpl, cc, flags, variant)
     info = {"compiled": True, "library": str(folder / "nlp.so"), "flags": flags}
     if _valid_entry(folder):
         try:

@@ -73,7 +73,7 @@ BUILD_KEYS = ("t_solver_build", "compiled", "solver_cache", "t_codegen", "t_comp
 
 
 def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bool, flags: str | None = None,
-               derivatives: str = "stagewise", threads: int = 1, label: str = "ocp"):
+               derivatives: str = "stagewise", threads: int = 1, label: str = "ocp", runtime=None):
     """The Ipopt solver of ``tpl`` for these options, built once per option set.
 
     Parameters
@@ -98,6 +98,8 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
         Threads of the interpreted solver's stage-wise maps (the compiled path uses one).
     label : str
         Names the solve in the note that a library is being compiled.
+    runtime : RuntimeConfig, optional
+        The compiler and the cache folder of a compiled solver (default :func:`rlocp.runtime.current`).
 
     Returns
     -------
@@ -124,13 +126,13 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
     if compiled:  # the library holds the derivatives; they are built only to generate it
         from rlocp.ocp.nlp.compiled import compiled_solver, compiler  # noqa: PLC0415
         failed = tpl.data.setdefault("compile_failed", {})  # one warning per compiler and flags
-        attempt = (compiler(), flags)
+        attempt = (compiler(runtime), flags)
         if attempt in failed:
             info = {"compiled": False, "cache": failed[attempt]}
         else:
             solver, info = compiled_solver(tpl, opts, flags, variant="stagewise" if stagewise else "graph",
                                            derivatives=(lambda: stagewise_functions(tpl)) if stagewise else None,
-                                           label=label)
+                                           label=label, runtime=runtime)
             if solver is None:
                 failed[attempt] = info["cache"]
     if solver is None:
@@ -146,19 +148,20 @@ def solver_for(tpl: NlpTemplate, ipopt_options: dict, compiled: bool, expand: bo
 
 def solve_template(tpl: NlpTemplate, values: NlpValues, ipopt_options: dict, compiled: bool = False,
                    expand: bool = True, flags: str | None = None, label: str = "ocp",
-                   derivatives: str = "stagewise", threads: int = 1) -> SolveOutcome:
+                   derivatives: str = "stagewise", threads: int = 1, runtime=None) -> SolveOutcome:
     """Solve ``tpl`` with the numbers ``values`` (Ipopt with MUMPS) and collect the statistics.
 
     Parameters
     ----------
     tpl : NlpTemplate
     values : NlpValues
-    ipopt_options, compiled, expand, flags, derivatives, threads
+    ipopt_options, compiled, expand, flags, derivatives, threads, runtime
         See :func:`solver_for`.
     label : str
         Name in the progress lines (:mod:`rlocp.ocp.nlp.progress`), written if a sink is set.
     """
-    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives, threads, label)
+    solver, reporter, info = solver_for(tpl, ipopt_options, compiled, expand, flags, derivatives, threads, label,
+                                        runtime)
     scale = float(tpl.layout.unpack(values.p, "objective_scale")[0, 0])
     rebind(reporter, label, scale)
     t0 = time.perf_counter()
