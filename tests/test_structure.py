@@ -48,8 +48,12 @@ def _modules() -> dict[str, Path]:
 
 
 def _extensions() -> set[str]:
-    """The compiled extension modules (``rlocp._core``): imported, but they import nothing of rlocp."""
-    return {".".join(p.relative_to(ROOT).parent.parts + (p.name.split(".")[0],)) for p in PACKAGE.rglob("*.so")}
+    """The compiled extension modules (``rlocp._core``): imported, but they import nothing of rlocp.
+    Named by the build (CMakeLists.txt's ``pybind11_add_module``, installed into ``rlocp/``), so a
+    fresh clone without a compiled copy in the source tree knows them too; a copy there counts as well."""
+    declared = re.findall(r"pybind11_add_module\(\s*(\w+)", (ROOT / "CMakeLists.txt").read_text())
+    built = {".".join(p.relative_to(ROOT).parent.parts + (p.name.split(".")[0],)) for p in PACKAGE.rglob("*.so")}
+    return {f"rlocp.{name}" for name in declared} | built
 
 
 def _is_type_checking(node) -> bool:
