@@ -66,6 +66,9 @@ def test_no_attempt_solves_it_the_message_says_which_block_and_when(cells):
     assert all(a["iterations"] <= MAX_ITER for a in att)
     assert "no attempt of the retry ladder solved it" in plan.message
     assert "still violated at the best iterate:" in plan.message and "near t = " in plan.message, plan.message
+    assert plan.failure_time is not None and 0 < plan.failure_time < plan.t[-1], plan.failure_time
+    sim = simulate(short, plan, short.simulation)  # not past where it clearly failed
+    assert sim.t[-1] < plan.t[-1] and "stopped at the failed plan's failure time" in sim.message, sim.message
 
 
 def test_time_budget_must_be_positive():

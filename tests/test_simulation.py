@@ -596,3 +596,22 @@ def test_figures_are_written(stationary, tmp_path):
     runs = [("a", stationary, plan, sim), ("b", stationary, plan, empty)]
     assert plot_xy_motion(runs, tmp_path / "xy.png", arms=(0,)).is_file()
     assert plot_ee_velocities(runs, tmp_path / "v.png").is_file()
+
+
+@pytest.mark.parametrize("name", ["stationary", "ur5_pair"])
+def test_a_failed_plan_is_not_simulated_past_its_failure_time(name):
+    """A failed plan whose samples run past its failure time (an OCP's earliest violation) is simulated
+    to its first sample at or after that time, and says so; the same plan marked successful runs to its end."""
+    problem = load_problem(PROBLEMS / f"{name}.py")
+    plan = null_space_joint_plan(problem, 2.0, 21, scale=0.05)
+    failed = dataclasses.replace(plan, success=False, status="solver-failed", message="Ipopt failed",
+                                 failure_time=0.75)
+    full, cut = simulate(problem, plan), simulate(problem, failed)
+    assert full.success and full.t[-1] == pytest.approx(plan.t[-1])
+    first_after = plan.t[np.searchsorted(plan.t, 0.75)]
+    assert cut.success and cut.t[-1] == pytest.approx(first_after) and cut.t[-1] < plan.t[-1]
+    assert "stopped at the failed plan's failure time t = 0.75 s" in cut.message, cut.message
+    k = len(cut.t)  # up to there the two simulations are the same motion
+    assert np.max(np.abs(cut.q[:k - 1] - full.q[:k - 1])) < 1e-9
+    m = compute_metrics(problem, failed, cut, 0.0)
+    assert m["success"] is False and m["failure_time"] == 0.75

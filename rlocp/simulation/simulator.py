@@ -190,6 +190,16 @@ def _output_times(t_end: float, dt: float) -> np.ndarray:
     return t
 
 
+def _failure_cut(plan: PlanResult, t: np.ndarray) -> int | None:
+    """How many samples of a failed plan to simulate: up to its first sample at or after
+    ``plan.failure_time``, so that it is not simulated past where it clearly failed. None for a
+    successful plan, one without a failure time inside (0, t[-1]), or one that ends there."""
+    ft = plan.failure_time
+    if plan.success or ft is None or not np.isfinite(ft) or t.size < 2 or not t[0] < ft < t[-1]:
+        return None
+    return int(np.searchsorted(t, ft, side="left")) + 1
+
+
 def _clean_plan(robot, plan: PlanResult):
     """Check the plan's shapes; return its finite, strictly increasing samples (t, q, v, tau_ff)."""
     t = np.asarray(plan.t, dtype=float).ravel()
@@ -331,8 +341,9 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
     plan : PlanResult
         Its samples ``t`` (K,), ``q`` (K, nq), ``v`` (K, nv) and optional ``tau_ff`` (K, n). The arm
         angles ``q[:, nqb:]`` and rates ``v[:, nb:]`` are tracked; the state starts at ``q[0]``,
-        ``v[0]``; the simulation runs over [0, t[-1]]. Samples from the first non-finite one on
-        are ignored, and of samples with equal times the later one is used.
+        ``v[0]``; the simulation runs over [0, t[-1]] (a failed plan with a ``failure_time``
+        inside it: to its first sample at or after that time). Samples from the first non-finite
+        one on are ignored, and of samples with equal times the later one is used.
     settings : SimulationSettings, optional
         Gains, integrator and sampling; default ``SimulationSettings()``.
     log : callable, optional
@@ -361,6 +372,9 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
         raise InputError(f"robot '{robot.name}': the simulator needs 1-DOF Euclidean arm joints (nq = nqb + n)")
     wall0 = time.perf_counter()
     t_p, q_p, v_p, ff, truncated = _clean_plan(robot, plan)
+    t_planned, cut = (float(t_p[-1]) if t_p.size else 0.0), _failure_cut(plan, t_p)
+    if cut is not None:
+        t_p, q_p, v_p, ff = t_p[:cut], q_p[:cut], v_p[:cut], (ff[:cut] if ff is not None else None)
     if ff is None and settings.plan_feedforward == "inverse-dynamics" and t_p.size:
         ff = inverse_dynamics_feedforward(robot, t_p, q_p, v_p)
     if t_p.size == 0:
@@ -394,6 +408,9 @@ def simulate(problem, plan: PlanResult, settings: SimulationSettings | None = No
         status = STATUS_SUCCESS
     else:
         status, msg = STATUS_SIM_FAILED, run.message
+    if cut is not None:
+        msg += (f"; stopped at the failed plan's failure time t = {plan.failure_time:.6g} s "
+                f"(its samples run to {t_planned:.6g} s)")
     return SimResult(success=run.success, status=status, message=msg, t=T_sim, q=Q, v=V, stats=stats, **out)
 
 
