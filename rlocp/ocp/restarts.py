@@ -22,7 +22,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from rlocp.ocp.transcription.guess import Guess, _project
+from rlocp.ocp.transcription.guess import Guess, reactionless_rates
 
 #: Standard deviation of the bump's height per joint, as a share of the guess's largest joint
 #: travel (at least 0.1 rad): 0.25 bends the path visibly without leaving the workspace of the
@@ -62,7 +62,7 @@ def perturbed_guess(form, guess: Guess, seed: int, start: int) -> Guess:
     lo, hi = (np.asarray(b, dtype=float) for b in form.phi_bounds())
     phi = np.clip(guess.phi + np.outer(bump, a), lo, hi)
     phi[0] = guess.phi[0]
-    dphi = _project(form, phi, guess.dphi + np.outer(dbump, a))
+    dphi = reactionless_rates(form, phi, guess.dphi + np.outer(dbump, a))
     return Guess(t=t, phi=phi, dphi=dphi, source=f"{guess.source}+start{start}", note=guess.note)
 
 

@@ -93,8 +93,9 @@ def terminal_joint_angles(form) -> np.ndarray:
     return np.asarray(sol["x"]).ravel()
 
 
-def _project(form, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
-    """Project joint rates onto null(H̃bm(q(φ))) row by row."""
+def reactionless_rates(form, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+    """Joint rates ``dphi`` (K, n), rad/s, projected onto null(H̃bm(q(φ))) row by row, at the
+    angles ``phi`` (K, n), rad: rates that satisfy (3b) at every sample."""
     q_of_phi = functions.q_of_phi0(form)
     out = np.empty_like(dphi)
     for k in range(phi.shape[0]):
@@ -122,7 +123,7 @@ def interpolation_guess(form, t: np.ndarray) -> Guess:
     ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / T
     phi = phi0 + np.outer(s, phiF - phi0)
     dphi = np.outer(ds, phiF - phi0)
-    return Guess(t=t, phi=phi, dphi=_project(form, phi, dphi), source="interpolation")
+    return Guess(t=t, phi=phi, dphi=reactionless_rates(form, phi, dphi), source="interpolation")
 
 
 def lift_guess(form, configurations) -> np.ndarray:
@@ -171,7 +172,7 @@ def plan_guess(form, t: np.ndarray, plan) -> Guess:
         tf = (t[:-1, None] + s[None, :] * np.diff(t)[:, None]).ravel()
         tau = np.column_stack([np.interp(tf, pt, F[:, j]).reshape(len(t) - 1, 16).mean(axis=1)
                                for j in range(form.sizes.n)])
-    return Guess(t=t, phi=phi, dphi=_project(form, phi, dphi), source=plan.method, tau=tau)
+    return Guess(t=t, phi=phi, dphi=reactionless_rates(form, phi, dphi), source=plan.method, tau=tau)
 
 
 def usable_plan_guess(form, t: np.ndarray, plan) -> tuple[Guess | None, str]:
